@@ -4,5 +4,6 @@
 pub mod energy;
 pub mod geometry;
 pub mod ids;
+pub mod routing;
 pub mod scenario;
 pub mod time;

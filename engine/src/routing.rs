@@ -1,0 +1,1 @@
+//! Routing: stop graphs, TSP solvers, obstacle-aware paths and trip building.
