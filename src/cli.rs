@@ -2,6 +2,8 @@
 //!
 //! Only this layer touches files, the terminal and the network.
 
+mod check;
+mod fmt;
 mod tsp;
 
 use clap::{Parser, Subcommand};
@@ -17,6 +19,10 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Parse, resolve and validate scenario files; exit 1 if any has an error.
+    Check(check::CheckArgs),
+    /// Rewrite scenario files in the canonical layout (or `--check` that they are).
+    Fmt(fmt::FmtArgs),
     /// Solve a TSPLIB EUC_2D instance and print the tour as 0-based node indices.
     Tsp(tsp::TspArgs),
 }
@@ -25,6 +31,8 @@ enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
+        Command::Check(args) => check::run(args),
+        Command::Fmt(args) => fmt::run(args),
         Command::Tsp(args) => tsp::run(args),
     };
     match result {
