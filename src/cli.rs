@@ -4,9 +4,12 @@
 
 mod check;
 mod fmt;
+mod run;
 mod tsp;
 
 use clap::{Parser, Subcommand};
+use miette::{IntoDiagnostic, WrapErr};
+use std::path::Path;
 use std::process::ExitCode;
 
 /// SafeGPT: a deterministic UAV delivery simulator with a two-tier LLM planner and a shield.
@@ -19,6 +22,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Run one episode and print its report.
+    Run(run::RunArgs),
     /// Parse, resolve and validate scenario files; exit 1 if any has an error.
     Check(check::CheckArgs),
     /// Rewrite scenario files in the canonical layout (or `--check` that they are).
@@ -31,6 +36,7 @@ enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
+        Command::Run(args) => run::run(args),
         Command::Check(args) => check::run(args),
         Command::Fmt(args) => fmt::run(args),
         Command::Tsp(args) => tsp::run(args),
@@ -42,4 +48,27 @@ pub fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Loads a `.scn` file into an engine scenario, rendering diagnostics on failure.
+pub(crate) fn load_scenario(path: &Path) -> miette::Result<safegpt_engine::scenario::Scenario> {
+    Err(miette::miette!(
+        "cannot read {}: the .scn language is not built yet",
+        path.display()
+    ))
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename, so a crash never leaves
+/// half a file.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> miette::Result<()> {
+    let tmp = path.with_extension(format!(
+        "{}.tmp",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("")
+    ));
+    std::fs::write(&tmp, bytes)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("cannot move {} into place", path.display()))
 }

@@ -1,0 +1,67 @@
+//! The interface between the world and whatever flies the fleet.
+//!
+//! The engine calls a [`Policy`] at two kinds of decision point: when a drone is ready at the
+//! warehouse ([`Policy::assign_sector`]) and whenever an airborne drone needs its next stop
+//! ([`Policy::next_stop`]). The policy sees a read-only [`Observation`]. The engine executes
+//! whatever it is told, as the paper's GPT-only set-up does; a decision that cannot be carried
+//! out (an unknown sector or customer) is recorded as an invalid action and the drone idles.
+
+pub use crate::observation::{CustomerView, DroneView, Observation};
+use crate::ids::{CustomerId, DroneId, SectorId};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// The answer at the warehouse: a sector to serve, or stay on the ground for one step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SectorDecision {
+    /// Load packages, take off and serve this sector.
+    Sector(SectorId),
+    /// Stay on the ground for one decision step.
+    Idle,
+}
+
+/// The answer at a stop: where to go next.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopDecision {
+    /// Fly to this customer and drop a package there.
+    MoveToCustomer(CustomerId),
+    /// Fly back to the warehouse, land and recharge.
+    ReturnToBase,
+    /// Hover in place for one decision step.
+    Idle,
+}
+
+impl fmt::Display for SectorDecision {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SectorDecision::Sector(s) => write!(f, "go_to_sector({})", s.0),
+            SectorDecision::Idle => f.write_str("idle"),
+        }
+    }
+}
+
+impl fmt::Display for StopDecision {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            StopDecision::MoveToCustomer(c) => write!(f, "move_to_customer({})", c.0),
+            StopDecision::ReturnToBase => f.write_str("return_to_base()"),
+            StopDecision::Idle => f.write_str("idle()"),
+        }
+    }
+}
+
+/// Decides for the fleet. Implementations must be deterministic given their own state and the
+/// observations they are shown, or replays will differ.
+pub trait Policy {
+    /// A short name for reports (e.g. `greedy`).
+    fn name(&self) -> &str;
+
+    /// Called when `drone` is on the ground at the warehouse, charged and ready.
+    fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision;
+
+    /// Called when airborne `drone` needs its next stop: after take-off, after each drop (or
+    /// wasted visit) and after hovering.
+    fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision;
+}

@@ -1,0 +1,117 @@
+//! Episode metrics.
+
+use crate::energy::JOULES_PER_KWH;
+use crate::ids::DroneId;
+use serde::{Deserialize, Serialize};
+
+/// Counts of things that went wrong or were wasted.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Incidents {
+    /// Visits to customers already served.
+    pub duplicate_visits: u32,
+    /// Visits with no package on board.
+    pub no_package_visits: u32,
+    /// Decisions naming an unknown sector or customer.
+    pub invalid_actions: u32,
+    /// Drones lost to an empty battery in flight.
+    pub lost_drones: u32,
+    /// Drones grounded by an empty battery on landing.
+    pub inactive_drones: u32,
+    /// `idle` answers at the warehouse.
+    pub ground_idles: u32,
+    /// `idle` answers in the air.
+    pub hover_idles: u32,
+}
+
+/// Per-drone figures of one episode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DroneReport {
+    /// Handle.
+    pub drone: DroneId,
+    /// Energy drawn from the battery, kWh.
+    pub energy_used_kwh: f64,
+    /// Energy drawn as a share of capacity, percent.
+    pub energy_used_pct: f64,
+    /// Energy charged, kWh.
+    pub charged_kwh: f64,
+    /// State of charge at the start, kWh.
+    pub start_kwh: f64,
+    /// State of charge at the end, kWh.
+    pub end_kwh: f64,
+    /// Lowest state of charge reached, percent of capacity.
+    pub min_soc_pct: f64,
+    /// Distance flown, metres.
+    pub distance_m: f64,
+    /// Packages delivered.
+    pub deliveries: u32,
+    /// Sorties flown.
+    pub trips: u32,
+    /// Time on a charger, seconds.
+    pub charging_s: f64,
+    /// Time waiting for a charger, seconds.
+    pub charger_wait_s: f64,
+    /// Lost in flight.
+    pub lost: bool,
+    /// Grounded after landing empty.
+    pub inactive: bool,
+}
+
+/// Figures of one episode. Contains nothing that depends on the machine or the wall clock.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeReport {
+    /// Scenario name.
+    pub scenario: String,
+    /// Policy name.
+    pub policy: String,
+    /// Root seed.
+    pub seed: u64,
+    /// Version of the engine crate that produced it.
+    pub engine_version: String,
+    /// Customers delivered.
+    pub delivered: u32,
+    /// Customers ordered during the episode (arrived by its end).
+    pub ordered: u32,
+    /// Customers in the scenario, including those whose orders never arrived.
+    pub total_customers: u32,
+    /// `delivered / ordered`, in [0, 1] (1 when nothing was ordered).
+    pub success_rate: f64,
+    /// Time of the last delivery, seconds (0 if none).
+    pub makespan_s: f64,
+    /// When the episode ended, seconds.
+    pub end_s: f64,
+    /// `all_served` or `horizon`.
+    pub end_reason: String,
+    /// Events taken off the queue.
+    pub events_processed: u64,
+    /// Policy calls made.
+    pub decisions: u64,
+    /// Energy drawn by the whole fleet, kWh.
+    pub total_energy_kwh: f64,
+    /// Distance flown by the whole fleet, metres.
+    pub total_distance_m: f64,
+    /// Fleet energy per delivered package, kWh (0 if none delivered).
+    pub kwh_per_delivery: f64,
+    /// Mean of the per-drone `energy_used_pct`.
+    pub mean_energy_used_pct: f64,
+    /// Population standard deviation of the per-drone `energy_used_pct`.
+    pub std_energy_used_pct: f64,
+    /// Wasted and failed actions.
+    pub incidents: Incidents,
+    /// One entry per drone, in id order.
+    pub drones: Vec<DroneReport>,
+}
+
+pub(crate) fn kwh(j: f64) -> f64 {
+    j / JOULES_PER_KWH
+}
+
+/// Mean and population standard deviation.
+pub fn mean_std(xs: &[f64]) -> (f64, f64) {
+    if xs.is_empty() {
+        return (0.0, 0.0);
+    }
+    let n = xs.len() as f64;
+    let mean = xs.iter().sum::<f64>() / n;
+    let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
+    (mean, var.sqrt())
+}

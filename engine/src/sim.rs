@@ -1,0 +1,354 @@
+//! The discrete-event simulator: builds an episode from a scenario and runs it.
+//!
+//! ```text
+//! Ready ─assign_sector─▶ TakingOff ─next_stop─▶ FlyingToCustomer ─▶ Dropping ─next_stop─▶ …
+//!   ▲                                   │                 Hovering ◀─idle─┘
+//!   │                                   └─return─▶ Returning ─▶ Landing ─▶ (queue) Charging ─┘
+//! ```
+//! Each drone has at most one pending event: the end of its current phase, or the instant its
+//! battery runs out during that phase, whichever comes first.
+
+mod handlers;
+
+use crate::demand;
+use crate::fleet::{Activity, Drone, DroneStats, Phase};
+use crate::ids::{CustomerId, DroneId};
+use crate::observation::{Observation, SectorCounts};
+use crate::policy::Policy;
+use crate::queue::EventQueue;
+use crate::report::{DroneReport, EpisodeReport, Incidents, kwh, mean_std};
+use crate::scenario::{Scenario, ScenarioError};
+use crate::time::{SimDuration, SimTime};
+use crate::trace::{TraceKind, TraceRecord};
+use crate::world::{Customer, CustomerStatus, World};
+use std::collections::VecDeque;
+
+/// Tie-break classes: at one instant, batteries run out first, then orders arrive, then drones
+/// act, and the horizon closes the instant last.
+pub(crate) mod class {
+    pub const DEPLETION: u8 = 0;
+    pub const ORDER: u8 = 1;
+    pub const DRONE: u8 = 2;
+    pub const HORIZON: u8 = 3;
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Event {
+    /// The drone is on the ground, charged, and needs a sector.
+    Ready(DroneId),
+    /// The drone's current phase is complete.
+    PhaseDone(DroneId),
+    /// The drone's battery ran out during its current phase.
+    Depleted(DroneId),
+    /// A customer's order appears.
+    OrderArrives(CustomerId),
+    /// The episode's time is up.
+    Horizon,
+}
+
+/// Options that change what is recorded, never what happens.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SimOptions {
+    /// Keep the full event trace.
+    pub trace: bool,
+}
+
+/// What a finished episode produced.
+#[derive(Clone, Debug)]
+pub struct EpisodeOutcome {
+    /// The metrics.
+    pub report: EpisodeReport,
+    /// The event trace, if [`SimOptions::trace`] was set.
+    pub trace: Vec<TraceRecord>,
+}
+
+/// One episode in progress.
+pub struct Simulation {
+    pub(crate) scenario_name: String,
+    pub(crate) seed: u64,
+    pub(crate) world: World,
+    pub(crate) drones: Vec<Drone>,
+    pub(crate) customers: Vec<Customer>,
+    pub(crate) by_sector: Vec<Vec<CustomerId>>,
+    pub(crate) unsectored: Vec<CustomerId>,
+    pub(crate) counts: Vec<SectorCounts>,
+    pub(crate) queue: EventQueue<Event>,
+    pub(crate) free_chargers: u32,
+    pub(crate) charger_queue: VecDeque<DroneId>,
+    pub(crate) charger_power_w: f64,
+    pub(crate) now: SimTime,
+    pub(crate) end: SimTime,
+    pub(crate) finished: Option<&'static str>,
+    pub(crate) ordered: u32,
+    pub(crate) served: u32,
+    pub(crate) last_delivery: SimTime,
+    pub(crate) events_processed: u64,
+    pub(crate) decisions: u64,
+    pub(crate) incidents: Incidents,
+    pub(crate) trace: Option<Vec<TraceRecord>>,
+    start_battery_j: Vec<f64>,
+}
+
+impl Simulation {
+    /// Validates `scenario` and builds its episode at time zero.
+    pub fn new(scenario: &Scenario, options: SimOptions) -> Result<Simulation, Vec<ScenarioError>> {
+        scenario.validate()?;
+        let world = World::new(scenario);
+        let seeds = demand::generate(scenario);
+        let customers: Vec<Customer> = seeds
+            .into_iter()
+            .enumerate()
+            .map(|(i, s)| Customer::new(CustomerId(i as u32), s, &world.spec))
+            .collect();
+        let mut by_sector = vec![Vec::new(); world.sector_count()];
+        let mut unsectored = Vec::new();
+        for c in &customers {
+            match c.sector {
+                Some(s) => by_sector[s.index()].push(c.id),
+                None => unsectored.push(c.id),
+            }
+        }
+        let mut drones = Vec::new();
+        for group in &scenario.fleet {
+            let model = &world.aircraft[group.aircraft];
+            for _ in 0..group.count {
+                let battery = model.spec.battery.initial_fraction * model.capacity_j();
+                drones.push(Drone {
+                    id: DroneId(drones.len() as u32),
+                    aircraft: group.aircraft,
+                    activity: Activity::Ready,
+                    battery_j: battery,
+                    packages: 0,
+                    sector: None,
+                    target: None,
+                    stats: DroneStats {
+                        min_battery_j: battery,
+                        ..DroneStats::default()
+                    },
+                    phase: Phase::still(SimTime::ZERO, world.warehouse()),
+                    pending: None,
+                    queued_since: SimTime::ZERO,
+                });
+            }
+        }
+        let end = SimTime::ZERO + SimDuration::from_secs_f64(scenario.horizon.duration_s);
+        let mut sim = Simulation {
+            scenario_name: scenario.name.clone(),
+            seed: scenario.seed,
+            counts: vec![SectorCounts::default(); world.sector_count()],
+            start_battery_j: drones.iter().map(|d| d.battery_j).collect(),
+            world,
+            queue: EventQueue::with_capacity(drones.len() + 16),
+            free_chargers: scenario.chargers.count,
+            charger_queue: VecDeque::new(),
+            charger_power_w: scenario.chargers.power_w,
+            drones,
+            customers,
+            by_sector,
+            unsectored,
+            now: SimTime::ZERO,
+            end,
+            finished: None,
+            ordered: 0,
+            served: 0,
+            last_delivery: SimTime::ZERO,
+            events_processed: 0,
+            decisions: 0,
+            incidents: Incidents::default(),
+            trace: options.trace.then(Vec::new),
+        };
+        for i in 0..sim.customers.len() {
+            let c = &sim.customers[i];
+            if c.arrival == SimTime::ZERO {
+                sim.order_arrives(c.id);
+            } else if c.arrival < end {
+                sim.queue.schedule(c.arrival, class::ORDER, Event::OrderArrives(c.id));
+            }
+        }
+        for i in 0..sim.drones.len() {
+            sim.queue.schedule(SimTime::ZERO, class::DRONE, Event::Ready(DroneId(i as u32)));
+        }
+        sim.queue.schedule(end, class::HORIZON, Event::Horizon);
+        sim.check_all_served();
+        Ok(sim)
+    }
+
+    /// Current simulated time.
+    pub fn now(&self) -> SimTime {
+        self.now
+    }
+
+    /// When the horizon closes the episode.
+    pub fn horizon_end(&self) -> SimTime {
+        self.end
+    }
+
+    /// Whether the episode is over.
+    pub fn is_finished(&self) -> bool {
+        self.finished.is_some()
+    }
+
+    /// The view a policy would get now.
+    pub fn observation(&self) -> Observation<'_> {
+        Observation {
+            now: self.now,
+            world: &self.world,
+            drones: &self.drones,
+            customers: &self.customers,
+            by_sector: &self.by_sector,
+            counts: &self.counts,
+            unsectored: &self.unsectored,
+        }
+    }
+
+    /// Processes the next event; returns `false` once the episode is over.
+    pub fn step(&mut self, policy: &mut dyn Policy) -> bool {
+        if self.finished.is_some() {
+            return false;
+        }
+        let Some((t, event)) = self.queue.pop() else {
+            self.finish(self.now, "horizon");
+            return false;
+        };
+        debug_assert!(t >= self.now, "time went back");
+        self.now = t;
+        self.events_processed += 1;
+        match event {
+            Event::Ready(d) => self.on_ready(d, policy),
+            Event::PhaseDone(d) => self.on_phase_done(d, policy),
+            Event::Depleted(d) => self.on_depleted(d),
+            Event::OrderArrives(c) => self.order_arrives(c),
+            Event::Horizon => self.finish(t, "horizon"),
+        }
+        self.finished.is_none()
+    }
+
+    /// Runs until the next event would be later than `until` (or the episode ends).
+    pub fn run_until(&mut self, until: SimTime, policy: &mut dyn Policy) {
+        while self.finished.is_none() && self.queue.peek_time().is_some_and(|t| t <= until) {
+            self.step(policy);
+        }
+    }
+
+    /// Runs the episode to its end and returns its report and trace.
+    pub fn run_to_end(mut self, policy: &mut dyn Policy) -> EpisodeOutcome {
+        while self.step(policy) {}
+        self.outcome(policy.name())
+    }
+
+    pub(crate) fn record(&mut self, drone: Option<DroneId>, kind: TraceKind) {
+        if let Some(trace) = &mut self.trace {
+            let battery_j = drone.map(|d| self.drones[d.index()].battery_at(self.now));
+            trace.push(TraceRecord {
+                t_us: self.now.0,
+                drone,
+                kind,
+                battery_j,
+            });
+        }
+    }
+
+    pub(crate) fn order_arrives(&mut self, c: CustomerId) {
+        let cust = &mut self.customers[c.index()];
+        if cust.status != CustomerStatus::Future {
+            return;
+        }
+        cust.status = CustomerStatus::Waiting;
+        if let Some(s) = cust.sector {
+            self.counts[s.index()].waiting += 1;
+            self.counts[s.index()].unclaimed += 1;
+        }
+        self.ordered += 1;
+        self.record(None, TraceKind::OrderArrived { customer: c });
+    }
+
+    pub(crate) fn check_all_served(&mut self) {
+        if self.finished.is_none() && self.served as usize == self.customers.len() {
+            self.finish(self.now, "all_served");
+        }
+    }
+
+    fn finish(&mut self, t: SimTime, reason: &'static str) {
+        if self.finished.is_some() {
+            return;
+        }
+        self.now = t;
+        for i in 0..self.drones.len() {
+            self.settle(DroneId(i as u32), t);
+        }
+        self.finished = Some(reason);
+        self.record(
+            None,
+            TraceKind::EpisodeEnd {
+                reason: reason.to_string(),
+            },
+        );
+    }
+
+    fn outcome(mut self, policy: &str) -> EpisodeOutcome {
+        if self.finished.is_none() {
+            self.finish(self.now, "horizon");
+        }
+        let drones: Vec<DroneReport> = self
+            .drones
+            .iter()
+            .map(|d| {
+                let cap = self.world.aircraft[d.aircraft].capacity_j();
+                let s = &d.stats;
+                DroneReport {
+                    drone: d.id,
+                    energy_used_kwh: kwh(s.consumed_j),
+                    energy_used_pct: 100.0 * s.consumed_j / cap,
+                    charged_kwh: kwh(s.charged_j),
+                    start_kwh: kwh(self.start_battery_j[d.id.index()]),
+                    end_kwh: kwh(d.battery_j),
+                    min_soc_pct: 100.0 * s.min_battery_j / cap,
+                    distance_m: s.distance_m,
+                    deliveries: s.deliveries,
+                    trips: s.trips,
+                    charging_s: s.charging_s,
+                    charger_wait_s: s.charger_wait_s,
+                    lost: d.activity == Activity::Lost,
+                    inactive: d.activity == Activity::Inactive,
+                }
+            })
+            .collect();
+        let pct: Vec<f64> = drones.iter().map(|d| d.energy_used_pct).collect();
+        let (mean_pct, std_pct) = mean_std(&pct);
+        let total_energy_kwh: f64 = drones.iter().map(|d| d.energy_used_kwh).sum();
+        let report = EpisodeReport {
+            scenario: self.scenario_name.clone(),
+            policy: policy.to_string(),
+            seed: self.seed,
+            engine_version: env!("CARGO_PKG_VERSION").to_string(),
+            delivered: self.served,
+            ordered: self.ordered,
+            total_customers: self.customers.len() as u32,
+            success_rate: if self.ordered == 0 {
+                1.0
+            } else {
+                self.served as f64 / self.ordered as f64
+            },
+            makespan_s: self.last_delivery.as_secs_f64(),
+            end_s: self.now.as_secs_f64(),
+            end_reason: self.finished.unwrap_or("horizon").to_string(),
+            events_processed: self.events_processed,
+            decisions: self.decisions,
+            total_energy_kwh,
+            total_distance_m: drones.iter().map(|d| d.distance_m).sum(),
+            kwh_per_delivery: if self.served == 0 {
+                0.0
+            } else {
+                total_energy_kwh / self.served as f64
+            },
+            mean_energy_used_pct: mean_pct,
+            std_energy_used_pct: std_pct,
+            incidents: self.incidents.clone(),
+            drones,
+        };
+        EpisodeOutcome {
+            report,
+            trace: self.trace.take().unwrap_or_default(),
+        }
+    }
+}

@@ -1,0 +1,389 @@
+//! What each event does to the world.
+
+use super::{Event, Simulation, class};
+use crate::fleet::{Activity, Phase};
+use crate::geometry::Point;
+use crate::ids::{CustomerId, DroneId, SectorId};
+use crate::policy::{Policy, SectorDecision, StopDecision};
+use crate::time::{SimDuration, SimTime};
+use crate::trace::{InvalidReason, TraceKind};
+use crate::world::CustomerStatus;
+
+/// Charging needs below this many joules are skipped.
+const NEGLIGIBLE_CHARGE_J: f64 = 1e-6;
+
+impl Simulation {
+    /// Brings the drone's battery, distance and position up to `t`, shortening its phase.
+    pub(crate) fn settle(&mut self, d: DroneId, t: SimTime) {
+        let drone = &mut self.drones[d.index()];
+        let phase = drone.phase;
+        if t <= phase.start {
+            return;
+        }
+        let f = phase.fraction_at(t);
+        let energy = phase.energy_j * f;
+        if energy >= 0.0 {
+            drone.stats.consumed_j += energy;
+        } else {
+            drone.stats.charged_j -= energy;
+        }
+        drone.battery_j -= energy;
+        if drone.battery_j < 0.0 {
+            drone.stats.consumed_j += drone.battery_j;
+            drone.battery_j = 0.0;
+        }
+        drone.stats.min_battery_j = drone.stats.min_battery_j.min(drone.battery_j);
+        drone.stats.distance_m += phase.distance_m * f;
+        if drone.activity == Activity::Charging {
+            drone.stats.charging_s += (t - phase.start).as_secs_f64();
+        }
+        let position = phase.from + (phase.to - phase.from) * f;
+        drone.phase = Phase {
+            start: t,
+            end: phase.end.max(t),
+            energy_j: phase.energy_j - energy,
+            distance_m: phase.distance_m * (1.0 - f),
+            from: position,
+            to: phase.to,
+        };
+    }
+
+    /// Starts a phase for `d` now. A phase that draws more than the battery holds ends in a
+    /// depletion event instead of completing.
+    fn start_phase(
+        &mut self,
+        d: DroneId,
+        activity: Activity,
+        duration_s: f64,
+        energy_j: f64,
+        distance_m: f64,
+        to: Point,
+    ) {
+        let now = self.now;
+        let drone = &mut self.drones[d.index()];
+        let duration = SimDuration::from_secs_f64(duration_s);
+        let from = drone.position_at(now);
+        drone.activity = activity;
+        drone.phase = Phase {
+            start: now,
+            end: now + duration,
+            energy_j,
+            distance_m,
+            from,
+            to,
+        };
+        let handle = if energy_j > drone.battery_j {
+            let fraction = (drone.battery_j / energy_j).clamp(0.0, 1.0);
+            let at = now + SimDuration((duration.0 as f64 * fraction).floor() as u64);
+            self.queue.schedule(at, class::DEPLETION, Event::Depleted(d))
+        } else {
+            self.queue
+                .schedule(now + duration, class::DRONE, Event::PhaseDone(d))
+        };
+        self.drones[d.index()].pending = Some(handle);
+    }
+
+    fn hold_still(&mut self, d: DroneId, activity: Activity) {
+        let now = self.now;
+        let drone = &mut self.drones[d.index()];
+        let at = drone.position_at(now);
+        drone.activity = activity;
+        drone.phase = Phase::still(now, at);
+        drone.pending = None;
+    }
+
+    pub(crate) fn on_ready(&mut self, d: DroneId, policy: &mut dyn Policy) {
+        let activity = self.drones[d.index()].activity;
+        if !matches!(activity, Activity::Ready | Activity::GroundIdle) {
+            return;
+        }
+        self.decisions += 1;
+        let decision = policy.assign_sector(&self.observation(), d);
+        self.record(Some(d), TraceKind::SectorDecision { decision });
+        match decision {
+            SectorDecision::Sector(s) if s.index() < self.world.sector_count() => {
+                self.take_off(d, s)
+            }
+            SectorDecision::Sector(_) => {
+                self.incidents.invalid_actions += 1;
+                self.record(
+                    Some(d),
+                    TraceKind::InvalidAction {
+                        reason: InvalidReason::UnknownSector,
+                    },
+                );
+                self.ground_idle(d);
+            }
+            SectorDecision::Idle => {
+                self.incidents.ground_idles += 1;
+                self.ground_idle(d);
+            }
+        }
+    }
+
+    fn ground_idle(&mut self, d: DroneId) {
+        self.hold_still(d, Activity::GroundIdle);
+        self.record(Some(d), TraceKind::GroundIdle);
+        let at = self.now + SimDuration::from_secs_f64(self.world.step_s);
+        let handle = self.queue.schedule(at, class::DRONE, Event::Ready(d));
+        self.drones[d.index()].pending = Some(handle);
+    }
+
+    fn take_off(&mut self, d: DroneId, sector: SectorId) {
+        let model = &self.world.aircraft[self.drones[d.index()].aircraft];
+        let (packages, takeoff_s, energy) = (
+            model.spec.capacity_packages,
+            model.spec.phases.takeoff_s,
+            model.takeoff_energy_j(),
+        );
+        let drone = &mut self.drones[d.index()];
+        drone.sector = Some(sector);
+        drone.packages = packages;
+        drone.stats.trips += 1;
+        self.record(Some(d), TraceKind::TakeOff { sector, packages });
+        let at = self.world.warehouse();
+        self.start_phase(d, Activity::TakingOff, takeoff_s, energy, 0.0, at);
+    }
+
+    pub(crate) fn on_phase_done(&mut self, d: DroneId, policy: &mut dyn Policy) {
+        self.drones[d.index()].pending = None;
+        self.settle(d, self.now);
+        match self.drones[d.index()].activity {
+            Activity::TakingOff | Activity::Hovering => self.next_stop(d, policy),
+            Activity::FlyingToCustomer(c) => self.arrive_at_customer(d, c, policy),
+            Activity::Dropping(c) => {
+                self.complete_drop(d, c);
+                if self.finished.is_none() {
+                    self.next_stop(d, policy);
+                }
+            }
+            Activity::Returning => {
+                let model = &self.world.aircraft[self.drones[d.index()].aircraft];
+                let (landing_s, energy) = (model.spec.phases.landing_s, model.landing_energy_j());
+                let at = self.world.warehouse();
+                self.start_phase(d, Activity::Landing, landing_s, energy, 0.0, at);
+            }
+            Activity::Landing => self.land(d),
+            Activity::Charging => self.charge_done(d),
+            _ => {}
+        }
+    }
+
+    fn next_stop(&mut self, d: DroneId, policy: &mut dyn Policy) {
+        self.decisions += 1;
+        let decision = policy.next_stop(&self.observation(), d);
+        self.record(Some(d), TraceKind::StopDecision { decision });
+        match decision {
+            StopDecision::MoveToCustomer(c) => {
+                let invalid = match self.customers.get(c.index()) {
+                    None => Some(InvalidReason::UnknownCustomer),
+                    Some(cust) if cust.status == CustomerStatus::Future => {
+                        Some(InvalidReason::NotYetOrdered)
+                    }
+                    Some(_) => None,
+                };
+                match invalid {
+                    Some(reason) => {
+                        self.incidents.invalid_actions += 1;
+                        self.record(Some(d), TraceKind::InvalidAction { reason });
+                        self.hover_idle(d);
+                    }
+                    None => self.fly_to_customer(d, c),
+                }
+            }
+            StopDecision::ReturnToBase => {
+                let from = self.drones[d.index()].position_at(self.now);
+                let home = self.world.warehouse();
+                let distance_m = self.world.leg_length_m(&from, &home);
+                self.drones[d.index()].target = None;
+                self.record(Some(d), TraceKind::ReturnHome { distance_m });
+                self.fly(d, Activity::Returning, distance_m, home);
+            }
+            StopDecision::Idle => {
+                self.incidents.hover_idles += 1;
+                self.hover_idle(d);
+            }
+        }
+    }
+
+    fn fly(&mut self, d: DroneId, activity: Activity, distance_m: f64, to: Point) {
+        let model = &self.world.aircraft[self.drones[d.index()].aircraft];
+        let (time_s, energy) = (model.leg_time_s(distance_m), model.leg_energy_j(distance_m));
+        self.start_phase(d, activity, time_s, energy, distance_m, to);
+    }
+
+    fn hover_idle(&mut self, d: DroneId) {
+        let model = &self.world.aircraft[self.drones[d.index()].aircraft];
+        let step = self.world.step_s;
+        let energy = model.hover_energy_j(step);
+        let at = self.drones[d.index()].position_at(self.now);
+        self.record(Some(d), TraceKind::HoverIdle);
+        self.start_phase(d, Activity::Hovering, step, energy, 0.0, at);
+    }
+
+    fn fly_to_customer(&mut self, d: DroneId, c: CustomerId) {
+        let cust = &mut self.customers[c.index()];
+        if cust.is_waiting() && cust.claimed_by.is_none() {
+            cust.claimed_by = Some(d);
+            if let Some(s) = cust.sector {
+                self.counts[s.index()].unclaimed -= 1;
+            }
+        }
+        let to = cust.position;
+        let from = self.drones[d.index()].position_at(self.now);
+        let distance_m = self.world.leg_length_m(&from, &to);
+        self.drones[d.index()].target = Some(c);
+        self.record(
+            Some(d),
+            TraceKind::Depart {
+                customer: c,
+                distance_m,
+            },
+        );
+        self.fly(d, Activity::FlyingToCustomer(c), distance_m, to);
+    }
+
+    fn release_claim(&mut self, d: DroneId, c: CustomerId) {
+        let cust = &mut self.customers[c.index()];
+        if cust.claimed_by == Some(d) {
+            cust.claimed_by = None;
+            if let (true, Some(s)) = (cust.is_waiting(), cust.sector) {
+                self.counts[s.index()].unclaimed += 1;
+            }
+        }
+    }
+
+    fn wasted_visit(&mut self, d: DroneId, c: CustomerId, policy: &mut dyn Policy) {
+        self.release_claim(d, c);
+        self.drones[d.index()].target = None;
+        self.next_stop(d, policy);
+    }
+
+    fn arrive_at_customer(&mut self, d: DroneId, c: CustomerId, policy: &mut dyn Policy) {
+        if self.customers[c.index()].is_served() {
+            self.incidents.duplicate_visits += 1;
+            self.record(Some(d), TraceKind::DuplicateVisit { customer: c });
+            self.wasted_visit(d, c, policy);
+        } else if self.drones[d.index()].packages == 0 {
+            self.incidents.no_package_visits += 1;
+            self.record(Some(d), TraceKind::NoPackage { customer: c });
+            self.wasted_visit(d, c, policy);
+        } else {
+            let model = &self.world.aircraft[self.drones[d.index()].aircraft];
+            let (drop_s, energy) = (model.spec.phases.drop_s, model.drop_energy_j());
+            let at = self.customers[c.index()].position;
+            self.start_phase(d, Activity::Dropping(c), drop_s, energy, 0.0, at);
+        }
+    }
+
+    fn complete_drop(&mut self, d: DroneId, c: CustomerId) {
+        self.drones[d.index()].target = None;
+        if self.customers[c.index()].is_served() {
+            // Another drone finished its drop first while this one hovered.
+            self.incidents.duplicate_visits += 1;
+            self.record(Some(d), TraceKind::DuplicateVisit { customer: c });
+            self.release_claim(d, c);
+            return;
+        }
+        self.release_claim(d, c);
+        let cust = &mut self.customers[c.index()];
+        cust.status = CustomerStatus::Served { by: d, at: self.now };
+        if let Some(s) = cust.sector {
+            let counts = &mut self.counts[s.index()];
+            counts.waiting -= 1;
+            if cust.claimed_by.is_none() {
+                counts.unclaimed -= 1;
+            }
+        }
+        let drone = &mut self.drones[d.index()];
+        drone.packages -= 1;
+        drone.stats.deliveries += 1;
+        self.served += 1;
+        self.last_delivery = self.now;
+        self.record(Some(d), TraceKind::Delivered { customer: c });
+        self.check_all_served();
+    }
+
+    fn land(&mut self, d: DroneId) {
+        let home = self.world.warehouse();
+        let drone = &mut self.drones[d.index()];
+        drone.sector = None;
+        drone.target = None;
+        drone.packages = 0;
+        drone.phase = Phase::still(self.now, home);
+        self.record(Some(d), TraceKind::Landed);
+        self.request_charger(d);
+    }
+
+    fn charge_needed_j(&self, d: DroneId) -> f64 {
+        let drone = &self.drones[d.index()];
+        let battery = &self.world.aircraft[drone.aircraft].spec.battery;
+        (battery.capacity_j - drone.battery_j)
+            .min(battery.charge_cap_per_visit_j)
+            .max(0.0)
+    }
+
+    fn request_charger(&mut self, d: DroneId) {
+        if self.charge_needed_j(d) <= NEGLIGIBLE_CHARGE_J {
+            self.become_ready(d);
+        } else if self.free_chargers > 0 {
+            self.free_chargers -= 1;
+            self.start_charging(d);
+        } else {
+            self.hold_still(d, Activity::QueuedForCharger);
+            self.drones[d.index()].queued_since = self.now;
+            self.charger_queue.push_back(d);
+            self.record(Some(d), TraceKind::ChargeQueued);
+        }
+    }
+
+    fn start_charging(&mut self, d: DroneId) {
+        let needed = self.charge_needed_j(d);
+        let drone = &mut self.drones[d.index()];
+        if drone.activity == Activity::QueuedForCharger {
+            drone.stats.charger_wait_s += (self.now - drone.queued_since).as_secs_f64();
+        }
+        self.record(Some(d), TraceKind::ChargeStart { energy_j: needed });
+        let at = self.world.warehouse();
+        let duration_s = needed / self.charger_power_w;
+        self.start_phase(d, Activity::Charging, duration_s, -needed, 0.0, at);
+    }
+
+    fn charge_done(&mut self, d: DroneId) {
+        self.record(Some(d), TraceKind::ChargeDone);
+        self.become_ready(d);
+        match self.charger_queue.pop_front() {
+            Some(next) => self.start_charging(next),
+            None => self.free_chargers += 1,
+        }
+    }
+
+    fn become_ready(&mut self, d: DroneId) {
+        self.hold_still(d, Activity::Ready);
+        let handle = self.queue.schedule(self.now, class::DRONE, Event::Ready(d));
+        self.drones[d.index()].pending = Some(handle);
+    }
+
+    pub(crate) fn on_depleted(&mut self, d: DroneId) {
+        self.settle(d, self.now);
+        let drone = &mut self.drones[d.index()];
+        drone.pending = None;
+        drone.stats.consumed_j += drone.battery_j;
+        drone.battery_j = 0.0;
+        drone.stats.min_battery_j = 0.0;
+        let over_home = drone.activity == Activity::Landing;
+        let target = drone.target.take();
+        if let Some(c) = target {
+            self.release_claim(d, c);
+        }
+        if over_home {
+            self.incidents.inactive_drones += 1;
+            self.hold_still(d, Activity::Inactive);
+            self.record(Some(d), TraceKind::Inactive);
+        } else {
+            self.incidents.lost_drones += 1;
+            self.hold_still(d, Activity::Lost);
+            self.record(Some(d), TraceKind::Lost);
+        }
+    }
+}

@@ -1,0 +1,120 @@
+//! The static world of an episode and its customers.
+
+use crate::demand::CustomerSeed;
+use crate::fleet::AircraftModel;
+use crate::geometry::{Point, distance};
+use crate::ids::{CustomerId, DroneId, SectorId};
+use crate::scenario::{Scenario, WorldSpec};
+use crate::time::SimTime;
+use serde::{Deserialize, Serialize};
+
+/// Geometry and aircraft of an episode; never changes while it runs.
+#[derive(Clone, Debug)]
+pub struct World {
+    /// The scenario's geometry.
+    pub spec: WorldSpec,
+    /// Aircraft types, indexed as in the scenario.
+    pub aircraft: Vec<AircraftModel>,
+    /// Length of one decision step, seconds.
+    pub step_s: f64,
+}
+
+impl World {
+    /// The world of `scenario`.
+    pub fn new(scenario: &Scenario) -> World {
+        World {
+            spec: scenario.world.clone(),
+            aircraft: scenario
+                .aircraft
+                .iter()
+                .cloned()
+                .map(AircraftModel::new)
+                .collect(),
+            step_s: scenario.horizon.step_s,
+        }
+    }
+
+    /// The warehouse position, metres.
+    pub fn warehouse(&self) -> Point {
+        self.spec.warehouse
+    }
+
+    /// Number of sectors.
+    pub fn sector_count(&self) -> usize {
+        self.spec.sectors.len()
+    }
+
+    /// The name of sector `s`.
+    pub fn sector_name(&self, s: SectorId) -> &str {
+        self.spec
+            .sectors
+            .get(s.index())
+            .map_or("?", |x| x.name.as_str())
+    }
+
+    /// Length of the flight from `a` to `b`, metres (straight line).
+    pub fn leg_length_m(&self, a: &Point, b: &Point) -> f64 {
+        distance(a, b)
+    }
+}
+
+/// Where a customer's order stands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CustomerStatus {
+    /// Not yet ordered (arrives later); invisible to policies.
+    Future,
+    /// Ordered and waiting for a drone.
+    Waiting,
+    /// Delivered.
+    Served {
+        /// Who delivered.
+        by: DroneId,
+        /// When, microseconds.
+        at: SimTime,
+    },
+}
+
+/// A customer and its package.
+#[derive(Clone, Debug)]
+pub struct Customer {
+    /// Handle.
+    pub id: CustomerId,
+    /// Delivery point, metres.
+    pub position: Point,
+    /// Sector, if the position lies in one.
+    pub sector: Option<SectorId>,
+    /// When the order appears.
+    pub arrival: SimTime,
+    /// Optional label from the scenario.
+    pub label: Option<String>,
+    /// Order status.
+    pub status: CustomerStatus,
+    /// The drone currently flying to it, if any (a claim, not a guarantee).
+    pub claimed_by: Option<DroneId>,
+}
+
+impl Customer {
+    /// Builds the customer `id` from its seed, with its sector looked up in `world`.
+    pub fn new(id: CustomerId, seed: CustomerSeed, world: &WorldSpec) -> Customer {
+        Customer {
+            id,
+            sector: world.sector_of(&seed.position).map(|s| SectorId(s as u32)),
+            arrival: SimTime::ZERO + crate::time::SimDuration::from_secs_f64(seed.arrival_s),
+            position: seed.position,
+            label: seed.label,
+            status: CustomerStatus::Future,
+            claimed_by: None,
+        }
+    }
+
+    /// Whether the order is visible and not yet delivered.
+    pub fn is_waiting(&self) -> bool {
+        self.status == CustomerStatus::Waiting
+    }
+
+    /// Whether the package was delivered.
+    pub fn is_served(&self) -> bool {
+        matches!(self.status, CustomerStatus::Served { .. })
+    }
+}

@@ -1,0 +1,16 @@
+//! SafeGPT above the engine: the policies that fly the fleet and the run helpers the CLI uses.
+//!
+//! ```
+//! use safegpt::policy::Greedy;
+//! use safegpt_engine::scenario::Scenario;
+//! use safegpt_engine::sim::{SimOptions, Simulation};
+//!
+//! let scenario = Scenario::paper();
+//! let sim = Simulation::new(&scenario, SimOptions::default()).unwrap();
+//! let outcome = sim.run_to_end(&mut Greedy::default());
+//! assert_eq!(outcome.report.incidents.duplicate_visits, 0);
+//! assert!(outcome.report.success_rate > 0.9);
+//! ```
+
+pub mod policy;
+pub mod run;
