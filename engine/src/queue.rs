@@ -29,10 +29,18 @@ struct Key {
     generation: u32,
 }
 
+impl Key {
+    #[inline(always)]
+    fn rank(&self) -> u128 {
+        ((self.time as u128) << 64) | self.order as u128
+    }
+}
+
 impl Ord for Key {
     fn cmp(&self, other: &Self) -> Ordering {
-        // Reversed: `BinaryHeap` is a max-heap and we want the earliest event on top.
-        (other.time, other.order).cmp(&(self.time, self.order))
+        // Reversed: `BinaryHeap` is a max-heap and we want the earliest event on top. One
+        // 128-bit comparison is cheaper than a lexicographic tuple comparison.
+        other.rank().cmp(&self.rank())
     }
 }
 

@@ -2,7 +2,8 @@
 //!
 //! - At the warehouse: the sector with the most waiting orders that are neither claimed nor
 //!   about to be claimed by drones already sent there (each assigned drone is expected to claim
-//!   as many orders as it has unclaimed packages); `idle` when no sector has any left.
+//!   as many orders as it has unclaimed packages), among those where the drone can serve at
+//!   least its nearest order and come back with the reserve kept; `idle` when there is none.
 //! - At a stop: the nearest unclaimed waiting order of the drone's sector, as long as flying
 //!   there, dropping, and flying home and landing keeps the battery reserve; otherwise (or with
 //!   no package left, or none to serve) return to base.
@@ -15,30 +16,54 @@ use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
 #[derive(Clone, Debug, Default)]
 pub struct Greedy;
 
+impl Greedy {
+    /// Whether `drone`, from where it is, can take off, serve the nearest unclaimed order of
+    /// `sector`, fly home and land while keeping its reserve.
+    fn can_serve_one(&self, obs: &Observation<'_>, drone: DroneId, sector: SectorId) -> bool {
+        let (Some(me), Some(model)) = (obs.drone(drone), obs.aircraft(drone)) else {
+            return false;
+        };
+        let home = obs.world().warehouse();
+        let nearest_m = obs
+            .waiting_in_sector(sector)
+            .filter(|c| c.claimed_by.is_none())
+            .map(|c| distance(&home, &c.position))
+            .min_by(f64::total_cmp);
+        nearest_m.is_some_and(|leg_m| {
+            let needed_j = model.takeoff_energy_j()
+                + 2.0 * model.leg_energy_j(leg_m)
+                + model.drop_energy_j()
+                + model.landing_energy_j();
+            me.battery_j - needed_j >= model.reserve_j()
+        })
+    }
+}
+
 impl Policy for Greedy {
     fn name(&self) -> &str {
         "greedy"
     }
 
-    fn assign_sector(&mut self, obs: &Observation<'_>, _drone: DroneId) -> SectorDecision {
+    fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
         let mut expected_claims = vec![0i64; obs.sector_count()];
         for d in obs.drones() {
             if let (Some(s), false) = (d.sector, d.activity.out_of_service()) {
                 expected_claims[s.index()] += d.packages as i64 - d.target.is_some() as i64;
             }
         }
-        let best = (0..obs.sector_count())
+        let mut ranked: Vec<(i64, SectorId)> = (0..obs.sector_count())
             .map(|i| {
                 let s = SectorId(i as u32);
                 (obs.unclaimed_count(s) as i64 - expected_claims[i], s)
             })
             .filter(|&(score, _)| score > 0)
-            // Highest score; ties go to the lowest sector index.
-            .min_by_key(|&(score, s)| (-score, s));
-        match best {
-            Some((_, s)) => SectorDecision::Sector(s),
-            None => SectorDecision::Idle,
-        }
+            .collect();
+        // Highest score first; ties go to the lowest sector index.
+        ranked.sort_by_key(|&(score, s)| (-score, s));
+        ranked
+            .into_iter()
+            .find(|&(_, s)| self.can_serve_one(obs, drone, s))
+            .map_or(SectorDecision::Idle, |(_, s)| SectorDecision::Sector(s))
     }
 
     fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {

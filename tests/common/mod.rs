@@ -1,0 +1,83 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
+use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
+use safegpt_engine::report::EpisodeReport;
+use safegpt_engine::rng::{self, StreamRng, unit_f64};
+use safegpt_engine::trace::{TraceKind, TraceRecord};
+use std::collections::BTreeMap;
+
+/// A policy that answers at random, including nonsense: unknown sectors and customers,
+/// customers already served, long idles. It exercises every failure path of the engine.
+pub struct Chaos {
+    rng: StreamRng,
+}
+
+impl Chaos {
+    pub fn new(seed: u64) -> Chaos {
+        Chaos {
+            rng: rng::stream(seed, "policy", 0),
+        }
+    }
+    fn below(&mut self, n: u32) -> u32 {
+        (unit_f64(&mut self.rng) * n as f64) as u32
+    }
+}
+
+impl Policy for Chaos {
+    fn name(&self) -> &str {
+        "chaos"
+    }
+    fn assign_sector(&mut self, obs: &Observation<'_>, _d: DroneId) -> SectorDecision {
+        match self.below(10) {
+            0 => SectorDecision::Idle,
+            _ => SectorDecision::Sector(SectorId(self.below(obs.sector_count() as u32 + 1))),
+        }
+    }
+    fn next_stop(&mut self, _obs: &Observation<'_>, _d: DroneId) -> StopDecision {
+        match self.below(10) {
+            0 => StopDecision::Idle,
+            1 => StopDecision::ReturnToBase,
+            _ => StopDecision::MoveToCustomer(CustomerId(self.below(60))),
+        }
+    }
+}
+
+/// Checks the invariants every episode must satisfy, whatever the policy.
+pub fn check_invariants(report: &EpisodeReport, trace: &[TraceRecord]) {
+    // Time never goes back.
+    assert!(trace.windows(2).all(|w| w[0].t_us <= w[1].t_us), "time went back");
+    // Every package is delivered at most once.
+    let mut delivered: BTreeMap<CustomerId, u32> = BTreeMap::new();
+    for r in trace {
+        if let TraceKind::Delivered { customer } = r.kind {
+            *delivered.entry(customer).or_default() += 1;
+        }
+    }
+    assert!(delivered.values().all(|&n| n == 1), "a customer was served twice");
+    assert_eq!(delivered.len() as u32, report.delivered);
+    assert!(report.delivered <= report.ordered);
+    assert!(report.ordered <= report.total_customers);
+    // Per-drone energy balance: start + charged - consumed = end.
+    for d in &report.drones {
+        let lhs = d.start_kwh + d.charged_kwh - d.energy_used_kwh;
+        assert!(
+            (lhs - d.end_kwh).abs() <= 1e-9 * d.start_kwh.max(1.0),
+            "energy balance of {}: {} + {} - {} != {}",
+            d.drone,
+            d.start_kwh,
+            d.charged_kwh,
+            d.energy_used_kwh,
+            d.end_kwh
+        );
+        assert!(d.end_kwh >= 0.0 && d.min_soc_pct >= 0.0);
+        assert!(!(d.lost && d.inactive));
+    }
+    let lost = report.drones.iter().filter(|d| d.lost).count() as u32;
+    assert_eq!(lost, report.incidents.lost_drones);
+    assert_eq!(
+        report.drones.iter().map(|d| d.deliveries).sum::<u32>(),
+        report.delivered
+    );
+}
