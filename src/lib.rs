@@ -7,7 +7,7 @@
 //!
 //! let scenario = Scenario::paper();
 //! let sim = Simulation::new(&scenario, SimOptions::default()).unwrap();
-//! let outcome = sim.run_to_end(&mut Greedy::default());
+//! let outcome = sim.run_to_end(&mut Greedy);
 //! assert_eq!(outcome.report.incidents.duplicate_visits, 0);
 //! assert!(outcome.report.success_rate > 0.9);
 //! ```

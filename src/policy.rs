@@ -22,7 +22,7 @@ pub struct UnknownPolicy {
 /// Builds the policy a scenario names.
 pub fn build(spec: &PolicySpec) -> Result<Box<dyn Policy>, UnknownPolicy> {
     match spec.name.as_str() {
-        "greedy" => Ok(Box::new(Greedy::default())),
+        "greedy" => Ok(Box::new(Greedy)),
         other => Err(UnknownPolicy {
             name: other.to_string(),
         }),

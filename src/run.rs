@@ -45,7 +45,16 @@ pub fn render_table(r: &EpisodeReport, wall_time_s: Option<f64>) -> String {
     let _ = writeln!(
         s,
         "{:>5} {:>10} {:>8} {:>10} {:>10} {:>6} {:>5} {:>10} {:>8} {:>6}",
-        "drone", "energy kWh", "energy %", "charged", "distance m", "deliv", "trips", "charging s", "min SoC%", "status"
+        "drone",
+        "energy kWh",
+        "energy %",
+        "charged",
+        "distance m",
+        "deliv",
+        "trips",
+        "charging s",
+        "min SoC%",
+        "status"
     );
     for d in &r.drones {
         let status = if d.lost {
@@ -93,7 +102,13 @@ pub fn render_table(r: &EpisodeReport, wall_time_s: Option<f64>) -> String {
     let _ = writeln!(
         s,
         "incidents: duplicate {}  no-package {}  invalid {}  lost {}  inactive {}  idle {}/{} (ground/air)",
-        i.duplicate_visits, i.no_package_visits, i.invalid_actions, i.lost_drones, i.inactive_drones, i.ground_idles, i.hover_idles
+        i.duplicate_visits,
+        i.no_package_visits,
+        i.invalid_actions,
+        i.lost_drones,
+        i.inactive_drones,
+        i.ground_idles,
+        i.hover_idles
     );
     let _ = write!(
         s,

@@ -28,7 +28,10 @@ fn same_seed_gives_identical_trace_and_other_seeds_differ() {
     assert_eq!(a.report, b.report);
     let mut s2 = s.clone();
     s2.seed = 2;
-    assert_ne!(trace_hash(&a.trace), trace_hash(&run(&s2, &mut Greedy).trace));
+    assert_ne!(
+        trace_hash(&a.trace),
+        trace_hash(&run(&s2, &mut Greedy).trace)
+    );
 }
 
 #[test]
@@ -82,7 +85,11 @@ fn chaos_policy_wastes_flights_and_loses_drones_but_accounts_for_everything() {
     s.aircraft[0].battery.charge_cap_per_visit_j = 3.0 * JOULES_PER_KWH;
     let out = run(&s, &mut Chaos::new(5));
     check_invariants(&out.report, &out.trace);
-    assert!(out.report.incidents.lost_drones > 0, "{:?}", out.report.incidents);
+    assert!(
+        out.report.incidents.lost_drones > 0,
+        "{:?}",
+        out.report.incidents
+    );
     assert!(out.trace.iter().any(|r| matches!(r.kind, TraceKind::Lost)));
 }
 
@@ -91,11 +98,13 @@ fn a_drone_that_runs_dry_while_landing_is_inactive_not_lost() {
     let mut s = Scenario::paper();
     s.fleet[0].count = 1;
     s.customers.generated.clear();
-    s.customers.explicit.push(safegpt_engine::scenario::ExplicitCustomer {
-        label: None,
-        position: point(100.0, 0.0),
-        arrival_s: 0.0,
-    });
+    s.customers
+        .explicit
+        .push(safegpt_engine::scenario::ExplicitCustomer {
+            label: None,
+            position: point(100.0, 0.0),
+            arrival_s: 0.0,
+        });
     // Enough for take-off, the legs and the drop, but not the whole landing hover.
     let a = &s.aircraft[0];
     let m = safegpt_engine::fleet::AircraftModel::new(a.clone());
@@ -134,14 +143,20 @@ fn a_drone_that_runs_dry_while_landing_is_inactive_not_lost() {
     // The episode ends when the last customer is served, before the landing; extend it by
     // adding a late order so the drone is still flying.
     let mut s2 = s.clone();
-    s2.customers.explicit.push(safegpt_engine::scenario::ExplicitCustomer {
-        label: None,
-        position: point(-100.0, 0.0),
-        arrival_s: 900.0,
-    });
+    s2.customers
+        .explicit
+        .push(safegpt_engine::scenario::ExplicitCustomer {
+            label: None,
+            position: point(-100.0, 0.0),
+            arrival_s: 900.0,
+        });
     let out = run(&s2, &mut Go);
     check_invariants(&out.report, &out.trace);
-    assert_eq!(out.report.incidents.inactive_drones, 1, "{:?}", out.report.incidents);
+    assert_eq!(
+        out.report.incidents.inactive_drones, 1,
+        "{:?}",
+        out.report.incidents
+    );
     assert_eq!(out.report.incidents.lost_drones, 0);
     assert!(out.report.drones[0].inactive);
 }

@@ -63,7 +63,11 @@ fn engine_queue(pending: usize, events: u64) -> (f64, u64, usize) {
     }
     let secs = start.elapsed().as_secs_f64();
     let checksum = counters.iter().sum::<u64>() ^ last.0;
-    (events as f64 / secs, black_box(checksum), q.reserved_bytes())
+    (
+        events as f64 / secs,
+        black_box(checksum),
+        q.reserved_bytes(),
+    )
 }
 
 fn plain_heap(pending: usize, events: u64) -> (f64, u64) {

@@ -156,8 +156,16 @@ mod tests {
             arrivals: Arrivals::AtStart,
         });
         let b = generate(&s2);
-        assert_eq!(&b[..100], &a[..], "adding a group must not change the first one");
-        assert!(b[100..].iter().all(|c| s2.world.sector_of(&c.position) == Some(0)));
+        assert_eq!(
+            &b[..100],
+            &a[..],
+            "adding a group must not change the first one"
+        );
+        assert!(
+            b[100..]
+                .iter()
+                .all(|c| s2.world.sector_of(&c.position) == Some(0))
+        );
     }
 
     #[test]

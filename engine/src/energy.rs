@@ -222,7 +222,11 @@ mod tests {
     #[test]
     fn endurance_and_range_of_150_kwh() {
         let cap_j = 150.0 * JOULES_PER_KWH;
-        assert!(close(cap_j / RotorParams::paper_table().hover_power_w(), 847.9, 0.05));
+        assert!(close(
+            cap_j / RotorParams::paper_table().hover_power_w(),
+            847.9,
+            0.05
+        ));
         let range_km = |p: RotorParams| cap_j / p.energy_per_metre_j(V) / 1000.0;
         assert!(close(range_km(RotorParams::paper_table()), 152.24, 0.01));
         assert!(close(range_km(RotorParams::derived()), 126.69, 0.01));

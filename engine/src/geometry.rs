@@ -74,7 +74,11 @@ impl Polygon {
     pub fn contains(&self, p: &Point) -> bool {
         let v = &self.vertices;
         let n = v.len();
-        if n < 3 || self.edges().any(|(a, b)| segment_point_distance(&a, &b, p) < 1e-9) {
+        if n < 3
+            || self
+                .edges()
+                .any(|(a, b)| segment_point_distance(&a, &b, p) < 1e-9)
+        {
             return false;
         }
         let mut inside = false;
@@ -100,7 +104,10 @@ impl Polygon {
 
     /// Signed area, square metres (positive when counter-clockwise).
     pub fn signed_area_m2(&self) -> f64 {
-        self.edges().map(|(a, b)| a.x * b.y - b.x * a.y).sum::<f64>() / 2.0
+        self.edges()
+            .map(|(a, b)| a.x * b.y - b.x * a.y)
+            .sum::<f64>()
+            / 2.0
     }
 }
 
@@ -172,7 +179,10 @@ fn segment_enters_polygon(a: &Point, b: &Point, poly: &Polygon) -> bool {
     if poly.vertices.len() < 3 {
         return false;
     }
-    if poly.edges().any(|(p, q)| segments_cross_properly(a, b, &p, &q)) {
+    if poly
+        .edges()
+        .any(|(p, q)| segments_cross_properly(a, b, &p, &q))
+    {
         return true;
     }
     // No proper crossing: the segment is inside, outside, or runs through vertices. Sample the
@@ -273,7 +283,13 @@ mod tests {
         assert_eq!(Compass::of(&o, &point(1.0, 10.0)), Compass::North);
         assert_eq!(Compass::of(&o, &point(-10.0, 1.0)), Compass::West);
         assert_eq!(Compass::of(&o, &point(1.0, -10.0)), Compass::South);
-        for &(x, y) in &[(5.0, 5.0), (-5.0, 5.0), (-5.0, -5.0), (5.0, -5.0), (0.0, 0.0)] {
+        for &(x, y) in &[
+            (5.0, 5.0),
+            (-5.0, 5.0),
+            (-5.0, -5.0),
+            (5.0, -5.0),
+            (0.0, 0.0),
+        ] {
             let p = point(x, y);
             let n = Compass::ALL
                 .iter()

@@ -6,8 +6,8 @@
 //! whatever it is told, as the paper's GPT-only set-up does; a decision that cannot be carried
 //! out (an unknown sector or customer) is recorded as an invalid action and the drone idles.
 
-pub use crate::observation::{CustomerView, DroneView, Observation};
 use crate::ids::{CustomerId, DroneId, SectorId};
+pub use crate::observation::{CustomerView, DroneView, Observation};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 

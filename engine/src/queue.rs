@@ -224,3 +224,40 @@ mod tests {
         assert!(q.is_empty());
     }
 }
+
+#[cfg(test)]
+mod phold_determinism {
+    use super::*;
+    use crate::rng::{self, exponential, fnv1a64, unit_f64};
+    use crate::time::SimDuration;
+
+    /// Hashes (time, lp) over a PHOLD run: 1,000 LPs, 1,000 pending, 200,000 events.
+    fn phold_hash() -> u64 {
+        let mut rng = rng::stream(42, "phold", 0);
+        let mut q = EventQueue::new();
+        for k in 0..1000u32 {
+            let t = SimTime::ZERO + SimDuration::from_secs_f64(0.1 + exponential(&mut rng, 1.0));
+            q.schedule(t, 0, k);
+        }
+        let mut bytes = Vec::new();
+        for _ in 0..200_000 {
+            let (t, lp) = q.pop().unwrap();
+            bytes.extend_from_slice(&t.0.to_le_bytes());
+            bytes.extend_from_slice(&lp.to_le_bytes());
+            let delay = SimDuration::from_secs_f64(0.1 + exponential(&mut rng, 1.0));
+            let dest = if unit_f64(&mut rng) < 0.9 {
+                (unit_f64(&mut rng) * 1000.0) as u32
+            } else {
+                lp
+            };
+            q.schedule(t + delay, 0, dest);
+        }
+        assert_eq!(q.len(), 1000, "PHOLD keeps its population");
+        fnv1a64(&bytes)
+    }
+
+    #[test]
+    fn phold_event_sequence_is_reproducible() {
+        assert_eq!(phold_hash(), phold_hash());
+    }
+}

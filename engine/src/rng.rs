@@ -72,8 +72,6 @@ mod tests {
 
     #[test]
     fn streams_are_stable_and_distinct() {
-        let a: Vec<u64> = (0..3).map(|_| 0).collect();
-        assert_eq!(a.len(), 3);
         let mut s1 = stream(7, "demand", 0);
         let mut s1b = stream(7, "demand", 0);
         let mut s2 = stream(7, "demand", 1);
@@ -85,11 +83,15 @@ mod tests {
         assert_ne!(stream_seed(7, "demand", 0), stream_seed(8, "demand", 0));
     }
 
+    const PINNED_DEMAND_SEED: u64 = 0x0624_7e4d_78ce_c481;
+    const PINNED_DEMAND_FIRST: u64 = 0x87ee_a577_a695_0093;
+
     #[test]
     fn known_value_pins_the_derivation() {
-        // Changing the derivation changes every result; this pin makes that visible.
-        assert_eq!(stream_seed(1, "demand", 0), stream_seed(1, "demand", 0));
+        // Changing the derivation changes every result; these pins make that visible.
         assert_eq!(fnv1a64(b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(stream_seed(1, "demand", 0), PINNED_DEMAND_SEED);
+        assert_eq!(stream(1, "demand", 0).next_u64(), PINNED_DEMAND_FIRST);
     }
 
     #[test]

@@ -326,7 +326,10 @@ impl Scenario {
         Scenario {
             name: "paper".to_string(),
             world: WorldSpec::compass_square(500.0),
-            aircraft: vec![AircraftSpec::paper("paper_table", RotorParams::paper_table())],
+            aircraft: vec![AircraftSpec::paper(
+                "paper_table",
+                RotorParams::paper_table(),
+            )],
             fleet: vec![FleetGroup {
                 count: 10,
                 aircraft: 0,

@@ -162,11 +162,13 @@ impl Simulation {
             if c.arrival == SimTime::ZERO {
                 sim.order_arrives(c.id);
             } else if c.arrival < end {
-                sim.queue.schedule(c.arrival, class::ORDER, Event::OrderArrives(c.id));
+                sim.queue
+                    .schedule(c.arrival, class::ORDER, Event::OrderArrives(c.id));
             }
         }
         for i in 0..sim.drones.len() {
-            sim.queue.schedule(SimTime::ZERO, class::DRONE, Event::Ready(DroneId(i as u32)));
+            sim.queue
+                .schedule(SimTime::ZERO, class::DRONE, Event::Ready(DroneId(i as u32)));
         }
         sim.queue.schedule(end, class::HORIZON, Event::Horizon);
         sim.check_all_served();

@@ -56,7 +56,7 @@ impl SimDuration {
     /// scheduled after real work always lies strictly in the future. Negative, NaN and zero map
     /// to zero; values beyond the `u64` range saturate.
     pub fn from_secs_f64(secs: f64) -> SimDuration {
-        if !(secs > 0.0) {
+        if secs.is_nan() || secs <= 0.0 {
             return SimDuration::ZERO;
         }
         let ticks = (secs * TICKS_PER_SECOND as f64).round();

@@ -47,7 +47,10 @@ impl Policy for Chaos {
 /// Checks the invariants every episode must satisfy, whatever the policy.
 pub fn check_invariants(report: &EpisodeReport, trace: &[TraceRecord]) {
     // Time never goes back.
-    assert!(trace.windows(2).all(|w| w[0].t_us <= w[1].t_us), "time went back");
+    assert!(
+        trace.windows(2).all(|w| w[0].t_us <= w[1].t_us),
+        "time went back"
+    );
     // Every package is delivered at most once.
     let mut delivered: BTreeMap<CustomerId, u32> = BTreeMap::new();
     for r in trace {
@@ -55,7 +58,10 @@ pub fn check_invariants(report: &EpisodeReport, trace: &[TraceRecord]) {
             *delivered.entry(customer).or_default() += 1;
         }
     }
-    assert!(delivered.values().all(|&n| n == 1), "a customer was served twice");
+    assert!(
+        delivered.values().all(|&n| n == 1),
+        "a customer was served twice"
+    );
     assert_eq!(delivered.len() as u32, report.delivered);
     assert!(report.delivered <= report.ordered);
     assert!(report.ordered <= report.total_customers);

@@ -75,7 +75,8 @@ impl Simulation {
         let handle = if energy_j > drone.battery_j {
             let fraction = (drone.battery_j / energy_j).clamp(0.0, 1.0);
             let at = now + SimDuration((duration.0 as f64 * fraction).floor() as u64);
-            self.queue.schedule(at, class::DEPLETION, Event::Depleted(d))
+            self.queue
+                .schedule(at, class::DEPLETION, Event::Depleted(d))
         } else {
             self.queue
                 .schedule(now + duration, class::DRONE, Event::PhaseDone(d))
@@ -287,7 +288,10 @@ impl Simulation {
         }
         self.release_claim(d, c);
         let cust = &mut self.customers[c.index()];
-        cust.status = CustomerStatus::Served { by: d, at: self.now };
+        cust.status = CustomerStatus::Served {
+            by: d,
+            at: self.now,
+        };
         if let Some(s) = cust.sector {
             let counts = &mut self.counts[s.index()];
             counts.waiting -= 1;

@@ -1,0 +1,93 @@
+//! `safegpt run` from the outside: output, files, determinism, errors.
+
+use std::path::Path;
+use std::process::Command;
+
+fn safegpt(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_safegpt"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the binary runs")
+}
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("safegpt-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+#[test]
+fn default_run_prints_a_table_with_the_seed_and_version() {
+    let out = safegpt(&["run"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("policy greedy  seed 1"), "{text}");
+    assert!(text.contains(env!("CARGO_PKG_VERSION")), "{text}");
+    assert!(text.contains("delivered 100/100"), "{text}");
+    assert_eq!(
+        text.lines()
+            .filter(|l| l.trim_start().starts_with('D'))
+            .count(),
+        10
+    );
+}
+
+#[test]
+fn output_files_are_byte_identical_across_runs() {
+    let read = |dir: &Path| {
+        (
+            std::fs::read(dir.join("report.json")).unwrap(),
+            std::fs::read(dir.join("trace.jsonl")).unwrap(),
+        )
+    };
+    let a = temp_dir("a");
+    let b = temp_dir("b");
+    for dir in [&a, &b] {
+        let out = safegpt(&[
+            "run",
+            "--seed",
+            "7",
+            "--trace",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert!(out.status.success());
+    }
+    let (ra, ta) = read(&a);
+    let (rb, tb) = read(&b);
+    assert_eq!(ra, rb);
+    assert_eq!(ta, tb);
+    let report: serde_json::Value = serde_json::from_slice(&ra).unwrap();
+    assert_eq!(report["seed"], 7);
+    let lines = String::from_utf8(ta).unwrap();
+    assert!(lines.lines().count() > 100);
+    for line in lines.lines() {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        assert!(v["t_us"].is_u64() && v["event"].is_string(), "{line}");
+    }
+    let _ = std::fs::remove_dir_all(a);
+    let _ = std::fs::remove_dir_all(b);
+}
+
+#[test]
+fn json_format_is_the_report() {
+    let out = safegpt(&["run", "--format", "json"]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["delivered"], 100);
+    assert_eq!(v["drones"].as_array().unwrap().len(), 10);
+}
+
+#[test]
+fn unknown_policy_is_a_clear_error() {
+    let out = safegpt(&["run", "--policy", "grredy"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("unknown policy `grredy`"), "{err}");
+    assert!(err.contains("greedy"), "{err}");
+}
