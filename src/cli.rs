@@ -72,3 +72,51 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> miette::Result<()> {
         .into_diagnostic()
         .wrap_err_with(|| format!("cannot move {} into place", path.display()))
 }
+
+/// LLM options shared by every command that runs episodes.
+#[derive(Debug, Clone, clap::Args)]
+pub(crate) struct LlmArgs {
+    /// Run configuration file (default: `safegpt.toml` in the current folder, if present).
+    #[arg(long)]
+    pub config: Option<std::path::PathBuf>,
+    /// Which model answers the LLM tiers.
+    #[arg(long, value_enum)]
+    pub backend: Option<safegpt::llm::BackendKind>,
+    /// A cassette to replay from or record into.
+    #[arg(long)]
+    pub cassette: Option<std::path::PathBuf>,
+    /// How the cassette is used.
+    #[arg(long, value_enum)]
+    pub record_mode: Option<safegpt::llm::RecordMode>,
+}
+
+impl LlmArgs {
+    /// The policy context: the configuration file, then the command line on top.
+    pub fn context(
+        &self,
+        scenario: Option<&Path>,
+    ) -> miette::Result<safegpt::policy::PolicyContext> {
+        let default = Path::new("safegpt.toml");
+        let mut config = match (&self.config, default.exists()) {
+            (Some(p), _) => safegpt::llm::RunConfig::load(p).into_diagnostic()?,
+            (None, true) => safegpt::llm::RunConfig::load(default).into_diagnostic()?,
+            (None, false) => safegpt::llm::RunConfig::default(),
+        };
+        if let Some(b) = self.backend {
+            config.llm.backend = b;
+        }
+        if let Some(c) = &self.cassette {
+            config.llm.cassette = Some(c.clone());
+        }
+        if let Some(m) = self.record_mode {
+            config.llm.mode = m;
+        }
+        Ok(safegpt::policy::PolicyContext {
+            llm: config.llm,
+            scenario_dir: scenario
+                .and_then(Path::parent)
+                .map(Path::to_path_buf)
+                .unwrap_or_default(),
+        })
+    }
+}

@@ -12,5 +12,7 @@
 //! assert!(outcome.report.success_rate > 0.9);
 //! ```
 
+pub mod io;
+pub mod llm;
 pub mod policy;
 pub mod run;

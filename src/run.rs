@@ -1,6 +1,6 @@
 //! Running one episode and rendering its results.
 
-use crate::policy::{self, UnknownPolicy};
+use crate::policy::{self, PolicyContext, PolicyError};
 use safegpt_engine::report::EpisodeReport;
 use safegpt_engine::scenario::{Scenario, ScenarioError};
 use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
@@ -13,16 +13,35 @@ pub enum RunError {
     /// The scenario is invalid.
     #[error("invalid scenario: {}", .0.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("; "))]
     Scenario(Vec<ScenarioError>),
-    /// The policy is unknown.
+    /// The policy could not be built.
     #[error(transparent)]
-    Policy(#[from] UnknownPolicy),
+    Policy(#[from] PolicyError),
+    /// The policy failed during the episode (e.g. a cassette miss or an unreachable server).
+    #[error("the episode stopped at t = {at_s:.3} s: {message}")]
+    Failed {
+        /// Simulated time of the failure, seconds.
+        at_s: f64,
+        /// What went wrong.
+        message: String,
+    },
 }
 
 /// Runs one episode of `scenario` with the policy it names.
-pub fn run_episode(scenario: &Scenario, options: SimOptions) -> Result<EpisodeOutcome, RunError> {
-    let mut policy = policy::build(&scenario.policy)?;
+pub fn run_episode(
+    scenario: &Scenario,
+    options: SimOptions,
+    ctx: &PolicyContext,
+) -> Result<EpisodeOutcome, RunError> {
+    let mut policy = policy::build(scenario, ctx)?;
     let sim = Simulation::new(scenario, options).map_err(RunError::Scenario)?;
-    Ok(sim.run_to_end(policy.as_mut()))
+    let outcome = sim.run_to_end(policy.as_mut());
+    match policy.failure() {
+        Some(message) => Err(RunError::Failed {
+            at_s: outcome.report.end_s,
+            message,
+        }),
+        None => Ok(outcome),
+    }
 }
 
 /// A stable, review-friendly rendering of an episode for snapshot tests: the report as pretty

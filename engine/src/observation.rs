@@ -134,6 +134,17 @@ impl<'a> Observation<'a> {
             .map(view)
     }
 
+    /// Orders of `sector` already delivered, in arrival order.
+    pub fn served_in_sector(&self, sector: SectorId) -> impl Iterator<Item = CustomerView> + '_ {
+        self.by_sector
+            .get(sector.index())
+            .map_or(&[][..], |v| v.as_slice())
+            .iter()
+            .map(|&c| &self.customers[c.index()])
+            .filter(|c| c.is_served())
+            .map(view)
+    }
+
     /// Every waiting order in every sector (and those outside all sectors), sector by sector.
     pub fn waiting(&self) -> impl Iterator<Item = CustomerView> + '_ {
         self.by_sector

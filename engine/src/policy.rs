@@ -64,4 +64,27 @@ pub trait Policy {
     /// Called when airborne `drone` needs its next stop: after take-off, after each drop (or
     /// wasted visit) and after hovering.
     fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision;
+
+    /// Details of the decision just returned, for the trace (for example the raw LLM text,
+    /// how it parsed, and whether a shield replaced it). The engine asks right after each
+    /// decision when it records a trace; policies should drop any older note then.
+    fn decision_note(&mut self) -> Option<serde_json::Value> {
+        None
+    }
+
+    /// A fatal problem (for example a strict cassette replay that found no recorded reply).
+    /// The engine stops the episode as soon as this returns `Some`; the caller reports it.
+    fn failure(&self) -> Option<String> {
+        None
+    }
+
+    /// Called once when the episode ends, before [`Policy::episode_stats`] (flush buffers,
+    /// close cassettes). Problems go to [`Policy::failure`].
+    fn episode_end(&mut self) {}
+
+    /// Policy-specific totals for the episode report (calls, tokens, hallucinations, ...).
+    /// Must be deterministic: use sorted maps.
+    fn episode_stats(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
 }

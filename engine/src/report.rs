@@ -97,6 +97,9 @@ pub struct EpisodeReport {
     pub std_energy_used_pct: f64,
     /// Wasted and failed actions.
     pub incidents: Incidents,
+    /// Policy-specific totals ([`crate::policy::Policy::episode_stats`]); null if none.
+    #[serde(default, skip_serializing_if = "serde_json::Value::is_null")]
+    pub policy_stats: serde_json::Value,
     /// One entry per drone, in id order.
     pub drones: Vec<DroneReport>,
 }

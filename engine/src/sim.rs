@@ -233,9 +233,20 @@ impl Simulation {
     }
 
     /// Runs the episode to its end and returns its report and trace.
+    ///
+    /// Stops early, with the episode unfinished, if the policy reports a
+    /// [`Policy::failure`]; check it before trusting the outcome.
     pub fn run_to_end(mut self, policy: &mut dyn Policy) -> EpisodeOutcome {
-        while self.step(policy) {}
-        self.outcome(policy.name())
+        while self.step(policy) {
+            if policy.failure().is_some() {
+                break;
+            }
+        }
+        policy.episode_end();
+        let stats = policy.episode_stats();
+        let mut outcome = self.outcome(policy.name());
+        outcome.report.policy_stats = stats;
+        outcome
     }
 
     pub(crate) fn record(&mut self, drone: Option<DroneId>, kind: TraceKind) {
@@ -346,6 +357,7 @@ impl Simulation {
             mean_energy_used_pct: mean_pct,
             std_energy_used_pct: std_pct,
             incidents: self.incidents.clone(),
+            policy_stats: serde_json::Value::Null,
             drones,
         };
         EpisodeOutcome {

@@ -25,11 +25,17 @@ pub enum TraceKind {
     SectorDecision {
         /// The answer.
         decision: SectorDecision,
+        /// What the policy said about it (raw LLM text, overrides), if anything.
+        #[serde(skip_serializing_if = "Option::is_none", default)]
+        note: Option<serde_json::Value>,
     },
     /// The policy answered at a stop.
     StopDecision {
         /// The answer.
         decision: StopDecision,
+        /// What the policy said about it, if anything.
+        #[serde(skip_serializing_if = "Option::is_none", default)]
+        note: Option<serde_json::Value>,
     },
     /// A decision could not be carried out; the drone idles instead.
     InvalidAction {

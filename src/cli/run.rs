@@ -38,6 +38,9 @@ pub struct RunArgs {
     /// Terminal output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
+    /// LLM options (backend, cassette, models).
+    #[command(flatten)]
+    pub llm: super::LlmArgs,
 }
 
 /// Runs the command.
@@ -53,7 +56,9 @@ pub fn run(args: &RunArgs) -> miette::Result<ExitCode> {
         scenario.policy.name = policy.clone();
     }
     let started = Instant::now();
-    let outcome = run_episode(&scenario, SimOptions { trace: args.trace }).into_diagnostic()?;
+    let ctx = args.llm.context(args.scenario.as_deref())?;
+    let outcome =
+        run_episode(&scenario, SimOptions { trace: args.trace }, &ctx).into_diagnostic()?;
     let wall = started.elapsed().as_secs_f64();
     let report_json = serde_json::to_string_pretty(&outcome.report).into_diagnostic()? + "\n";
     if let Some(dir) = &args.out {

@@ -373,7 +373,10 @@ impl Scenario {
                         });
                     }
                     let total: f64 = weights.iter().sum();
-                    if weights.iter().any(|x| !(*x >= 0.0 && x.is_finite())) || total.is_nan() || total <= 0.0 {
+                    if weights.iter().any(|x| !(*x >= 0.0 && x.is_finite()))
+                        || total.is_nan()
+                        || total <= 0.0
+                    {
                         e.push(ScenarioError::OutOfRange {
                             field: f("placement.weights"),
                             value: total,

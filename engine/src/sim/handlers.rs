@@ -100,7 +100,10 @@ impl Simulation {
         }
         self.decisions += 1;
         let decision = policy.assign_sector(&self.observation(), d);
-        self.record(Some(d), TraceKind::SectorDecision { decision });
+        if self.trace.is_some() {
+            let note = policy.decision_note();
+            self.record(Some(d), TraceKind::SectorDecision { decision, note });
+        }
         match decision {
             SectorDecision::Sector(s) if s.index() < self.world.sector_count() => {
                 self.take_off(d, s)
@@ -173,7 +176,10 @@ impl Simulation {
     fn next_stop(&mut self, d: DroneId, policy: &mut dyn Policy) {
         self.decisions += 1;
         let decision = policy.next_stop(&self.observation(), d);
-        self.record(Some(d), TraceKind::StopDecision { decision });
+        if self.trace.is_some() {
+            let note = policy.decision_note();
+            self.record(Some(d), TraceKind::StopDecision { decision, note });
+        }
         match decision {
             StopDecision::MoveToCustomer(c) => {
                 let invalid = match self.customers.get(c.index()) {

@@ -1,0 +1,190 @@
+//! The interface every LLM backend implements, and the call it receives.
+
+use super::prompt::{self, PromptError, PromptSet};
+use super::request::{
+    ChatRequest, Message, OutputFormat, Tier, global_constraint, on_device_constraint,
+};
+use super::state::{GlobalState, OnDeviceState};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Per-tier request settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TierSettings {
+    /// Model name (paper: `gpt-4o` for Global, `gpt-4o-mini` for On-Device).
+    pub model: String,
+    /// Sampling temperature (>= 0). Recordings use a fixed value.
+    pub temperature: f64,
+    /// Most tokens in a reply (>= 48 recommended with grammars).
+    pub max_tokens: u32,
+    /// Sampling seed, always sent.
+    pub seed: u64,
+    /// How the reply is constrained.
+    pub output: OutputFormat,
+}
+
+impl Default for TierSettings {
+    fn default() -> Self {
+        TierSettings {
+            model: "gpt-4o-mini".into(),
+            temperature: 0.0,
+            max_tokens: 48,
+            seed: 42,
+            output: OutputFormat::Text,
+        }
+    }
+}
+
+/// What a tier is asked about.
+#[derive(Clone, Debug)]
+pub enum TierState {
+    /// A sector for a ready drone.
+    Global(GlobalState),
+    /// The next stop of an airborne drone.
+    OnDevice(OnDeviceState),
+}
+
+impl TierState {
+    /// The tier.
+    pub fn tier(&self) -> Tier {
+        match self {
+            TierState::Global(_) => Tier::Global,
+            TierState::OnDevice(_) => Tier::OnDevice,
+        }
+    }
+}
+
+/// One question to a backend. Text backends render the prompt with [`Call::request`]; the
+/// synthetic model reads the structured state directly and never renders.
+pub struct Call<'a> {
+    /// The state shown.
+    pub state: &'a TierState,
+    /// The templates.
+    pub prompts: &'a PromptSet,
+    /// The tier's settings.
+    pub settings: &'a TierSettings,
+}
+
+impl Call<'_> {
+    /// Renders the chat request for this call.
+    pub fn request(&self) -> Result<ChatRequest, PromptError> {
+        let (content, (response_format, grammar)) = match self.state {
+            TierState::Global(s) => (
+                self.prompts.render(prompt::GLOBAL, s)?,
+                global_constraint(self.settings.output, &s.actions),
+            ),
+            TierState::OnDevice(s) => {
+                let ids: Vec<u32> = s.customers.iter().map(|c| c.id).collect();
+                (
+                    self.prompts.render(prompt::ON_DEVICE, s)?,
+                    on_device_constraint(self.settings.output, &ids),
+                )
+            }
+        };
+        Ok(ChatRequest {
+            model: self.settings.model.clone(),
+            messages: vec![Message {
+                role: "user".into(),
+                content,
+            }],
+            temperature: self.settings.temperature,
+            max_tokens: self.settings.max_tokens,
+            seed: self.settings.seed,
+            response_format,
+            grammar,
+        })
+    }
+}
+
+/// A backend's answer.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Completion {
+    /// The reply text.
+    pub content: String,
+    /// `stop`, `length`, ... (`length` means truncated: treated as malformed).
+    pub finish_reason: String,
+    /// Tokens in the prompt (0 if the backend does not say).
+    pub prompt_tokens: u64,
+    /// Tokens in the reply.
+    pub completion_tokens: u64,
+}
+
+/// Why a backend could not answer.
+#[derive(Debug, Error)]
+pub enum LlmError {
+    /// A template failed.
+    #[error(transparent)]
+    Prompt(#[from] PromptError),
+    /// The server could not be reached.
+    #[error(
+        "cannot reach the LLM server at {url}: {detail} (is it running? check `base_url` in safegpt.toml)"
+    )]
+    Unreachable {
+        /// The endpoint.
+        url: String,
+        /// What the connection said.
+        detail: String,
+    },
+    /// The server kept failing or timing out after all retries.
+    #[error("the LLM server at {url} failed {attempts} times; last: {last}")]
+    GaveUp {
+        /// The endpoint.
+        url: String,
+        /// Attempts made.
+        attempts: u32,
+        /// The last failure.
+        last: String,
+    },
+    /// The server answered with a client error (bad key, bad model, bad request).
+    #[error("the LLM server at {url} refused the request with HTTP {status}: {body}")]
+    Refused {
+        /// The endpoint.
+        url: String,
+        /// HTTP status.
+        status: u16,
+        /// The start of the body.
+        body: String,
+    },
+    /// The reply could not be understood as a chat completion.
+    #[error("the LLM server at {url} sent an unusable reply: {detail}")]
+    BadReply {
+        /// The endpoint.
+        url: String,
+        /// What is wrong.
+        detail: String,
+    },
+    /// Strict replay found no recorded interaction.
+    #[error("{0}")]
+    CassetteMiss(String),
+    /// The cassette file is unreadable or corrupt.
+    #[error("cassette {path}: {detail}")]
+    Cassette {
+        /// The file.
+        path: String,
+        /// What is wrong (with the line number for a corrupt line).
+        detail: String,
+    },
+    /// No API key where the configuration says it is.
+    #[error("the API key variable `{0}` is not set")]
+    MissingKey(String),
+}
+
+/// Something that answers tier questions.
+pub trait Backend: Send {
+    /// A short description for manifests (`synthetic`, `openai:http://...`, `cassette:...`).
+    fn describe(&self) -> String;
+
+    /// Answers one call.
+    fn complete(&mut self, call: &Call<'_>) -> Result<Completion, LlmError>;
+
+    /// Flushes anything buffered (cassettes); called once at the end of an episode.
+    fn finish(&mut self) -> Result<(), LlmError> {
+        Ok(())
+    }
+
+    /// Backend-specific totals for the report (tokens, injected hallucinations).
+    fn stats(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
+}

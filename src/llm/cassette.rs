@@ -1,0 +1,376 @@
+//! Record/replay of LLM calls in a readable JSON-lines file.
+//!
+//! Line 1 is a header (`{"cassette":"safegpt","format":1,"templates":{...}}`); every later line
+//! is one interaction: its key (SHA-256 of the canonical request), its occurrence number for
+//! that key (`seq`), the run and call index that produced it, the canonical request (for
+//! review and for the nearest-miss report) and the reply. Requests are an allow-list of
+//! fields, so headers and API keys can never be recorded.
+//!
+//! Modes: `replay` (strict: a miss is an error naming the request and the nearest recorded
+//! one), `record` (call the inner backend and store everything, replacing the file), `auto`
+//! (replay what is there, record the rest) and `live` (no cassette at all; see
+//! [`CassetteBackend::open`]). New interactions are appended and flushed one line at a time,
+//! so an interrupted recording keeps everything recorded so far; [`Backend::finish`] then
+//! rewrites the file in a stable order (by run, then call index) through a temporary file.
+
+use super::backend::{Backend, Call, Completion, LlmError};
+use super::request::ChatRequest;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+
+/// How the cassette is used.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum RecordMode {
+    /// Only recorded interactions; a miss is an error. Never touches the network.
+    Replay,
+    /// Call the backend for everything and record it (replaces the file).
+    Record,
+    /// Replay what is recorded, call and record the rest.
+    Auto,
+    /// No cassette: call the backend directly.
+    Live,
+}
+
+/// One recorded call.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Interaction {
+    /// SHA-256 of the canonical request.
+    pub key: String,
+    /// How many earlier interactions of the same run share the key.
+    pub seq: u32,
+    /// Which run recorded it (`scenario/seed/policy`).
+    pub run: String,
+    /// The call's index within its run.
+    pub n: u64,
+    /// The canonical request.
+    pub request: ChatRequest,
+    /// The reply.
+    pub response: Completion,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct Header {
+    cassette: String,
+    format: u32,
+    templates: BTreeMap<String, String>,
+}
+
+/// A cassette in front of an optional live backend.
+pub struct CassetteBackend {
+    path: PathBuf,
+    mode: RecordMode,
+    inner: Option<Box<dyn Backend>>,
+    recorded: BTreeMap<(String, u32), Interaction>,
+    header: Header,
+    seen: BTreeMap<String, u32>,
+    run: String,
+    calls: u64,
+    appender: Option<File>,
+    fresh: Vec<Interaction>,
+    recorded_templates: Option<BTreeMap<String, String>>,
+}
+
+fn cassette_error(path: &Path, detail: impl Into<String>) -> LlmError {
+    LlmError::Cassette {
+        path: path.display().to_string(),
+        detail: detail.into(),
+    }
+}
+
+impl CassetteBackend {
+    /// Opens `path` in `mode` for run `run`. `inner` is the live backend for `record` and
+    /// `auto` (required there). `templates` are the current prompt hashes, kept in the header
+    /// to explain misses caused by edited prompts.
+    pub fn open(
+        path: &Path,
+        mode: RecordMode,
+        inner: Option<Box<dyn Backend>>,
+        run: &str,
+        templates: BTreeMap<String, String>,
+    ) -> Result<CassetteBackend, LlmError> {
+        let header = Header {
+            cassette: "safegpt".into(),
+            format: 1,
+            templates,
+        };
+        let mut c = CassetteBackend {
+            path: path.to_path_buf(),
+            mode,
+            inner,
+            recorded: BTreeMap::new(),
+            header,
+            seen: BTreeMap::new(),
+            run: run.to_string(),
+            calls: 0,
+            appender: None,
+            fresh: Vec::new(),
+            recorded_templates: None,
+        };
+        if matches!(mode, RecordMode::Record | RecordMode::Auto) && c.inner.is_none() {
+            return Err(cassette_error(path, "recording needs a live backend"));
+        }
+        match mode {
+            RecordMode::Replay | RecordMode::Auto => c.load()?,
+            RecordMode::Record | RecordMode::Live => {}
+        }
+        Ok(c)
+    }
+
+    fn load(&mut self) -> Result<(), LlmError> {
+        let file = match File::open(&self.path) {
+            Ok(f) => f,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound && self.mode == RecordMode::Auto => {
+                return Ok(());
+            }
+            Err(e) => return Err(cassette_error(&self.path, format!("cannot open: {e}"))),
+        };
+        for (i, line) in BufReader::new(file).lines().enumerate() {
+            let line =
+                line.map_err(|e| cassette_error(&self.path, format!("line {}: {e}", i + 1)))?;
+            if line.trim().is_empty() {
+                continue;
+            }
+            if i == 0 {
+                let h: Header = serde_json::from_str(&line).map_err(|e| {
+                    cassette_error(&self.path, format!("line 1: not a cassette header: {e}"))
+                })?;
+                self.recorded_templates = Some(h.templates);
+                continue;
+            }
+            let it: Interaction = serde_json::from_str(&line).map_err(|e| {
+                cassette_error(
+                    &self.path,
+                    format!("line {}: corrupt interaction ({e}); the other lines are intact, remove or re-record this one", i + 1),
+                )
+            })?;
+            self.recorded
+                .insert((format!("{}\u{0}{}", it.run, it.key), it.seq), it);
+        }
+        Ok(())
+    }
+
+    fn lookup(&self, key: &str, seq: u32) -> Option<&Interaction> {
+        self.recorded
+            .get(&(format!("{}\u{0}{key}", self.run), seq))
+            .or_else(|| {
+                // A cassette recorded under another run name still replays when the requests
+                // are identical (e.g. the same scenario under a renamed file).
+                self.recorded
+                    .values()
+                    .find(|it| it.key == key && it.seq == seq)
+            })
+    }
+
+    fn miss_report(&self, request: &ChatRequest, key: &str) -> String {
+        let wanted = &request
+            .messages
+            .last()
+            .map(|m| m.content.clone())
+            .unwrap_or_default();
+        let nearest = self
+            .recorded
+            .values()
+            .filter(|it| it.request.model == request.model)
+            .map(|it| {
+                let got = it
+                    .request
+                    .messages
+                    .last()
+                    .map(|m| m.content.as_str())
+                    .unwrap_or("");
+                let same = wanted
+                    .lines()
+                    .zip(got.lines())
+                    .take_while(|(a, b)| a == b)
+                    .count();
+                (same, it)
+            })
+            .max_by_key(|(same, it)| (*same, std::cmp::Reverse(it.n)));
+        let mut msg = format!(
+            "cassette {}: no recorded reply for this {} request (model {}, key {}, run {}).",
+            self.path.display(),
+            if request
+                .messages
+                .last()
+                .is_some_and(|m| m.content.contains("Action Plan"))
+            {
+                "On-Device"
+            } else {
+                "Global"
+            },
+            request.model,
+            &key[..12],
+            self.run,
+        );
+        match nearest {
+            None => msg.push_str(" The cassette holds no interaction for this model."),
+            Some((same, it)) => {
+                let line_no = same + 1;
+                let want = wanted.lines().nth(same).unwrap_or("<end of prompt>");
+                let got = it
+                    .request
+                    .messages
+                    .last()
+                    .and_then(|m| m.content.lines().nth(same))
+                    .unwrap_or("<end of prompt>");
+                msg.push_str(&format!(
+                    "\nNearest recorded: call {} of run {} (key {}); the prompts first differ at line {line_no}:\n  wanted:   {want}\n  recorded: {got}",
+                    it.n, it.run, &it.key[..12]
+                ));
+            }
+        }
+        if self
+            .recorded_templates
+            .as_ref()
+            .is_some_and(|t| *t != self.header.templates)
+        {
+            msg.push_str("\nThe prompt templates changed since this cassette was recorded.");
+        }
+        msg.push_str(
+            "\nRe-record with `--record-mode record` (or `auto` to add only what is missing).",
+        );
+        msg
+    }
+
+    fn append(&mut self, it: &Interaction) -> Result<(), LlmError> {
+        if self.appender.is_none() {
+            if let Some(dir) = self.path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir)
+                    .map_err(|e| cassette_error(&self.path, e.to_string()))?;
+            }
+            let fresh_file = self.mode == RecordMode::Record || !self.path.exists();
+            let mut f = OpenOptions::new()
+                .create(true)
+                .append(true)
+                .truncate(false)
+                .open(&self.path)
+                .map_err(|e| cassette_error(&self.path, format!("cannot open for writing: {e}")))?;
+            if fresh_file {
+                f.set_len(0)
+                    .map_err(|e| cassette_error(&self.path, e.to_string()))?;
+                let mut line = serde_json::to_string(&self.header).unwrap_or_default();
+                line.push('\n');
+                f.write_all(line.as_bytes())
+                    .map_err(|e| cassette_error(&self.path, e.to_string()))?;
+            }
+            self.appender = Some(f);
+        }
+        let mut line = serde_json::to_string(it).unwrap_or_default();
+        line.push('\n');
+        let f = self.appender.as_mut().expect("opened above");
+        // One write per line: an interrupted run leaves whole lines only.
+        f.write_all(line.as_bytes())
+            .and_then(|_| f.flush())
+            .map_err(|e| cassette_error(&self.path, format!("cannot append: {e}")))
+    }
+
+    /// Interactions recorded in this session.
+    pub fn fresh(&self) -> &[Interaction] {
+        &self.fresh
+    }
+}
+
+impl Backend for CassetteBackend {
+    fn describe(&self) -> String {
+        format!("cassette:{}:{:?}", self.path.display(), self.mode).to_lowercase()
+    }
+
+    fn complete(&mut self, call: &Call<'_>) -> Result<Completion, LlmError> {
+        let request = call.request()?;
+        if self.mode == RecordMode::Live {
+            return match &mut self.inner {
+                Some(inner) => inner.complete(call),
+                None => Err(cassette_error(&self.path, "live mode needs a backend")),
+            };
+        }
+        let key = request.key();
+        let seq = {
+            let s = self.seen.entry(key.clone()).or_insert(0);
+            *s += 1;
+            *s - 1
+        };
+        let n = self.calls;
+        self.calls += 1;
+        if self.mode != RecordMode::Record {
+            if let Some(it) = self.lookup(&key, seq) {
+                return Ok(it.response.clone());
+            }
+            if self.mode == RecordMode::Replay {
+                return Err(LlmError::CassetteMiss(self.miss_report(&request, &key)));
+            }
+        }
+        let inner = self
+            .inner
+            .as_mut()
+            .ok_or_else(|| cassette_error(&self.path, "recording needs a live backend"))?;
+        let response = inner.complete(call)?;
+        let it = Interaction {
+            key,
+            seq,
+            run: self.run.clone(),
+            n,
+            request,
+            response: response.clone(),
+        };
+        self.append(&it)?;
+        self.fresh.push(it);
+        Ok(response)
+    }
+
+    fn stats(&self) -> serde_json::Value {
+        serde_json::json!({
+            "recorded_now": self.fresh.len(),
+            "calls": self.calls,
+            "inner": self.inner.as_ref().map(|b| b.stats()),
+        })
+    }
+
+    fn finish(&mut self) -> Result<(), LlmError> {
+        if self.fresh.is_empty() {
+            return Ok(());
+        }
+        self.appender = None;
+        // Re-read everything on disk (other runs may have appended too), then write it back
+        // sorted by run and call index through a temporary file.
+        let text = std::fs::read_to_string(&self.path)
+            .map_err(|e| cassette_error(&self.path, e.to_string()))?;
+        let mut lines: Vec<(String, u64, String)> = Vec::new();
+        let mut header = None;
+        for (i, line) in text.lines().enumerate() {
+            if line.trim().is_empty() {
+                continue;
+            }
+            if i == 0 {
+                header = Some(line.to_string());
+                continue;
+            }
+            let it: Interaction = serde_json::from_str(line).map_err(|e| {
+                cassette_error(
+                    &self.path,
+                    format!("line {}: corrupt interaction ({e})", i + 1),
+                )
+            })?;
+            lines.push((it.run.clone(), it.n, line.to_string()));
+        }
+        lines.sort_by(|a, b| (&a.0, a.1).cmp(&(&b.0, b.1)));
+        lines.dedup_by(|a, b| a.2 == b.2);
+        let mut out =
+            header.unwrap_or_else(|| serde_json::to_string(&self.header).unwrap_or_default());
+        out.push('\n');
+        for (_, _, l) in lines {
+            out.push_str(&l);
+            out.push('\n');
+        }
+        crate::io::write_atomic(&self.path, out.as_bytes())
+            .map_err(|e| cassette_error(&self.path, e))?;
+        self.fresh.clear();
+        if let Some(inner) = &mut self.inner {
+            inner.finish()?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,330 @@
+//! A blocking client for OpenAI-compatible chat-completions servers (OpenAI, vLLM,
+//! llama.cpp, Ollama), with timeouts and bounded retries.
+
+use super::backend::{Backend, Call, Completion, LlmError};
+use super::request::ChatRequest;
+use serde::{Deserialize, Serialize};
+use std::time::Duration;
+
+/// How to reach the server (from `safegpt.toml`, never from scenario files).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ServerConfig {
+    /// Base URL up to `/v1`, e.g. `https://api.openai.com/v1` or `http://127.0.0.1:8011/v1`.
+    pub base_url: String,
+    /// Name of the environment variable that holds the API key (the key itself is never
+    /// written anywhere). Unset or empty variable: no `Authorization` header is sent.
+    pub api_key_env: String,
+    /// Whether a missing key is an error (true for OpenAI; false for local servers).
+    pub require_key: bool,
+    /// Time allowed for one HTTP exchange, seconds.
+    pub timeout_s: f64,
+    /// Retries after the first attempt on 429, 5xx, timeouts and connection errors.
+    pub max_retries: u32,
+    /// First back-off, milliseconds; doubles each retry (a `Retry-After` header wins).
+    pub backoff_ms: u64,
+    /// Longest back-off, milliseconds.
+    pub max_backoff_ms: u64,
+    /// Largest reply body accepted, bytes.
+    pub max_body_bytes: u64,
+}
+
+impl Default for ServerConfig {
+    fn default() -> Self {
+        ServerConfig {
+            base_url: "https://api.openai.com/v1".into(),
+            api_key_env: "OPENAI_API_KEY".into(),
+            require_key: false,
+            timeout_s: 60.0,
+            max_retries: 4,
+            backoff_ms: 500,
+            max_backoff_ms: 20_000,
+            max_body_bytes: 1 << 20,
+        }
+    }
+}
+
+/// Token counts so far.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TokenUsage {
+    /// Calls answered.
+    pub calls: u64,
+    /// Prompt tokens.
+    pub prompt_tokens: u64,
+    /// Completion tokens.
+    pub completion_tokens: u64,
+    /// Retries made.
+    pub retries: u64,
+}
+
+/// The HTTP backend.
+pub struct OpenAiClient {
+    config: ServerConfig,
+    agent: ureq::Agent,
+    key: Option<String>,
+    usage: TokenUsage,
+}
+
+enum Attempt {
+    Done(Completion),
+    Retry {
+        why: String,
+        after: Option<Duration>,
+    },
+    Fail(LlmError),
+}
+
+impl OpenAiClient {
+    /// A client for `config`, reading the key from the environment variable it names.
+    pub fn new(config: ServerConfig) -> Result<OpenAiClient, LlmError> {
+        let key = std::env::var(&config.api_key_env)
+            .ok()
+            .filter(|k| !k.trim().is_empty());
+        if key.is_none() && config.require_key {
+            return Err(LlmError::MissingKey(config.api_key_env.clone()));
+        }
+        let agent: ureq::Agent = ureq::Agent::config_builder()
+            .timeout_global(Some(Duration::from_secs_f64(config.timeout_s.max(0.001))))
+            .http_status_as_error(false)
+            .build()
+            .into();
+        Ok(OpenAiClient {
+            config,
+            agent,
+            key,
+            usage: TokenUsage::default(),
+        })
+    }
+
+    /// Tokens and calls so far.
+    pub fn usage(&self) -> TokenUsage {
+        self.usage
+    }
+
+    fn url(&self) -> String {
+        format!(
+            "{}/chat/completions",
+            self.config.base_url.trim_end_matches('/')
+        )
+    }
+
+    /// Sends `request`, retrying within the configured bounds.
+    pub fn send(&mut self, request: &ChatRequest) -> Result<Completion, LlmError> {
+        let url = self.url();
+        let mut delay = Duration::from_millis(self.config.backoff_ms);
+        let max_delay = Duration::from_millis(self.config.max_backoff_ms);
+        let mut last = String::new();
+        for attempt in 0..=self.config.max_retries {
+            match self.attempt(&url, request) {
+                Attempt::Done(c) => {
+                    self.usage.calls += 1;
+                    self.usage.prompt_tokens += c.prompt_tokens;
+                    self.usage.completion_tokens += c.completion_tokens;
+                    return Ok(c);
+                }
+                Attempt::Fail(e) => return Err(e),
+                Attempt::Retry { why, after } => {
+                    last = why;
+                    if attempt == self.config.max_retries {
+                        break;
+                    }
+                    self.usage.retries += 1;
+                    std::thread::sleep(after.unwrap_or(delay).min(max_delay));
+                    delay = (delay * 2).min(max_delay);
+                }
+            }
+        }
+        if last.starts_with("connection") && self.usage.calls == 0 {
+            return Err(LlmError::Unreachable { url, detail: last });
+        }
+        Err(LlmError::GaveUp {
+            url,
+            attempts: self.config.max_retries + 1,
+            last,
+        })
+    }
+
+    fn attempt(&self, url: &str, request: &ChatRequest) -> Attempt {
+        let mut req = self
+            .agent
+            .post(url)
+            .header("Content-Type", "application/json");
+        if let Some(key) = &self.key {
+            req = req.header("Authorization", &format!("Bearer {key}"));
+        }
+        let mut response = match req.send_json(request.wire_body()) {
+            Ok(r) => r,
+            Err(ureq::Error::Timeout(_)) => {
+                return Attempt::Retry {
+                    why: "timed out".into(),
+                    after: None,
+                };
+            }
+            Err(e) => {
+                return Attempt::Retry {
+                    why: format!("connection failed: {}", redact(&e.to_string())),
+                    after: None,
+                };
+            }
+        };
+        let status = response.status().as_u16();
+        let retry_after = response
+            .headers()
+            .get("retry-after")
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| v.trim().parse::<f64>().ok())
+            .map(|s| Duration::from_secs_f64(s.clamp(0.0, 600.0)));
+        let body = response
+            .body_mut()
+            .with_config()
+            .limit(self.config.max_body_bytes)
+            .read_to_string();
+        let body = match body {
+            Ok(b) => b,
+            Err(ureq::Error::Timeout(_)) => {
+                return Attempt::Retry {
+                    why: "timed out reading the reply".into(),
+                    after: None,
+                };
+            }
+            Err(ureq::Error::BodyExceedsLimit(limit)) => {
+                return Attempt::Fail(LlmError::BadReply {
+                    url: url.into(),
+                    detail: format!("reply larger than {limit} bytes"),
+                });
+            }
+            Err(e) => {
+                return Attempt::Retry {
+                    why: format!(
+                        "connection failed while reading: {}",
+                        redact(&e.to_string())
+                    ),
+                    after: None,
+                };
+            }
+        };
+        match status {
+            200..=299 => match parse_completion(&body) {
+                Ok(c) => Attempt::Done(c),
+                Err(detail) => Attempt::Fail(LlmError::BadReply {
+                    url: url.into(),
+                    detail,
+                }),
+            },
+            429 | 500..=599 => Attempt::Retry {
+                why: format!("HTTP {status}: {}", excerpt(&body)),
+                after: retry_after,
+            },
+            _ => Attempt::Fail(LlmError::Refused {
+                url: url.into(),
+                status,
+                body: excerpt(&body),
+            }),
+        }
+    }
+}
+
+/// Removes anything that looks like a key from an error text.
+fn redact(s: &str) -> String {
+    let mut out = Vec::new();
+    for word in s.split(' ') {
+        if word.starts_with("sk-") || word.len() > 40 && !word.contains('/') {
+            out.push("[redacted]");
+        } else {
+            out.push(word);
+        }
+    }
+    out.join(" ")
+}
+
+fn excerpt(body: &str) -> String {
+    let b: String = body.chars().take(300).collect();
+    redact(b.trim())
+}
+
+/// Reads the first choice of a chat-completions reply.
+pub fn parse_completion(body: &str) -> Result<Completion, String> {
+    #[derive(Deserialize)]
+    struct Reply {
+        choices: Vec<Choice>,
+        usage: Option<Usage>,
+    }
+    #[derive(Deserialize)]
+    struct Choice {
+        message: Option<ChoiceMessage>,
+        finish_reason: Option<String>,
+    }
+    #[derive(Deserialize)]
+    struct ChoiceMessage {
+        content: Option<String>,
+    }
+    #[derive(Deserialize)]
+    struct Usage {
+        prompt_tokens: Option<u64>,
+        completion_tokens: Option<u64>,
+    }
+    let reply: Reply =
+        serde_json::from_str(body).map_err(|e| format!("not a chat completion ({e})"))?;
+    let choice = reply
+        .choices
+        .into_iter()
+        .next()
+        .ok_or_else(|| "the reply has no choices".to_string())?;
+    Ok(Completion {
+        content: choice.message.and_then(|m| m.content).unwrap_or_default(),
+        finish_reason: choice.finish_reason.unwrap_or_else(|| "unknown".into()),
+        prompt_tokens: reply
+            .usage
+            .as_ref()
+            .and_then(|u| u.prompt_tokens)
+            .unwrap_or(0),
+        completion_tokens: reply
+            .usage
+            .as_ref()
+            .and_then(|u| u.completion_tokens)
+            .unwrap_or(0),
+    })
+}
+
+impl Backend for OpenAiClient {
+    fn describe(&self) -> String {
+        format!("openai:{}", self.config.base_url)
+    }
+
+    fn complete(&mut self, call: &Call<'_>) -> Result<Completion, LlmError> {
+        let request = call.request()?;
+        self.send(&request)
+    }
+
+    fn stats(&self) -> serde_json::Value {
+        serde_json::to_value(self.usage).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn completion_bodies_parse_or_say_why_not() {
+        let ok = r#"{"id":"x","choices":[{"message":{"role":"assistant","content":"Decision: idle"},"finish_reason":"stop"}],"usage":{"prompt_tokens":12,"completion_tokens":3}}"#;
+        let c = parse_completion(ok).unwrap();
+        assert_eq!(c.content, "Decision: idle");
+        assert_eq!((c.prompt_tokens, c.completion_tokens), (12, 3));
+        assert!(
+            parse_completion(r#"{"choices":[]}"#)
+                .unwrap_err()
+                .contains("no choices")
+        );
+        assert!(
+            parse_completion("{\"choi")
+                .unwrap_err()
+                .contains("not a chat completion")
+        );
+    }
+
+    #[test]
+    fn keys_are_redacted_from_error_texts() {
+        assert!(!redact("bad key sk-abcdef123").contains("sk-abc"));
+    }
+}

@@ -1,0 +1,316 @@
+//! `gpt_only`: both GPT tiers decide and the engine executes, as in the paper's baseline.
+//!
+//! Each decision renders the tier's state, asks the backend, and parses the reply. A reply
+//! that does not parse, is truncated, or is `<pass>` is counted and replaced by the tier's
+//! fallback: stay on the ground at the warehouse, return to base in the air. Every proposal
+//! enters the GPT replay buffer, which later prompts show.
+
+use crate::llm::memory::{GptBuffer, MemoryEntry};
+use crate::llm::parse::{GlobalReply, OnDeviceReply, parse_global, parse_on_device};
+use crate::llm::prompt::PromptSet;
+use crate::llm::state::{global_state, on_device_state, sector_names};
+use crate::llm::{Backend, Call, Completion, TierSettings, TierState};
+use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
+use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// Counts per tier.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct TierCounts {
+    /// Calls made.
+    pub calls: u64,
+    /// Replies that parsed to an action.
+    pub parsed: u64,
+    /// `<pass>` replies.
+    pub passes: u64,
+    /// Malformed or truncated replies.
+    pub malformed: u64,
+    /// Prompt tokens reported.
+    pub prompt_tokens: u64,
+    /// Completion tokens reported.
+    pub completion_tokens: u64,
+}
+
+/// What one tier's reply became.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Proposal<T> {
+    /// A parsed action.
+    Action(T),
+    /// `<pass>`.
+    Pass,
+    /// Malformed or truncated (the raw text is in the note).
+    Malformed,
+}
+
+/// The GPT planner: two tiers over one backend.
+pub struct GptPlanner {
+    backend: Box<dyn Backend>,
+    prompts: PromptSet,
+    global: TierSettings,
+    on_device: TierSettings,
+    /// The GPT replay buffer.
+    pub memory: GptBuffer,
+    memory_in_prompt: usize,
+    max_customers: usize,
+    counts: BTreeMap<&'static str, TierCounts>,
+    failure: Option<String>,
+    /// The raw reply of the last call.
+    pub last_raw: String,
+}
+
+impl GptPlanner {
+    /// A planner over `backend`.
+    pub fn new(
+        backend: Box<dyn Backend>,
+        prompts: PromptSet,
+        global: TierSettings,
+        on_device: TierSettings,
+        memory_in_prompt: usize,
+        max_customers: usize,
+    ) -> GptPlanner {
+        GptPlanner {
+            backend,
+            prompts,
+            global,
+            on_device,
+            memory: GptBuffer::new(256),
+            memory_in_prompt,
+            max_customers,
+            counts: BTreeMap::new(),
+            failure: None,
+            last_raw: String::new(),
+        }
+    }
+
+    fn ask(&mut self, tier: &'static str, state: TierState) -> Option<Completion> {
+        if self.failure.is_some() {
+            return None;
+        }
+        let settings = match state {
+            TierState::Global(_) => &self.global,
+            TierState::OnDevice(_) => &self.on_device,
+        };
+        let call = Call {
+            state: &state,
+            prompts: &self.prompts,
+            settings,
+        };
+        let result = self.backend.complete(&call);
+        let counts = self.counts.entry(tier).or_default();
+        counts.calls += 1;
+        match result {
+            Ok(c) => {
+                counts.prompt_tokens += c.prompt_tokens;
+                counts.completion_tokens += c.completion_tokens;
+                Some(c)
+            }
+            Err(e) => {
+                self.failure = Some(e.to_string());
+                None
+            }
+        }
+    }
+
+    fn tally(&mut self, tier: &'static str, parsed: bool, pass: bool) {
+        let c = self.counts.entry(tier).or_default();
+        if pass {
+            c.passes += 1;
+        } else if parsed {
+            c.parsed += 1;
+        } else {
+            c.malformed += 1;
+        }
+    }
+
+    /// Asks the Global GPT about `drone`.
+    pub fn propose_sector(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+    ) -> Proposal<SectorDecision> {
+        let memory = self.memory.recent(self.memory_in_prompt, None);
+        let Some(state) = global_state(obs, drone, memory) else {
+            return Proposal::Malformed;
+        };
+        let Some(reply) = self.ask("global", TierState::Global(state)) else {
+            return Proposal::Malformed;
+        };
+        self.last_raw = reply.content.clone();
+        let parsed = if reply.finish_reason == "length" {
+            GlobalReply::Malformed(reply.content)
+        } else {
+            parse_global(&reply.content, &sector_names(obs))
+        };
+        let p = match parsed {
+            GlobalReply::Sector(i) => Proposal::Action(SectorDecision::Sector(SectorId(i as u32))),
+            GlobalReply::Idle => Proposal::Action(SectorDecision::Idle),
+            GlobalReply::Pass => Proposal::Pass,
+            GlobalReply::Malformed(_) => Proposal::Malformed,
+        };
+        self.tally(
+            "global",
+            matches!(p, Proposal::Action(_)),
+            p == Proposal::Pass,
+        );
+        p
+    }
+
+    /// Asks the On-Device GPT about `drone`.
+    pub fn propose_stop(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+    ) -> Proposal<StopDecision> {
+        let memory = self.memory.recent(self.memory_in_prompt, Some(drone.0));
+        let Some(state) = on_device_state(obs, drone, self.max_customers, memory) else {
+            return Proposal::Malformed;
+        };
+        let Some(reply) = self.ask("on_device", TierState::OnDevice(state)) else {
+            return Proposal::Malformed;
+        };
+        self.last_raw = reply.content.clone();
+        let parsed = if reply.finish_reason == "length" {
+            OnDeviceReply::Malformed(reply.content)
+        } else {
+            parse_on_device(&reply.content)
+        };
+        let p = match parsed {
+            OnDeviceReply::MoveTo(id) => {
+                Proposal::Action(StopDecision::MoveToCustomer(CustomerId(id)))
+            }
+            OnDeviceReply::ReturnToBase => Proposal::Action(StopDecision::ReturnToBase),
+            OnDeviceReply::Idle => Proposal::Action(StopDecision::Idle),
+            OnDeviceReply::Pass => Proposal::Pass,
+            OnDeviceReply::Malformed(_) => Proposal::Malformed,
+        };
+        self.tally(
+            "on_device",
+            matches!(p, Proposal::Action(_)),
+            p == Proposal::Pass,
+        );
+        p
+    }
+
+    /// Remembers a proposal and its fate for later prompts.
+    pub fn remember(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        tier: &str,
+        proposal: String,
+        reason: Option<String>,
+    ) {
+        self.memory.push(MemoryEntry {
+            time_s: obs.now().0 / 1_000_000,
+            drone: drone.0,
+            tier: tier.into(),
+            proposal,
+            overridden: reason.is_some(),
+            reason,
+        });
+    }
+
+    /// The first fatal backend error, if any.
+    pub fn failure(&self) -> Option<String> {
+        self.failure.clone()
+    }
+
+    /// Flushes the backend.
+    pub fn finish(&mut self) {
+        if let Err(e) = self.backend.finish() {
+            self.failure.get_or_insert(e.to_string());
+        }
+    }
+
+    /// Counts per tier and the backend's own totals.
+    pub fn stats(&self) -> serde_json::Value {
+        serde_json::json!({
+            "backend": self.backend.describe(),
+            "tiers": self.counts,
+            "backend_stats": self.backend.stats(),
+        })
+    }
+}
+
+/// A proposal's text for traces and memory.
+pub fn describe<T: std::fmt::Display>(p: &Proposal<T>) -> String {
+    match p {
+        Proposal::Action(a) => a.to_string(),
+        Proposal::Pass => "<pass>".into(),
+        Proposal::Malformed => "malformed".into(),
+    }
+}
+
+/// The `gpt_only` policy.
+pub struct GptOnly {
+    planner: GptPlanner,
+    note: Option<serde_json::Value>,
+}
+
+impl GptOnly {
+    /// `gpt_only` over a planner.
+    pub fn new(planner: GptPlanner) -> GptOnly {
+        GptOnly {
+            planner,
+            note: None,
+        }
+    }
+
+    fn note(&mut self, tier: &str, proposal: String, fallback: bool) {
+        self.note = Some(serde_json::json!({
+            "tier": tier,
+            "raw": self.planner.last_raw,
+            "proposal": proposal,
+            "fallback": fallback,
+        }));
+    }
+}
+
+impl Policy for GptOnly {
+    fn name(&self) -> &str {
+        "gpt_only"
+    }
+
+    fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
+        let p = self.planner.propose_sector(obs, drone);
+        let text = describe(&p);
+        let (decision, reason) = match p {
+            Proposal::Action(a) => (a, None),
+            Proposal::Pass => (SectorDecision::Idle, Some("pass".to_string())),
+            Proposal::Malformed => (SectorDecision::Idle, Some("malformed".to_string())),
+        };
+        self.note("global", text.clone(), reason.is_some());
+        self.planner.remember(obs, drone, "global", text, reason);
+        decision
+    }
+
+    fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+        let p = self.planner.propose_stop(obs, drone);
+        let text = describe(&p);
+        let (decision, reason) = match p {
+            Proposal::Action(a) => (a, None),
+            Proposal::Pass => (StopDecision::ReturnToBase, Some("pass".to_string())),
+            Proposal::Malformed => (StopDecision::ReturnToBase, Some("malformed".to_string())),
+        };
+        self.note("on_device", text.clone(), reason.is_some());
+        self.planner.remember(obs, drone, "on_device", text, reason);
+        decision
+    }
+
+    fn decision_note(&mut self) -> Option<serde_json::Value> {
+        self.note.take()
+    }
+
+    fn failure(&self) -> Option<String> {
+        self.planner.failure()
+    }
+
+    fn episode_end(&mut self) {
+        self.planner.finish();
+    }
+
+    fn episode_stats(&self) -> serde_json::Value {
+        self.planner.stats()
+    }
+}
