@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod fake_llm;
+
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
 use safegpt_engine::report::EpisodeReport;

@@ -1,0 +1,121 @@
+//! A small HTTP server on 127.0.0.1 that answers chat-completion requests from a script, to
+//! test the client against good and bad servers. Bounded: it serves a fixed number of
+//! connections and stops.
+#![allow(dead_code)]
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpListener;
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+/// What the server does with one connection.
+#[derive(Clone, Debug)]
+pub enum Reply {
+    /// A chat completion whose content is the given text.
+    Ok(String),
+    /// A raw HTTP status with a body and extra headers.
+    Status(u16, String, Vec<(String, String)>),
+    /// Accept and say nothing for this long.
+    Hang(Duration),
+    /// Close the connection right away.
+    Reset,
+    /// A 200 with this raw body.
+    Raw(String),
+}
+
+/// A running fake server.
+pub struct FakeLlm {
+    /// `http://127.0.0.1:PORT/v1`.
+    pub base_url: String,
+    /// Every request received: (headers, body).
+    pub received: Arc<Mutex<Vec<(String, String)>>>,
+    handle: Option<JoinHandle<()>>,
+}
+
+/// The body of a chat completion answering `content`.
+pub fn completion_body(content: &str) -> String {
+    serde_json::json!({
+        "id": "chatcmpl-1", "object": "chat.completion", "created": 1,
+        "choices": [{"index": 0, "message": {"role": "assistant", "content": content}, "finish_reason": "stop"}],
+        "usage": {"prompt_tokens": 100, "completion_tokens": 7, "total_tokens": 107},
+    })
+    .to_string()
+}
+
+impl FakeLlm {
+    /// Serves `script` in order, one reply per connection; after the script, every further
+    /// connection gets `Ok(fallback)` until `limit` connections in all.
+    pub fn start(script: Vec<Reply>, fallback: Option<String>, limit: usize) -> FakeLlm {
+        let listener = TcpListener::bind("127.0.0.1:0").expect("bind loopback");
+        let port = listener.local_addr().unwrap().port();
+        let received = Arc::new(Mutex::new(Vec::new()));
+        let log = received.clone();
+        let handle = std::thread::spawn(move || {
+            let mut script = script.into_iter();
+            for stream in listener.incoming().take(limit) {
+                let Ok(mut stream) = stream else { continue };
+                let _ = stream.set_read_timeout(Some(Duration::from_secs(5)));
+                let mut reader = BufReader::new(stream.try_clone().unwrap());
+                let mut headers = String::new();
+                let mut length = 0usize;
+                loop {
+                    let mut line = String::new();
+                    if reader.read_line(&mut line).unwrap_or(0) == 0 || line == "\r\n" {
+                        break;
+                    }
+                    if let Some(v) = line.to_ascii_lowercase().strip_prefix("content-length:") {
+                        length = v.trim().parse().unwrap_or(0);
+                    }
+                    headers.push_str(&line);
+                }
+                let mut body = vec![0; length];
+                let _ = reader.read_exact(&mut body);
+                log.lock()
+                    .unwrap()
+                    .push((headers, String::from_utf8_lossy(&body).into_owned()));
+                let reply = script
+                    .next()
+                    .or_else(|| fallback.clone().map(Reply::Ok))
+                    .unwrap_or(Reply::Reset);
+                let respond = |stream: &mut std::net::TcpStream,
+                               status: u16,
+                               body: &str,
+                               extra: &[(String, String)]| {
+                    let mut head = format!(
+                        "HTTP/1.1 {status} X\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n",
+                        body.len()
+                    );
+                    for (k, v) in extra {
+                        head.push_str(&format!("{k}: {v}\r\n"));
+                    }
+                    head.push_str("\r\n");
+                    let _ = stream.write_all(head.as_bytes());
+                    let _ = stream.write_all(body.as_bytes());
+                };
+                match reply {
+                    Reply::Ok(content) => {
+                        respond(&mut stream, 200, &completion_body(&content), &[])
+                    }
+                    Reply::Raw(body) => respond(&mut stream, 200, &body, &[]),
+                    Reply::Status(code, body, extra) => respond(&mut stream, code, &body, &extra),
+                    Reply::Hang(d) => std::thread::sleep(d),
+                    Reply::Reset => {}
+                }
+                let _ = stream.shutdown(std::net::Shutdown::Both);
+            }
+        });
+        FakeLlm {
+            base_url: format!("http://127.0.0.1:{port}/v1"),
+            received,
+            handle: Some(handle),
+        }
+    }
+
+    /// Waits for the server thread (it stops after `limit` connections).
+    pub fn join(mut self) {
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
