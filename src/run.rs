@@ -44,6 +44,13 @@ pub fn run_episode(
     }
 }
 
+/// Runs `scenario` with a trace and renders it with [`snapshot_text`]: the one call a user's
+/// snapshot test needs (see `docs/snapshots.md`).
+pub fn episode_snapshot(scenario: &Scenario, ctx: &PolicyContext) -> Result<String, RunError> {
+    let outcome = run_episode(scenario, SimOptions { trace: true }, ctx)?;
+    Ok(snapshot_text(&outcome))
+}
+
 /// A stable, review-friendly rendering of an episode for snapshot tests: the report as pretty
 /// JSON followed by the trace as JSON lines. Contains nothing that depends on the wall clock.
 pub fn snapshot_text(outcome: &EpisodeOutcome) -> String {

@@ -130,8 +130,7 @@ fn a_miss_in_strict_replay_names_the_request_and_the_nearest_recording() {
             "",
         ),
     )
-    .err()
-    .expect("a miss");
+    .expect_err("a miss");
     let msg = err.to_string();
     assert!(matches!(err, RunError::Failed { .. }));
     assert!(
@@ -206,8 +205,7 @@ fn a_corrupt_line_is_reported_with_its_number_and_nothing_is_lost() {
             "",
         ),
     )
-    .err()
-    .unwrap()
+    .expect_err("an error")
     .to_string();
     assert!(err.contains("line 4") && err.contains("corrupt"), "{err}");
     assert_eq!(
@@ -291,8 +289,7 @@ fn an_unreachable_server_stops_the_run_with_a_clear_error() {
             "http://127.0.0.1:9/v1",
         ),
     )
-    .err()
-    .unwrap()
+    .expect_err("an error")
     .to_string();
     assert!(
         err.contains("cannot reach the LLM server at http://127.0.0.1:9/v1"),

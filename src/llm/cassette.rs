@@ -268,6 +268,12 @@ impl CassetteBackend {
             .map_err(|e| cassette_error(&self.path, format!("cannot append: {e}")))
     }
 
+    /// Starts the same run again from its first call (for replaying one run repeatedly).
+    pub fn rewind(&mut self) {
+        self.seen.clear();
+        self.calls = 0;
+    }
+
     /// Interactions recorded in this session.
     pub fn fresh(&self) -> &[Interaction] {
         &self.fresh

@@ -181,10 +181,7 @@ fn on_device_answer(answer: &str) -> OnDeviceReply {
 
 /// One meaning among the parsed answers, or `None` if there are none, or a malformed or
 /// conflicting one.
-fn unique<T: PartialEq + Clone>(parsed: Vec<T>, _text: &str) -> Option<T>
-where
-    T: IsMalformed,
-{
+fn unique<T: PartialEq + Clone + IsMalformed>(parsed: Vec<T>, _text: &str) -> Option<T> {
     let first = parsed.first()?.clone();
     if parsed.iter().all(|p| *p == first) && !first.is_malformed() {
         Some(first)

@@ -1,0 +1,80 @@
+//! Golden episodes: full traces and reports as insta snapshots in `golden/episodes/`.
+//! Any change in behaviour shows up as a snapshot diff (`cargo insta review`, or
+//! `INSTA_UPDATE=always cargo test --test golden_episodes` and read the diff).
+
+use safegpt::llm::{BackendKind, LlmConfig, RecordMode};
+use safegpt::policy::PolicyContext;
+use safegpt::run::episode_snapshot;
+use safegpt_engine::scenario::Scenario;
+use std::path::PathBuf;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn check(name: &str, scenario: &Scenario, ctx: &PolicyContext) {
+    let text = episode_snapshot(scenario, ctx).unwrap_or_else(|e| panic!("{name}: {e}"));
+    insta::with_settings!({
+        snapshot_path => root().join("golden/episodes"),
+        prepend_module_to_snapshot => false,
+        omit_expression => true,
+    }, {
+        insta::assert_snapshot!(name, text);
+    });
+}
+
+fn synthetic(rates: Option<f64>) -> PolicyContext {
+    let mut llm = LlmConfig {
+        backend: BackendKind::Synthetic,
+        ..LlmConfig::default()
+    };
+    if let Some(p) = rates {
+        llm.synthetic = safegpt::llm::synthetic::HallucinationRates::uniform(p);
+    }
+    PolicyContext {
+        llm,
+        scenario_dir: PathBuf::new(),
+    }
+}
+
+#[test]
+fn paper_greedy() {
+    check(
+        "paper_greedy",
+        &Scenario::paper(),
+        &PolicyContext::default(),
+    );
+}
+
+#[test]
+fn paper_gpt_only_synthetic() {
+    let mut s = Scenario::paper();
+    s.policy.name = "gpt_only".into();
+    check("paper_gpt_only_synthetic", &s, &synthetic(None));
+}
+
+#[test]
+fn paper_gpt_only_synthetic_hallucinating() {
+    let mut s = Scenario::paper();
+    s.policy.name = "gpt_only".into();
+    s.seed = 3;
+    check("paper_gpt_only_hallucinating", &s, &synthetic(Some(0.2)));
+}
+
+#[test]
+fn paper_gpt_only_replayed_from_committed_cassette() {
+    let mut s = Scenario::paper();
+    s.policy.name = "gpt_only".into();
+    s.fleet[0].count = 3;
+    s.customers.generated[0].count = Some(12);
+    let ctx = PolicyContext {
+        llm: LlmConfig {
+            backend: BackendKind::Synthetic,
+            cassette: Some(root().join("tests/cassettes/small_gpt_only_synthetic.jsonl")),
+            mode: RecordMode::Replay,
+            ..LlmConfig::default()
+        },
+        scenario_dir: PathBuf::new(),
+    };
+    check("small_gpt_only_cassette", &s, &ctx);
+}
