@@ -50,12 +50,18 @@ pub fn main() -> ExitCode {
     }
 }
 
-/// Loads a `.scn` file into an engine scenario, rendering diagnostics on failure.
-pub(crate) fn load_scenario(path: &Path) -> miette::Result<safegpt_engine::scenario::Scenario> {
-    Err(miette::miette!(
-        "cannot read {}: the .scn language is not built yet",
-        path.display()
-    ))
+/// Loads a `.scn` file (with `--set` overrides) into an engine scenario; on failure prints
+/// every diagnostic and returns an error.
+pub(crate) fn load_scenario(path: &Path, sets: &[String]) -> miette::Result<safegpt_dsl::Loaded> {
+    safegpt_dsl::load_file(path, sets).map_err(|d| {
+        eprint!("{}", d.render_human());
+        miette::miette!(
+            "{} has {} problem(s); fix them and run `safegpt check {}`",
+            path.display(),
+            d.problems().len(),
+            path.display()
+        )
+    })
 }
 
 /// Writes `bytes` to `path` through a temporary file and a rename, so a crash never leaves

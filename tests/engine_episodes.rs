@@ -270,3 +270,40 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn legs_detour_around_no_fly_zones() {
+    use safegpt_engine::geometry::Zone;
+    use safegpt_engine::scenario::{ExplicitCustomer, NoFlyZone};
+    let mut s = Scenario::paper();
+    s.fleet[0].count = 1;
+    s.customers.generated.clear();
+    s.customers.explicit.push(ExplicitCustomer {
+        label: None,
+        position: point(400.0, 0.0),
+        arrival_s: 0.0,
+    });
+    s.world.no_fly_zones.push(NoFlyZone {
+        name: "tower".into(),
+        zone: Zone::Circle {
+            center: point(200.0, 0.0),
+            radius_m: 50.0,
+        },
+    });
+    let out = run(&s, &mut Greedy);
+    check_invariants(&out.report, &out.trace);
+    assert_eq!(out.report.delivered, 1);
+    let leg = out
+        .trace
+        .iter()
+        .find_map(|r| match r.kind {
+            TraceKind::Depart { distance_m, .. } => Some(distance_m),
+            _ => None,
+        })
+        .unwrap();
+    assert!(
+        leg > 400.0 + 1.0,
+        "the leg {leg} m did not go around the zone"
+    );
+    assert!(leg < 420.0, "the detour {leg} m is far longer than needed");
+}

@@ -17,6 +17,8 @@ pub struct World {
     pub aircraft: Vec<AircraftModel>,
     /// Length of one decision step, seconds.
     pub step_s: f64,
+    /// Shortest paths around the no-fly zones (none when there are no zones).
+    pub paths: Option<crate::routing::ObstaclePaths>,
 }
 
 impl World {
@@ -31,6 +33,15 @@ impl World {
                 .map(AircraftModel::new)
                 .collect(),
             step_s: scenario.horizon.step_s,
+            paths: (!scenario.world.no_fly_zones.is_empty()).then(|| {
+                let zones: Vec<_> = scenario
+                    .world
+                    .no_fly_zones
+                    .iter()
+                    .map(|z| z.zone.clone())
+                    .collect();
+                crate::routing::ObstaclePaths::new(&zones)
+            }),
         }
     }
 
@@ -52,9 +63,15 @@ impl World {
             .map_or("?", |x| x.name.as_str())
     }
 
-    /// Length of the flight from `a` to `b`, metres (straight line).
+    /// Length of the flight from `a` to `b`, metres: the straight line, or the shortest path
+    /// around the no-fly zones when the line crosses one. A point with no way around (inside
+    /// a zone, or walled in) falls back to the straight line; scenario validation keeps the
+    /// warehouse and customers outside zones.
     pub fn leg_length_m(&self, a: &Point, b: &Point) -> f64 {
-        distance(a, b)
+        match &self.paths {
+            Some(paths) => paths.length_m(a, b).unwrap_or_else(|_| distance(a, b)),
+            None => distance(a, b),
+        }
     }
 }
 

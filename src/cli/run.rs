@@ -23,6 +23,9 @@ pub enum Format {
 pub struct RunArgs {
     /// A `.scn` scenario file (default: the built-in paper scenario).
     pub scenario: Option<PathBuf>,
+    /// Override a scenario value, e.g. `--set fleet.size=20` (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub sets: Vec<String>,
     /// Override the scenario's root seed.
     #[arg(long)]
     pub seed: Option<u64>,
@@ -45,9 +48,12 @@ pub struct RunArgs {
 
 /// Runs the command.
 pub fn run(args: &RunArgs) -> miette::Result<ExitCode> {
-    let mut scenario = match &args.scenario {
-        Some(path) => super::load_scenario(path)?,
-        None => Scenario::paper(),
+    let (mut scenario, wants_trace) = match &args.scenario {
+        Some(path) => {
+            let loaded = super::load_scenario(path, &args.sets)?;
+            (loaded.scenario, loaded.outputs.trace)
+        }
+        None => (Scenario::paper(), false),
     };
     if let Some(seed) = args.seed {
         scenario.seed = seed;
@@ -57,8 +63,8 @@ pub fn run(args: &RunArgs) -> miette::Result<ExitCode> {
     }
     let started = Instant::now();
     let ctx = args.llm.context(args.scenario.as_deref())?;
-    let outcome =
-        run_episode(&scenario, SimOptions { trace: args.trace }, &ctx).into_diagnostic()?;
+    let trace = args.trace || wants_trace;
+    let outcome = run_episode(&scenario, SimOptions { trace }, &ctx).into_diagnostic()?;
     let wall = started.elapsed().as_secs_f64();
     let report_json = serde_json::to_string_pretty(&outcome.report).into_diagnostic()? + "\n";
     if let Some(dir) = &args.out {
@@ -66,7 +72,7 @@ pub fn run(args: &RunArgs) -> miette::Result<ExitCode> {
             .into_diagnostic()
             .wrap_err_with(|| format!("cannot create {}", dir.display()))?;
         super::write_atomic(&dir.join("report.json"), report_json.as_bytes())?;
-        if args.trace {
+        if trace {
             let lines = trace::to_json_lines(&outcome.trace);
             super::write_atomic(&dir.join("trace.jsonl"), lines.as_bytes())?;
         }

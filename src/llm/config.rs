@@ -163,13 +163,13 @@ impl LlmConfig {
         params: &std::collections::BTreeMap<String, serde_json::Value>,
         base_dir: &Path,
     ) -> Result<(), ConfigError> {
-        let num = |k: &str, v: &serde_json::Value| {
+        let num = |k: &str, v: &serde_json::Value| -> Result<f64, ConfigError> {
             v.as_f64().ok_or_else(|| ConfigError::Param {
                 key: k.into(),
                 message: format!("expected a number, found {v}"),
             })
         };
-        let text = |k: &str, v: &serde_json::Value| {
+        let text = |k: &str, v: &serde_json::Value| -> Result<String, ConfigError> {
             v.as_str()
                 .map(str::to_string)
                 .ok_or_else(|| ConfigError::Param {
@@ -177,7 +177,10 @@ impl LlmConfig {
                     message: format!("expected text, found {v}"),
                 })
         };
-        for (key, v) in params {
+        let mut flat = Vec::new();
+        flatten("", params.iter(), &mut flat);
+        for (key, v) in &flat {
+            let key = key.as_str();
             let k = key.replace(['-', '.'], "_");
             match k.as_str() {
                 "global_model" => self.global.model = text(key, v)?,
@@ -202,7 +205,7 @@ impl LlmConfig {
                 "output" => {
                     let f: OutputFormat =
                         serde_json::from_value(v.clone()).map_err(|e| ConfigError::Param {
-                            key: key.clone(),
+                            key: key.to_string(),
                             message: e.to_string(),
                         })?;
                     self.global.output = f;
@@ -212,6 +215,10 @@ impl LlmConfig {
                 "on_device_template" => {
                     self.on_device_template = Some(base_dir.join(text(key, v)?))
                 }
+                "shield" | "shield_" => {}
+                _ if k.starts_with("shield_")
+                    || k.starts_with("rl_")
+                    || k.starts_with("train_") => {}
                 "memory" => self.memory_in_prompt = num(key, v)? as usize,
                 "max_customers" => self.max_customers = num(key, v)? as usize,
                 _ => {
@@ -221,21 +228,57 @@ impl LlmConfig {
                     if let Some(kind) = kind {
                         let rate = num(key, v)?;
                         let r = &mut self.synthetic;
-                        let slot = match kind {
+                        let known = match kind {
                             "duplicate_visit" => &mut r.duplicate_visit,
                             "battery_unsafe" | "battery" => &mut r.battery_unsafe,
                             "inefficient_route" | "route_efficiency" => &mut r.inefficient_route,
                             "sector_imbalance" | "sector_balance" => &mut r.sector_imbalance,
                             "malformed" => &mut r.malformed,
                             "no_fly" => &mut r.no_fly,
-                            _ => continue,
+                            _ => {
+                                return Err(unknown(key));
+                            }
                         };
-                        *slot = rate;
+                        *known = rate;
+                    } else {
+                        return Err(unknown(key));
                     }
                 }
             }
         }
         Ok(())
+    }
+}
+
+/// The LLM parameters a scenario's `policy { }` block may set.
+pub const LLM_PARAMS: &str = "global.model, on_device.model, temperature, global.temperature, \
+on_device.temperature, max_tokens, llm_seed, output, global_template, on_device_template, memory, \
+max_customers, hallucination.{duplicate_visit, battery_unsafe, inefficient_route, \
+sector_imbalance, malformed, no_fly}";
+
+fn unknown(key: &str) -> ConfigError {
+    ConfigError::Param {
+        key: key.into(),
+        message: format!("unknown parameter; the LLM policies take {LLM_PARAMS}"),
+    }
+}
+
+/// Nested objects become dotted keys (`global { model = .. }` is `global.model`).
+fn flatten<'a>(
+    prefix: &str,
+    entries: impl Iterator<Item = (&'a String, &'a serde_json::Value)>,
+    out: &mut Vec<(String, serde_json::Value)>,
+) {
+    for (k, v) in entries {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match v {
+            serde_json::Value::Object(map) => flatten(&key, map.iter(), out),
+            _ => out.push((key, v.clone())),
+        }
     }
 }
 

@@ -148,7 +148,8 @@ fn self_line(obs: &Observation<'_>, drone: DroneId) -> Option<SelfLine> {
     let me = obs.drone(drone)?;
     let model = obs.aircraft(drone)?;
     let home = obs.world().warehouse();
-    let home_j = model.leg_energy_j(distance(&me.position, &home)) + model.landing_energy_j();
+    let home_j = model.leg_energy_j(obs.world().leg_length_m(&me.position, &home))
+        + model.landing_energy_j();
     Some(SelfLine {
         id: drone.0,
         battery_pct: round1(100.0 * me.battery_fraction),
@@ -235,9 +236,10 @@ pub fn on_device_state(
             .waiting_in_sector(s)
             .map(|c| {
                 let d = distance(&me.position, &c.position);
-                let trip_j = model.leg_energy_j(d)
+                let world = obs.world();
+                let trip_j = model.leg_energy_j(world.leg_length_m(&me.position, &c.position))
                     + model.drop_energy_j()
-                    + model.leg_energy_j(distance(&c.position, &home))
+                    + model.leg_energy_j(world.leg_length_m(&c.position, &home))
                     + model.landing_energy_j();
                 CustomerLine {
                     id: c.id.0,

@@ -27,7 +27,7 @@ impl Greedy {
         let nearest_m = obs
             .waiting_in_sector(sector)
             .filter(|c| c.claimed_by.is_none())
-            .map(|c| distance(&home, &c.position))
+            .map(|c| obs.world().leg_length_m(&home, &c.position))
             .min_by(f64::total_cmp);
         nearest_m.is_some_and(|leg_m| {
             let needed_j = model.takeoff_energy_j()
@@ -82,12 +82,13 @@ impl Policy for Greedy {
             .filter(|c| c.claimed_by.is_none())
             .map(|c| (distance(&me.position, &c.position), c))
             .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.id.cmp(&b.1.id)));
-        let Some((leg_m, customer)) = nearest else {
+        let Some((_, customer)) = nearest else {
             return StopDecision::ReturnToBase;
         };
-        let needed_j = model.leg_energy_j(leg_m)
+        let world = obs.world();
+        let needed_j = model.leg_energy_j(world.leg_length_m(&me.position, &customer.position))
             + model.drop_energy_j()
-            + model.leg_energy_j(distance(&customer.position, &home))
+            + model.leg_energy_j(world.leg_length_m(&customer.position, &home))
             + model.landing_energy_j();
         if me.battery_j - needed_j >= model.reserve_j() {
             StopDecision::MoveToCustomer(customer.id)

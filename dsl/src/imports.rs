@@ -1,0 +1,246 @@
+//! Reading a file and everything it imports, with cycle detection.
+//!
+//! `import "x.scn"` is resolved relative to the directory of the file that contains it. A file
+//! imported twice along different routes is read once. Imports are read before the rest of a
+//! file, wherever they are written. Only top-level `import` statements are followed.
+
+use crate::ast::{File, StmtKind};
+use crate::diagnostics::Diag;
+use crate::grammar;
+use crate::source::{FileId, SourceMap, Span};
+use std::collections::BTreeSet;
+use std::path::{Component, Path, PathBuf};
+
+/// A file read by a load.
+pub(crate) struct Unit {
+    /// Its id in the source map.
+    pub id: FileId,
+    /// The syntax tree, if it parsed.
+    pub ast: Option<File>,
+    /// Files it imports directly, in order.
+    pub imports: Vec<FileId>,
+}
+
+/// Every file of one load.
+pub(crate) struct Workspace {
+    pub map: SourceMap,
+    pub units: Vec<Unit>,
+    pub diags: Vec<Diag>,
+    /// Order in which files were read (the main file first): the `source_hash` order.
+    pub read_order: Vec<FileId>,
+    /// Canonical disk path of each unit, when it has one.
+    canon: Vec<Option<PathBuf>>,
+}
+
+impl Workspace {
+    /// Reads the main file from text. `disk` is where it lives (for resolving imports).
+    pub fn load(display: &str, text: String, disk: &Path) -> Workspace {
+        let mut ws = Workspace {
+            map: SourceMap::default(),
+            units: Vec::new(),
+            diags: Vec::new(),
+            read_order: Vec::new(),
+            canon: Vec::new(),
+        };
+        let canon = std::fs::canonicalize(disk).ok();
+        let mut stack = Vec::new();
+        ws.visit(
+            display.to_string(),
+            text,
+            disk.to_path_buf(),
+            canon,
+            &mut stack,
+        );
+        ws
+    }
+
+    /// The unit of a file id.
+    pub fn unit(&self, id: FileId) -> Option<&Unit> {
+        self.units.iter().find(|u| u.id == id)
+    }
+
+    fn visit(
+        &mut self,
+        display: String,
+        text: String,
+        disk: PathBuf,
+        canon: Option<PathBuf>,
+        stack: &mut Vec<(PathBuf, String)>,
+    ) -> FileId {
+        let id = self.map.add(display.clone(), text);
+        self.read_order.push(id);
+        let text = self.map.get(id).text.clone();
+        let ast = match grammar::parse(id, &text) {
+            Ok(f) => Some(f),
+            Err(d) => {
+                self.diags.push(*d);
+                None
+            }
+        };
+        let unit_index = self.units.len();
+        self.units.push(Unit {
+            id,
+            ast: None,
+            imports: Vec::new(),
+        });
+        self.canon.push(canon.clone());
+        if let Some(c) = &canon {
+            stack.push((c.clone(), display.clone()));
+        }
+        let mut imports = Vec::new();
+        let targets: Vec<(String, Span)> = ast
+            .iter()
+            .flat_map(|f| f.stmts.iter())
+            .filter_map(|s| match &s.kind {
+                StmtKind::Import { path } => Some((path.value.clone(), s.span)),
+                _ => None,
+            })
+            .collect();
+        let dir = disk.parent().map(Path::to_path_buf).unwrap_or_default();
+        let display_dir = Path::new(&display)
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default();
+        for (target, span) in targets {
+            let target_disk = dir.join(&target);
+            let target_display = normalize(&display_dir.join(&target));
+            let Ok(target_canon) = std::fs::canonicalize(&target_disk) else {
+                self.diags.push(
+                    Diag::error(
+                        "scn::import::not_found",
+                        span,
+                        format!("cannot find `{target}` to import"),
+                    )
+                    .label(format!("looked for `{target_display}`"))
+                    .help("import paths are relative to the file that imports them"),
+                );
+                continue;
+            };
+            if let Some(pos) = stack.iter().position(|(c, _)| *c == target_canon) {
+                let mut chain: Vec<String> =
+                    stack[pos..].iter().map(|(_, d)| format!("`{d}`")).collect();
+                chain.push(format!("`{}`", stack[pos].1));
+                self.diags.push(
+                    Diag::error(
+                        "scn::import::cycle",
+                        span,
+                        format!("import cycle: {}", chain.join(" -> ")),
+                    )
+                    .label("this import closes the cycle")
+                    .help("move the shared part into a third file that both import"),
+                );
+                continue;
+            }
+            if let Some(i) = self
+                .canon
+                .iter()
+                .position(|c| c.as_ref() == Some(&target_canon))
+            {
+                let existing = self.units[i].id;
+                if !imports.contains(&existing) {
+                    imports.push(existing);
+                }
+                continue;
+            }
+            let text = match std::fs::read(&target_disk) {
+                Ok(bytes) => match String::from_utf8(bytes) {
+                    Ok(t) => t,
+                    Err(_) => {
+                        self.diags.push(
+                            Diag::error(
+                                "scn::import::encoding",
+                                span,
+                                format!("`{target}` is not UTF-8 text"),
+                            )
+                            .label("cannot be read as text")
+                            .help("save the file as UTF-8"),
+                        );
+                        continue;
+                    }
+                },
+                Err(e) => {
+                    self.diags.push(
+                        Diag::error(
+                            "scn::import::read",
+                            span,
+                            format!("cannot read `{target}`: {e}"),
+                        )
+                        .label("unreadable")
+                        .help("check the file's permissions"),
+                    );
+                    continue;
+                }
+            };
+            let child = self.visit(target_display, text, target_disk, Some(target_canon), stack);
+            imports.push(child);
+        }
+        if canon.is_some() {
+            stack.pop();
+        }
+        self.units[unit_index].ast = ast;
+        self.units[unit_index].imports = imports;
+        id
+    }
+
+    /// Every file `id` imports, directly or not.
+    pub fn imported_by(&self, id: FileId) -> BTreeSet<FileId> {
+        let mut seen = BTreeSet::new();
+        let mut todo = vec![id];
+        while let Some(f) = todo.pop() {
+            if let Some(u) = self.unit(f) {
+                for &i in &u.imports {
+                    if seen.insert(i) {
+                        todo.push(i);
+                    }
+                }
+            }
+        }
+        seen
+    }
+
+    /// Files in dependency order: every file after the files it imports (main file last).
+    pub fn post_order(&self) -> Vec<FileId> {
+        let mut out = Vec::new();
+        let mut seen = BTreeSet::new();
+        if let Some(first) = self.units.first() {
+            self.post(first.id, &mut seen, &mut out);
+        }
+        out
+    }
+
+    fn post(&self, id: FileId, seen: &mut BTreeSet<FileId>, out: &mut Vec<FileId>) {
+        if !seen.insert(id) {
+            return;
+        }
+        if let Some(u) = self.unit(id) {
+            for &i in &u.imports {
+                self.post(i, seen, out);
+            }
+        }
+        out.push(id);
+    }
+}
+
+/// Removes `.` and folds `dir/..` lexically, for display.
+pub(crate) fn normalize(p: &Path) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    for c in p.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                if parts.last().is_some_and(|l| l != "..") {
+                    parts.pop();
+                } else {
+                    parts.push("..".into());
+                }
+            }
+            Component::Normal(s) => parts.push(s.to_string_lossy().into_owned()),
+            Component::RootDir => parts.push(String::new()),
+            Component::Prefix(p) => parts.push(p.as_os_str().to_string_lossy().into_owned()),
+        }
+    }
+    if parts.len() == 1 && parts[0].is_empty() {
+        return "/".into();
+    }
+    parts.join("/")
+}

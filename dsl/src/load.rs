@@ -1,0 +1,223 @@
+//! The load pipeline: read (with imports) -> parse `--set` -> resolve -> lower -> checks ->
+//! engine validation -> sweep.
+
+use crate::diagnostics::{Diag, Diagnostics, Severity};
+use crate::grammar;
+use crate::hash::sha256_hex;
+use crate::imports::{Workspace, normalize};
+use crate::lower::{self, OutputSpec, values::Cx};
+use crate::require::Checker;
+use crate::resolve::{Override, Resolved, resolve};
+use crate::source::Span;
+use crate::sweep::{Sweep, build_sweep};
+use safegpt_engine::scenario::Scenario;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// A loaded, validated scenario.
+#[derive(Clone, Debug)]
+pub struct Loaded {
+    /// The scenario, lowered to SI and validated (the engine's `Scenario::validate` passes).
+    pub scenario: Scenario,
+    /// The sweep declared in the main file, if any.
+    pub sweep: Option<Sweep>,
+    /// The outputs the scenario asks for.
+    pub outputs: OutputSpec,
+    /// SHA-256 (hex) over every file read, main file first, then imports in the order they
+    /// were first read (depth first, in statement order); each file's bytes are preceded by
+    /// their length as a little-endian `u64`. `--set` strings are not included.
+    pub source_hash: String,
+    pub(crate) ctx: Arc<Ctx>,
+}
+
+/// What a sweep expansion needs to rebuild runs.
+pub(crate) struct Ctx {
+    pub ws: Workspace,
+    pub overrides: Vec<Override>,
+    pub default_name: String,
+}
+
+impl std::fmt::Debug for Ctx {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Ctx")
+    }
+}
+
+/// Reads `path` and its imports. The path is shown in diagnostics as given (an absolute path
+/// under the current directory is shown relative to it).
+pub fn load_file(path: &Path, sets: &[String]) -> Result<Loaded, Diagnostics> {
+    let display = match std::env::current_dir() {
+        Ok(cwd) if path.is_absolute() => path
+            .strip_prefix(&cwd)
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|_| path.to_path_buf()),
+        _ => path.to_path_buf(),
+    };
+    load_disk(path, &normalize(&display), sets)
+}
+
+/// Reads `root/path` and its imports, showing paths relative to `root` in diagnostics (so
+/// rendered reports do not depend on where the checkout is).
+pub fn load_file_in(root: &Path, path: &Path, sets: &[String]) -> Result<Loaded, Diagnostics> {
+    load_disk(&root.join(path), &normalize(path), sets)
+}
+
+fn load_disk(disk: &Path, display: &str, sets: &[String]) -> Result<Loaded, Diagnostics> {
+    match std::fs::read(disk) {
+        Ok(bytes) => match String::from_utf8(bytes) {
+            Ok(text) => load_text(display, text, disk, sets),
+            Err(_) => Err(io_error(
+                display,
+                "is not UTF-8 text",
+                "save the file as UTF-8",
+            )),
+        },
+        Err(e) => Err(io_error(
+            display,
+            &format!("cannot be read: {e}"),
+            "check the path",
+        )),
+    }
+}
+
+fn io_error(display: &str, what: &str, help: &str) -> Diagnostics {
+    let map = crate::source::SourceMap::default();
+    Diagnostics::new(
+        &map,
+        vec![Diag::unplaced("scn::io", format!("`{display}` {what}")).help(help)],
+    )
+}
+
+/// Loads a scenario from a string called `name`. Imports are resolved relative to the
+/// directory part of `name`, taken as a path from the current directory (so a bare name
+/// resolves imports in the current directory).
+pub fn load_str(name: &str, source: &str, sets: &[String]) -> Result<Loaded, Diagnostics> {
+    load_text(name, source.to_string(), &PathBuf::from(name), sets)
+}
+
+fn load_text(
+    display: &str,
+    text: String,
+    disk: &Path,
+    sets: &[String],
+) -> Result<Loaded, Diagnostics> {
+    let mut ws = Workspace::load(display, text, disk);
+    let file_errors = has_errors(&ws.diags);
+    let mut overrides = Vec::new();
+    for (i, s) in sets.iter().enumerate() {
+        let id = ws.map.add(format!("<--set {}>", i + 1), s.clone());
+        match grammar::parse_override(id, s) {
+            Ok((path, value)) => overrides.push(Override { path, value }),
+            Err(d) => {
+                let mut d = *d;
+                d.code = "scn::set::syntax";
+                d.help = Some("write `--set path=value`, e.g. `--set fleet.size=20` or `--set horizon=\"600 steps of 10 s\"`".into());
+                ws.diags.push(d);
+            }
+        }
+    }
+    let mut diags = std::mem::take(&mut ws.diags);
+    let hash = source_hash(&ws);
+    let stem = Path::new(display)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ctx = Ctx {
+        ws,
+        overrides,
+        default_name: stem,
+    };
+    if file_errors {
+        return Err(Diagnostics::new(&ctx.ws.map, diags));
+    }
+    let built = build(&ctx, &[]);
+    let (scenario, outputs, resolved) = match built {
+        Ok(_) if has_errors(&diags) => return Err(Diagnostics::new(&ctx.ws.map, diags)),
+        Ok(x) => x,
+        Err(d) => {
+            diags.extend(d);
+            return Err(Diagnostics::new(&ctx.ws.map, diags));
+        }
+    };
+    let sweep = match build_sweep(&ctx, &resolved) {
+        Ok(s) => s,
+        Err(d) => {
+            diags.extend(d);
+            return Err(Diagnostics::new(&ctx.ws.map, diags));
+        }
+    };
+    Ok(Loaded {
+        scenario,
+        sweep,
+        outputs,
+        source_hash: hash,
+        ctx: Arc::new(ctx),
+    })
+}
+
+fn has_errors(d: &[Diag]) -> bool {
+    d.iter().any(|d| d.severity == Severity::Error)
+}
+
+fn source_hash(ws: &Workspace) -> String {
+    let mut bytes = Vec::new();
+    for id in &ws.read_order {
+        let t = ws.map.get(*id).text.as_bytes();
+        bytes.extend_from_slice(&(t.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(t);
+    }
+    sha256_hex(&bytes)
+}
+
+/// Resolves, lowers and checks with `extra` overrides applied after the load's own.
+pub(crate) fn build(
+    ctx: &Ctx,
+    extra: &[Override],
+) -> Result<(Scenario, OutputSpec, Resolved), Vec<Diag>> {
+    let mut diags = Vec::new();
+    let mut all = ctx.overrides.clone();
+    all.extend_from_slice(extra);
+    let resolved = resolve(&ctx.ws, &all, &mut diags);
+    let anchor = anchor(ctx);
+    let mut cx = Cx::new();
+    let lowered = lower::lower(&mut cx, &resolved.tree, &ctx.default_name, anchor);
+    diags.append(&mut cx.diags);
+    let Some(lowered) = lowered.filter(|_| !has_errors(&diags)) else {
+        return Err(diags);
+    };
+    let mut checker = Checker {
+        scenario: &lowered.scenario,
+        spans: &lowered.spans,
+        customer_spans: &lowered.customer_spans,
+        anchor,
+        diags: Vec::new(),
+    };
+    checker.run(&resolved.tree);
+    if checker.diags.is_empty() {
+        if let Err(errors) = lowered.scenario.validate() {
+            checker.engine_errors(errors);
+        }
+    }
+    diags.append(&mut checker.diags);
+    if has_errors(&diags) {
+        return Err(diags);
+    }
+    Ok((lowered.scenario, lowered.outputs, resolved))
+}
+
+/// Where scenario-wide problems are shown: the first statement of the main file.
+fn anchor(ctx: &Ctx) -> Span {
+    ctx.ws
+        .units
+        .first()
+        .and_then(|u| u.ast.as_ref())
+        .and_then(|f| f.stmts.first())
+        .map(|s| match &s.kind {
+            crate::ast::StmtKind::Block { kind, label, .. } => label
+                .as_ref()
+                .map(|l| kind.span.to(l.span))
+                .unwrap_or(kind.span),
+            _ => s.span,
+        })
+        .unwrap_or_default()
+}
