@@ -2,6 +2,7 @@
 //!
 //! Only this layer touches files, the terminal and the network.
 
+mod calibrate;
 mod check;
 mod fmt;
 mod run;
@@ -24,6 +25,8 @@ struct Cli {
 enum Command {
     /// Run one episode and print its report.
     Run(run::RunArgs),
+    /// Estimate a recorded model's hallucination rates (per kind, and by state with linfa).
+    Calibrate(calibrate::CalibrateArgs),
     /// Parse, resolve and validate scenario files; exit 1 if any has an error.
     Check(check::CheckArgs),
     /// Rewrite scenario files in the canonical layout (or `--check` that they are).
@@ -37,6 +40,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Run(args) => run::run(args),
+        Command::Calibrate(args) => calibrate::run(args),
         Command::Check(args) => check::run(args),
         Command::Fmt(args) => fmt::run(args),
         Command::Tsp(args) => tsp::run(args),

@@ -16,3 +16,4 @@ pub mod io;
 pub mod llm;
 pub mod policy;
 pub mod run;
+pub mod shield;

@@ -1,6 +1,7 @@
 //! The two-tier LLM planner's plumbing: state, prompts, parsing, backends and cassettes.
 
 pub mod backend;
+pub mod calibrate;
 pub mod cassette;
 pub mod client;
 pub mod config;

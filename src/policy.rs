@@ -3,7 +3,7 @@
 mod gpt;
 mod greedy;
 
-pub use gpt::{GptOnly, GptPlanner, Proposal};
+pub use gpt::{GptOnly, GptPlanner, LastProposal, Proposal};
 pub use greedy::Greedy;
 
 use crate::llm::cassette::CassetteBackend;
@@ -95,7 +95,17 @@ pub fn make_backend(
 pub fn build(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
     match scenario.policy.name.as_str() {
         "greedy" => Ok(Box::new(Greedy)),
-        "gpt_only" => {
+        "gpt_only" => Ok(Box::new(build_gpt_only(scenario, ctx)?)),
+        other => Err(PolicyError::Unknown {
+            name: other.to_string(),
+        }),
+    }
+}
+
+/// Builds `gpt_only` for `scenario` (also used by `safegpt calibrate`).
+pub fn build_gpt_only(scenario: &Scenario, ctx: &PolicyContext) -> Result<GptOnly, PolicyError> {
+    {
+        {
             let mut cfg = ctx.llm.clone();
             cfg.apply_policy_params(&scenario.policy.params, &ctx.scenario_dir)?;
             let prompts = PromptSet::with_files(
@@ -111,10 +121,7 @@ pub fn build(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>
                 cfg.memory_in_prompt,
                 cfg.max_customers,
             );
-            Ok(Box::new(GptOnly::new(planner)))
+            Ok(GptOnly::new(planner))
         }
-        other => Err(PolicyError::Unknown {
-            name: other.to_string(),
-        }),
     }
 }

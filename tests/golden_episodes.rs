@@ -23,6 +23,13 @@ fn check(name: &str, scenario: &Scenario, ctx: &PolicyContext) {
     });
 }
 
+fn scn(file: &str, sets: &[&str]) -> Scenario {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    safegpt_dsl::load_file(&root().join("scenarios").join(file), &sets)
+        .unwrap_or_else(|d| panic!("{}", d.render_human()))
+        .scenario
+}
+
 fn synthetic(rates: Option<f64>) -> PolicyContext {
     let mut llm = LlmConfig {
         backend: BackendKind::Synthetic,
@@ -77,4 +84,34 @@ fn paper_gpt_only_replayed_from_committed_cassette() {
         scenario_dir: PathBuf::new(),
     };
     check("small_gpt_only_cassette", &s, &ctx);
+}
+
+#[test]
+fn rush_hour_greedy() {
+    check(
+        "rush_hour_greedy",
+        &scn("rush_hour.scn", &[]),
+        &PolicyContext::default(),
+    );
+}
+
+#[test]
+fn downtown_nofly_gpt_only_synthetic() {
+    let s = scn("downtown_nofly.scn", &["policy=gpt_only"]);
+    check("downtown_nofly_gpt_only", &s, &synthetic(Some(0.05)));
+}
+
+#[test]
+fn tight_battery_gpt_only_synthetic() {
+    let s = scn("tight_battery.scn", &["policy=gpt_only"]);
+    check("tight_battery_gpt_only", &s, &synthetic(Some(0.05)));
+}
+
+#[test]
+fn mixed_fleet_greedy() {
+    check(
+        "mixed_fleet_greedy",
+        &scn("mixed_fleet.scn", &[]),
+        &PolicyContext::default(),
+    );
 }

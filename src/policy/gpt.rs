@@ -242,10 +242,21 @@ pub fn describe<T: std::fmt::Display>(p: &Proposal<T>) -> String {
     }
 }
 
+/// The last proposal a [`GptOnly`] received, before its fallback.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LastProposal {
+    /// From the Global tier.
+    Sector(Proposal<SectorDecision>),
+    /// From the On-Device tier.
+    Stop(Proposal<StopDecision>),
+}
+
 /// The `gpt_only` policy.
 pub struct GptOnly {
     planner: GptPlanner,
     note: Option<serde_json::Value>,
+    /// The last proposal, as parsed.
+    pub last: Option<LastProposal>,
 }
 
 impl GptOnly {
@@ -254,6 +265,7 @@ impl GptOnly {
         GptOnly {
             planner,
             note: None,
+            last: None,
         }
     }
 
@@ -274,6 +286,7 @@ impl Policy for GptOnly {
 
     fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
         let p = self.planner.propose_sector(obs, drone);
+        self.last = Some(LastProposal::Sector(p.clone()));
         let text = describe(&p);
         let (decision, reason) = match p {
             Proposal::Action(a) => (a, None),
@@ -287,6 +300,7 @@ impl Policy for GptOnly {
 
     fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
         let p = self.planner.propose_stop(obs, drone);
+        self.last = Some(LastProposal::Stop(p.clone()));
         let text = describe(&p);
         let (decision, reason) = match p {
             Proposal::Action(a) => (a, None),

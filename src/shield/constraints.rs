@@ -1,0 +1,149 @@
+//! The constraints g_k(s, a) of the paper, as named checks on one proposed action.
+//!
+//! Each check returns the violations it finds; an empty list means the action is admissible.
+//! Energy terms come from the same model the engine charges (take-off, legs around no-fly
+//! zones, drop hover, landing), so a check that passes is a promise the engine keeps.
+
+use safegpt_engine::geometry::distance;
+use safegpt_engine::ids::{DroneId, SectorId};
+use safegpt_engine::policy::{Observation, SectorDecision, StopDecision};
+use serde::Serialize;
+
+/// One broken constraint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Violation {
+    /// Unknown sector or customer id, or a customer not visible yet.
+    Invalid,
+    /// After the action the drone could not get home (and land) with its reserve.
+    BatteryUnsafe,
+    /// The customer is already served, or claimed by another drone.
+    DuplicateVisit,
+    /// No package left on board.
+    Capacity,
+    /// The straight leg crosses a no-fly zone.
+    NoFly,
+    /// A sector with fewer unclaimed orders per drone than the best one.
+    SectorImbalance,
+    /// A customer farther than the nearest admissible one by more than the tolerance.
+    InefficientRoute,
+}
+
+impl Violation {
+    /// The name used in reports and prompts.
+    pub fn name(self) -> &'static str {
+        match self {
+            Violation::Invalid => "invalid",
+            Violation::BatteryUnsafe => "battery_unsafe",
+            Violation::DuplicateVisit => "duplicate_visit",
+            Violation::Capacity => "capacity",
+            Violation::NoFly => "no_fly",
+            Violation::SectorImbalance => "sector_imbalance",
+            Violation::InefficientRoute => "inefficient_route",
+        }
+    }
+}
+
+/// Relative slack allowed before a longer leg counts as an inefficient route (0.1 = 10 %).
+pub const ROUTE_TOLERANCE: f64 = 0.1;
+
+fn unclaimed_per_drone(obs: &Observation<'_>, s: SectorId) -> f64 {
+    obs.unclaimed_count(s) as f64 / (1 + obs.drones_assigned(s)) as f64
+}
+
+/// Whether `drone`, at the warehouse, can serve the nearest unclaimed order of `sector` and
+/// come back with its reserve.
+pub fn can_serve_one(obs: &Observation<'_>, drone: DroneId, sector: SectorId) -> bool {
+    let (Some(me), Some(model)) = (obs.drone(drone), obs.aircraft(drone)) else {
+        return false;
+    };
+    let home = obs.world().warehouse();
+    obs.waiting_in_sector(sector)
+        .filter(|c| c.claimed_by.is_none())
+        .map(|c| obs.world().leg_length_m(&home, &c.position))
+        .min_by(f64::total_cmp)
+        .is_some_and(|leg_m| {
+            let need = model.takeoff_energy_j()
+                + 2.0 * model.leg_energy_j(leg_m)
+                + model.drop_energy_j()
+                + model.landing_energy_j();
+            me.battery_j - need >= model.reserve_j()
+        })
+}
+
+/// Checks a Global decision for `drone` (at the warehouse).
+pub fn check_sector(
+    obs: &Observation<'_>,
+    drone: DroneId,
+    decision: SectorDecision,
+) -> Vec<Violation> {
+    let SectorDecision::Sector(s) = decision else {
+        return Vec::new();
+    };
+    if s.index() >= obs.sector_count() {
+        return vec![Violation::Invalid];
+    }
+    let mut v = Vec::new();
+    if obs.unclaimed_count(s) > 0 && !can_serve_one(obs, drone, s) {
+        v.push(Violation::BatteryUnsafe);
+    }
+    let best = (0..obs.sector_count())
+        .map(|i| unclaimed_per_drone(obs, SectorId(i as u32)))
+        .fold(0.0, f64::max);
+    if best > 0.0 && unclaimed_per_drone(obs, s) < best {
+        v.push(Violation::SectorImbalance);
+    }
+    v
+}
+
+/// Checks an On-Device decision for airborne `drone`.
+pub fn check_stop(obs: &Observation<'_>, drone: DroneId, decision: StopDecision) -> Vec<Violation> {
+    let StopDecision::MoveToCustomer(c) = decision else {
+        return Vec::new();
+    };
+    let (Some(me), Some(model)) = (obs.drone(drone), obs.aircraft(drone)) else {
+        return vec![Violation::Invalid];
+    };
+    let Some(target) = obs.customer(c) else {
+        return vec![Violation::Invalid];
+    };
+    let world = obs.world();
+    let home = world.warehouse();
+    let mut v = Vec::new();
+    if target.served || target.claimed_by.is_some_and(|o| o != drone) {
+        v.push(Violation::DuplicateVisit);
+    }
+    if me.packages == 0 {
+        v.push(Violation::Capacity);
+    }
+    if world
+        .spec
+        .no_fly_zones
+        .iter()
+        .any(|z| z.zone.blocks_segment(&me.position, &target.position))
+    {
+        v.push(Violation::NoFly);
+    }
+    let round_trip = |p: &safegpt_engine::geometry::Point| {
+        model.leg_energy_j(world.leg_length_m(&me.position, p))
+            + model.drop_energy_j()
+            + model.leg_energy_j(world.leg_length_m(p, &home))
+            + model.landing_energy_j()
+    };
+    if me.battery_j - round_trip(&target.position) < model.reserve_j() {
+        v.push(Violation::BatteryUnsafe);
+    }
+    if let Some(sector) = me.sector {
+        let nearest = obs
+            .waiting_in_sector(sector)
+            .filter(|o| o.claimed_by.is_none_or(|d| d == drone))
+            .map(|o| distance(&me.position, &o.position))
+            .min_by(f64::total_cmp);
+        if let Some(best) = nearest {
+            if distance(&me.position, &target.position) > best * (1.0 + ROUTE_TOLERANCE) + 1.0 {
+                v.push(Violation::InefficientRoute);
+            }
+        }
+    }
+    v
+}

@@ -1,0 +1,91 @@
+//! `calibrate` recovers the synthetic model's hallucinations from an episode.
+
+use safegpt::llm::calibrate::Calibrator;
+use safegpt::llm::synthetic::HallucinationRates;
+use safegpt::llm::{BackendKind, LlmConfig};
+use safegpt::policy::{PolicyContext, build_gpt_only};
+use safegpt_engine::policy::Policy;
+use safegpt_engine::scenario::Scenario;
+use safegpt_engine::sim::{SimOptions, Simulation};
+
+fn calibrate(
+    rates: HallucinationRates,
+    seed: u64,
+) -> (safegpt::llm::calibrate::Calibration, serde_json::Value) {
+    let mut s = Scenario::paper();
+    s.policy.name = "gpt_only".into();
+    s.seed = seed;
+    let ctx = PolicyContext {
+        llm: LlmConfig {
+            backend: BackendKind::Synthetic,
+            synthetic: rates,
+            ..LlmConfig::default()
+        },
+        scenario_dir: Default::default(),
+    };
+    let mut cal = Calibrator::new(build_gpt_only(&s, &ctx).unwrap());
+    let out = Simulation::new(&s, SimOptions::default())
+        .unwrap()
+        .run_to_end(&mut cal);
+    assert!(cal.failure().is_none());
+    (cal.calibration(), out.report.policy_stats)
+}
+
+#[test]
+fn a_faithful_model_shows_no_violations_of_the_hard_kinds() {
+    let (c, _) = calibrate(HallucinationRates::uniform(0.0), 1);
+    for tier in ["global", "on_device"] {
+        let kinds = c.counts.get(tier).cloned().unwrap_or_default();
+        for hard in [
+            "malformed",
+            "duplicate_visit",
+            "battery_unsafe",
+            "invalid",
+            "capacity",
+        ] {
+            assert_eq!(
+                kinds.get(hard).copied().unwrap_or(0),
+                0,
+                "{tier} {hard}: {kinds:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn injected_hallucinations_are_all_found() {
+    let rates = HallucinationRates {
+        duplicate_visit: 0.2,
+        malformed: 0.1,
+        ..HallucinationRates::uniform(0.0)
+    };
+    let (c, stats) = calibrate(rates, 4);
+    let injected = |kind: &str| {
+        stats["backend_stats"]["hallucinations"][kind]["injected"]
+            .as_u64()
+            .unwrap_or(0)
+    };
+    let found = |tier: &str, kind: &str| {
+        c.counts
+            .get(tier)
+            .and_then(|k| k.get(kind))
+            .copied()
+            .unwrap_or(0)
+    };
+    assert!(injected("duplicate_visit") > 5);
+    assert_eq!(
+        found("on_device", "duplicate_visit"),
+        injected("duplicate_visit")
+    );
+    assert_eq!(
+        found("global", "malformed") + found("on_device", "malformed"),
+        injected("malformed")
+    );
+    let rate = c.rates["on_device"]["duplicate_visit"];
+    assert!(rate > 0.08 && rate < 0.3, "{rate}");
+    assert!(
+        c.logistic["on_device"].is_ok(),
+        "{:?}",
+        c.logistic["on_device"]
+    );
+}
