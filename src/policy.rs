@@ -1,9 +1,11 @@
 //! Policies: who decides where each drone goes.
 
 mod gpt;
+mod gpt_rules;
 mod greedy;
 
 pub use gpt::{GptOnly, GptPlanner, LastProposal, Proposal};
+pub use gpt_rules::GptRules;
 pub use greedy::Greedy;
 
 use crate::llm::cassette::CassetteBackend;
@@ -18,7 +20,7 @@ use std::path::PathBuf;
 use thiserror::Error;
 
 /// Names accepted by [`build`], in the order shown to users.
-pub const POLICY_NAMES: [&str; 2] = ["greedy", "gpt_only"];
+pub const POLICY_NAMES: [&str; 3] = ["greedy", "gpt_only", "gpt_rules"];
 
 /// Why a policy could not be built.
 #[derive(Debug, Error)]
@@ -96,6 +98,7 @@ pub fn build(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>
     match scenario.policy.name.as_str() {
         "greedy" => Ok(Box::new(Greedy)),
         "gpt_only" => Ok(Box::new(build_gpt_only(scenario, ctx)?)),
+        "gpt_rules" => Ok(Box::new(GptRules::new(build_planner(scenario, ctx)?))),
         other => Err(PolicyError::Unknown {
             name: other.to_string(),
         }),
@@ -104,6 +107,11 @@ pub fn build(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>
 
 /// Builds `gpt_only` for `scenario` (also used by `safegpt calibrate`).
 pub fn build_gpt_only(scenario: &Scenario, ctx: &PolicyContext) -> Result<GptOnly, PolicyError> {
+    Ok(GptOnly::new(build_planner(scenario, ctx)?))
+}
+
+/// The two GPT tiers for `scenario`: configuration, templates and backend.
+pub fn build_planner(scenario: &Scenario, ctx: &PolicyContext) -> Result<GptPlanner, PolicyError> {
     {
         {
             let mut cfg = ctx.llm.clone();
@@ -121,7 +129,7 @@ pub fn build_gpt_only(scenario: &Scenario, ctx: &PolicyContext) -> Result<GptOnl
                 cfg.memory_in_prompt,
                 cfg.max_customers,
             );
-            Ok(GptOnly::new(planner))
+            Ok(planner)
         }
     }
 }

@@ -2,5 +2,6 @@
 //! hallucination classifier (`safegpt calibrate`) and, later, the SafeGPT shield.
 
 pub mod constraints;
+pub mod hard;
 
 pub use constraints::{Violation, check_sector, check_stop};

@@ -34,5 +34,8 @@ fn unknown_parameters_are_refused_with_the_list() {
         .apply_policy_params(&params, Path::new("."))
         .unwrap_err()
         .to_string();
-    assert!(err.contains("strategic_model") && err.contains("global.model"), "{err}");
+    assert!(
+        err.contains("strategic_model") && err.contains("global.model"),
+        "{err}"
+    );
 }

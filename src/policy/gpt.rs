@@ -234,7 +234,7 @@ impl GptPlanner {
 }
 
 /// A proposal's text for traces and memory.
-pub fn describe<T: std::fmt::Display>(p: &Proposal<T>) -> String {
+pub(crate) fn describe<T: std::fmt::Display>(p: &Proposal<T>) -> String {
     match p {
         Proposal::Action(a) => a.to_string(),
         Proposal::Pass => "<pass>".into(),
