@@ -115,3 +115,23 @@ fn mixed_fleet_greedy() {
         &PolicyContext::default(),
     );
 }
+
+/// How much of the paper episode the real-model cassette covers: SmolLM2 on this machine took
+/// 10-25 s per call, so the recording stopped early (see docs/llm.md). Replaying a shorter
+/// horizon asks exactly the recorded prefix of calls.
+const SMOLLM2_HORIZON: &str = "horizon=40 steps of 10 s";
+
+#[test]
+fn paper_gpt_only_replayed_from_real_smollm2() {
+    let s = scn("paper.scn", &["policy=gpt_only", SMOLLM2_HORIZON]);
+    let mut llm = safegpt::llm::RunConfig::load(&root().join("configs/smollm2.toml"))
+        .unwrap()
+        .llm;
+    llm.cassette = Some(root().join("tests/cassettes/paper_gpt_only_smollm2.jsonl"));
+    llm.mode = RecordMode::Replay;
+    let ctx = PolicyContext {
+        llm,
+        scenario_dir: root().join("scenarios"),
+    };
+    check("paper_gpt_only_smollm2", &s, &ctx);
+}

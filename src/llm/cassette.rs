@@ -282,7 +282,12 @@ impl CassetteBackend {
 
 impl Backend for CassetteBackend {
     fn describe(&self) -> String {
-        format!("cassette:{}:{:?}", self.path.display(), self.mode).to_lowercase()
+        // The file name only: reports must not depend on where the repository is checked out.
+        let name = self.path.file_name().map_or_else(
+            || self.path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        format!("cassette:{name}:{:?}", self.mode).to_lowercase()
     }
 
     fn complete(&mut self, call: &Call<'_>) -> Result<Completion, LlmError> {
