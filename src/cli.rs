@@ -9,7 +9,7 @@ mod run;
 mod tsp;
 
 use clap::{Parser, Subcommand};
-use miette::{IntoDiagnostic, WrapErr};
+use miette::IntoDiagnostic;
 use std::path::Path;
 use std::process::ExitCode;
 
@@ -68,19 +68,9 @@ pub(crate) fn load_scenario(path: &Path, sets: &[String]) -> miette::Result<safe
     })
 }
 
-/// Writes `bytes` to `path` through a temporary file and a rename, so a crash never leaves
-/// half a file.
+/// Writes `bytes` to `path` atomically (see [`safegpt::io::write_atomic`]).
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> miette::Result<()> {
-    let tmp = path.with_extension(format!(
-        "{}.tmp",
-        path.extension().and_then(|e| e.to_str()).unwrap_or("")
-    ));
-    std::fs::write(&tmp, bytes)
-        .into_diagnostic()
-        .wrap_err_with(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path)
-        .into_diagnostic()
-        .wrap_err_with(|| format!("cannot move {} into place", path.display()))
+    safegpt::io::write_atomic(path, bytes).map_err(|e| miette::miette!("{e}"))
 }
 
 /// LLM options shared by every command that runs episodes.
