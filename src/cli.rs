@@ -4,8 +4,10 @@
 
 mod calibrate;
 mod check;
+mod compare;
 mod fmt;
 mod run;
+mod train;
 mod tsp;
 
 use clap::{Parser, Subcommand};
@@ -27,10 +29,14 @@ enum Command {
     Run(run::RunArgs),
     /// Estimate a recorded model's hallucination rates (per kind, and by state with linfa).
     Calibrate(calibrate::CalibrateArgs),
+    /// Run every policy on the same customers and print the paper's tables.
+    Compare(compare::CompareArgs),
     /// Parse, resolve and validate scenario files; exit 1 if any has an error.
     Check(check::CheckArgs),
     /// Rewrite scenario files in the canonical layout (or `--check` that they are).
     Fmt(fmt::FmtArgs),
+    /// Train the learned layer of `safegpt` or `rl_only` and write a checkpoint.
+    Train(train::TrainArgs),
     /// Solve a TSPLIB EUC_2D instance and print the tour as 0-based node indices.
     Tsp(tsp::TspArgs),
 }
@@ -42,8 +48,10 @@ pub fn main() -> ExitCode {
         Command::Run(args) => run::run(args),
         Command::Calibrate(args) => calibrate::run(args),
         Command::Check(args) => check::run(args),
+        Command::Compare(args) => compare::run(args),
         Command::Fmt(args) => fmt::run(args),
         Command::Tsp(args) => tsp::run(args),
+        Command::Train(args) => train::run(args),
     };
     match result {
         Ok(code) => code,

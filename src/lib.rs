@@ -12,8 +12,10 @@
 //! assert!(outcome.report.success_rate > 0.9);
 //! ```
 
+pub mod compare;
 pub mod io;
 pub mod llm;
 pub mod policy;
+pub mod rl;
 pub mod run;
 pub mod shield;

@@ -1,12 +1,19 @@
 //! Policies: who decides where each drone goes.
 
+mod classical;
 mod gpt;
 mod gpt_rules;
 mod greedy;
+pub mod learned;
+mod rl_only;
+mod safegpt;
 
+pub use classical::{Classical, ClassicalParams};
 pub use gpt::{GptOnly, GptPlanner, LastProposal, Proposal};
 pub use gpt_rules::GptRules;
 pub use greedy::Greedy;
+pub use rl_only::RlOnly;
+pub use safegpt::{OverrideCounts, SafeGpt};
 
 use crate::llm::cassette::CassetteBackend;
 use crate::llm::client::OpenAiClient;
@@ -20,7 +27,18 @@ use std::path::PathBuf;
 use thiserror::Error;
 
 /// Names accepted by [`build`], in the order shown to users.
-pub const POLICY_NAMES: [&str; 3] = ["greedy", "gpt_only", "gpt_rules"];
+pub const POLICY_NAMES: [&str; 6] = [
+    "greedy",
+    "classical",
+    "gpt_only",
+    "gpt_rules",
+    "safegpt",
+    "rl_only",
+];
+
+/// Parameters of the learned layer (`safegpt`, `rl_only`); every other parameter goes to the
+/// LLM tiers.
+pub const LEARNED_PARAMS: [&str; 2] = ["checkpoint", "override_threshold"];
 
 /// Why a policy could not be built.
 #[derive(Debug, Error)]
@@ -40,6 +58,17 @@ pub enum PolicyError {
     /// The LLM backend could not be set up.
     #[error(transparent)]
     Llm(#[from] LlmError),
+    /// The learned layer's checkpoint could not be loaded.
+    #[error(transparent)]
+    Checkpoint(#[from] crate::rl::checkpoint::CheckpointError),
+    /// A learned-layer parameter is wrong.
+    #[error("policy parameter `{key}`: {message}")]
+    Param {
+        /// The parameter.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 /// What building a policy needs besides the scenario.
@@ -97,8 +126,28 @@ pub fn make_backend(
 pub fn build(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
     match scenario.policy.name.as_str() {
         "greedy" => Ok(Box::new(Greedy)),
+        "classical" => Ok(Box::new(Classical::new())),
         "gpt_only" => Ok(Box::new(build_gpt_only(scenario, ctx)?)),
         "gpt_rules" => Ok(Box::new(GptRules::new(build_planner(scenario, ctx)?))),
+        "safegpt" => {
+            let layer = build_learned(scenario, ctx)?;
+            let mut llm_scenario = scenario.clone();
+            llm_scenario.policy.params = llm_params(&scenario.policy.params);
+            Ok(Box::new(SafeGpt::new(
+                build_planner(&llm_scenario, ctx)?,
+                layer,
+            )))
+        }
+        "rl_only" => {
+            let extra: Vec<String> = llm_params(&scenario.policy.params).into_keys().collect();
+            if let Some(key) = extra.first() {
+                return Err(PolicyError::Param {
+                    key: key.to_string(),
+                    message: format!("rl_only takes only {}", LEARNED_PARAMS.join(", ")),
+                });
+            }
+            Ok(Box::new(RlOnly::new(build_learned(scenario, ctx)?)))
+        }
         other => Err(PolicyError::Unknown {
             name: other.to_string(),
         }),
@@ -132,4 +181,54 @@ pub fn build_planner(scenario: &Scenario, ctx: &PolicyContext) -> Result<GptPlan
             Ok(planner)
         }
     }
+}
+
+/// The policy parameters that are not the learned layer's (see [`LEARNED_PARAMS`]).
+pub fn llm_params(
+    params: &std::collections::BTreeMap<String, serde_json::Value>,
+) -> std::collections::BTreeMap<String, serde_json::Value> {
+    params
+        .iter()
+        .filter(|(k, _)| !LEARNED_PARAMS.contains(&k.as_str()))
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect()
+}
+
+/// The learned layer of `safegpt` or `rl_only`: the checkpoint the scenario names
+/// (`checkpoint = "file.json"`, relative to the scenario's folder), else the built-in one
+/// trained on `scenarios/paper.scn`; `override_threshold` replaces its `b`.
+pub fn build_learned(
+    scenario: &Scenario,
+    ctx: &PolicyContext,
+) -> Result<learned::LearnedLayer, PolicyError> {
+    use crate::rl::checkpoint::Checkpoint;
+    let params = &scenario.policy.params;
+    let name = scenario.policy.name.as_str();
+    let mut checkpoint = match params.get("checkpoint") {
+        Some(v) => {
+            let path = v.as_str().ok_or_else(|| PolicyError::Param {
+                key: "checkpoint".into(),
+                message: format!("expected a file name, found {v}"),
+            })?;
+            Checkpoint::load(&ctx.scenario_dir.join(path))?
+        }
+        None => Checkpoint::built_in(name).ok_or_else(|| PolicyError::Param {
+            key: "checkpoint".into(),
+            message: format!("no built-in checkpoint for `{name}`"),
+        })??,
+    };
+    if let Some(v) = params.get("override_threshold") {
+        checkpoint.agent.config.override_threshold = v
+            .as_f64()
+            .filter(|b| b.is_finite())
+            .ok_or_else(|| PolicyError::Param {
+                key: "override_threshold".into(),
+                message: format!("expected a number, found {v}"),
+            })?;
+    }
+    Ok(learned::LearnedLayer::new(
+        std::sync::Arc::new(checkpoint.agent),
+        checkpoint.reward,
+        crate::rl::features::Scale::of(scenario),
+    ))
 }

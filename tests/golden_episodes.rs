@@ -135,3 +135,46 @@ fn paper_gpt_only_replayed_from_real_smollm2() {
     };
     check("paper_gpt_only_smollm2", &s, &ctx);
 }
+
+#[test]
+fn paper_gpt_rules_synthetic_hallucinating() {
+    let mut s = Scenario::paper();
+    s.policy.name = "gpt_rules".into();
+    s.seed = 3;
+    check("paper_gpt_rules_hallucinating", &s, &synthetic(Some(0.2)));
+}
+
+#[test]
+fn paper_safegpt_synthetic() {
+    let mut s = Scenario::paper();
+    s.policy.name = "safegpt".into();
+    check("paper_safegpt_synthetic", &s, &synthetic(None));
+}
+
+#[test]
+fn paper_safegpt_synthetic_hallucinating() {
+    let mut s = Scenario::paper();
+    s.policy.name = "safegpt".into();
+    s.seed = 3;
+    check("paper_safegpt_hallucinating", &s, &synthetic(Some(0.2)));
+}
+
+#[test]
+fn tight_battery_safegpt_synthetic() {
+    let s = scn("tight_battery.scn", &["policy=safegpt"]);
+    check("tight_battery_safegpt", &s, &synthetic(Some(0.05)));
+}
+
+#[test]
+fn paper_rl_only() {
+    let mut s = Scenario::paper();
+    s.policy.name = "rl_only".into();
+    check("paper_rl_only", &s, &PolicyContext::default());
+}
+
+#[test]
+fn paper_classical() {
+    let mut s = Scenario::paper();
+    s.policy.name = "classical".into();
+    check("paper_classical", &s, &PolicyContext::default());
+}

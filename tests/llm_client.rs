@@ -18,6 +18,7 @@ fn config(base_url: &str) -> ServerConfig {
         backoff_ms: 10,
         max_backoff_ms: 50,
         max_body_bytes: 64 * 1024,
+        concurrency: 1,
     }
 }
 

@@ -5,6 +5,12 @@
 //! ([`Policy::next_stop`]). The policy sees a read-only [`Observation`]. The engine executes
 //! whatever it is told, as the paper's GPT-only set-up does; a decision that cannot be carried
 //! out (an unknown sector or customer) is recorded as an invalid action and the drone idles.
+//!
+//! When several decisions fall at one simulated instant, the engine first announces them with
+//! [`Policy::prepare`], so a policy that waits on something slow (an LLM server) can work on
+//! them together. It still asks for them one at a time, in its fixed event order, and applies
+//! each answer before asking the next, so the outcome never depends on how the policy
+//! overlapped its work.
 
 use crate::ids::{CustomerId, DroneId, SectorId};
 pub use crate::observation::{CustomerView, DroneView, Observation};
@@ -31,6 +37,25 @@ pub enum StopDecision {
     ReturnToBase,
     /// Hover in place for one decision step.
     Idle,
+}
+
+/// Which question a drone is going to be asked.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DecisionKind {
+    /// [`Policy::assign_sector`]: the drone is ready at the warehouse.
+    Sector,
+    /// [`Policy::next_stop`]: the airborne drone needs its next stop.
+    Stop,
+}
+
+/// A decision the engine will ask for later at the current instant (see [`Policy::prepare`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub struct PendingDecision {
+    /// The drone that will be asked.
+    pub drone: DroneId,
+    /// What it will be asked.
+    pub kind: DecisionKind,
 }
 
 impl fmt::Display for SectorDecision {
@@ -64,6 +89,24 @@ pub trait Policy {
     /// Called when airborne `drone` needs its next stop: after take-off, after each drop (or
     /// wasted visit) and after hovering.
     fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision;
+
+    /// Announces decisions that fall at the current instant, before the first of them is asked
+    /// for. Called only when two or more are due; the default does nothing.
+    ///
+    /// `pending` lists, in the order the engine will ask, every drone that is ready at the
+    /// warehouse or has just finished a take-off or a hover at this instant, as seen before any
+    /// of them is asked. Each listed decision is then asked for exactly once, in this order and
+    /// with an observation of its own time, unless the episode ends first (every customer
+    /// served, or a [`Policy::failure`]). A listed drone's own state does not change before it
+    /// is asked; the rest of the world may (earlier answers are applied first, and other events
+    /// of the instant, such as a drop completing, can come in between). Decisions that follow
+    /// other events (a drop, a wasted visit) or become due later in the instant are not listed;
+    /// they are asked for as usual, and a later group of two or more is announced on its own.
+    ///
+    /// A policy may use this to plan the listed decisions together from `obs` (the GPT planner
+    /// sends their requests concurrently). Whatever it does, it must stay deterministic. A
+    /// policy that wraps another should forward the call, or the inner one never batches.
+    fn prepare(&mut self, _obs: &Observation<'_>, _pending: &[PendingDecision]) {}
 
     /// Details of the decision just returned, for the trace (for example the raw LLM text,
     /// how it parsed, and whether a shield replaced it). The engine asks right after each

@@ -7,6 +7,12 @@
 //! ```
 //! Each drone has at most one pending event: the end of its current phase, or the instant its
 //! battery runs out during that phase, whichever comes first.
+//!
+//! Before the first of two or more decisions that fall at one instant, the simulation takes
+//! the rest of that instant's events out of the queue into a look-ahead list (kept in exact
+//! queue order, with events scheduled meanwhile merged in by class) and announces the due
+//! decisions with [`Policy::prepare`]. The look-ahead never changes the order in which events
+//! are handled.
 
 mod handlers;
 
@@ -14,7 +20,7 @@ use crate::demand;
 use crate::fleet::{Activity, Drone, DroneStats, Phase};
 use crate::ids::{CustomerId, DroneId};
 use crate::observation::{Observation, SectorCounts};
-use crate::policy::Policy;
+use crate::policy::{DecisionKind, PendingDecision, Policy};
 use crate::queue::EventQueue;
 use crate::report::{DroneReport, EpisodeReport, Incidents, kwh, mean_std};
 use crate::scenario::{Scenario, ScenarioError};
@@ -44,6 +50,43 @@ pub(crate) enum Event {
     OrderArrives(CustomerId),
     /// The episode's time is up.
     Horizon,
+}
+
+impl Event {
+    /// The tie-break class the event was scheduled with.
+    fn class(self) -> u8 {
+        match self {
+            Event::Depleted(_) => class::DEPLETION,
+            Event::OrderArrives(_) => class::ORDER,
+            Event::Ready(_) | Event::PhaseDone(_) => class::DRONE,
+            Event::Horizon => class::HORIZON,
+        }
+    }
+
+    /// The decision this event leads to straight away, given the drones' current activities:
+    /// a ready drone picks a sector; a drone done taking off or hovering picks its next stop.
+    /// Events that first change the world (a drop, an arrival) are not counted.
+    fn immediate_decision(self, drones: &[Drone]) -> Option<PendingDecision> {
+        let (drone, kind) = match self {
+            Event::Ready(d) => (d, DecisionKind::Sector),
+            Event::PhaseDone(d) => (d, DecisionKind::Stop),
+            _ => return None,
+        };
+        let activity = drones.get(drone.index())?.activity;
+        let due = match kind {
+            DecisionKind::Sector => matches!(activity, Activity::Ready | Activity::GroundIdle),
+            DecisionKind::Stop => matches!(activity, Activity::TakingOff | Activity::Hovering),
+        };
+        due.then_some(PendingDecision { drone, kind })
+    }
+}
+
+/// An event of the current instant taken out of the queue ahead of its turn.
+#[derive(Clone, Copy, Debug)]
+struct Ahead {
+    event: Event,
+    /// Already announced to the policy by [`Policy::prepare`].
+    announced: bool,
 }
 
 /// Options that change what is recorded, never what happens.
@@ -87,6 +130,8 @@ pub struct Simulation {
     pub(crate) incidents: Incidents,
     pub(crate) trace: Option<Vec<TraceRecord>>,
     start_battery_j: Vec<f64>,
+    /// Events of the instant `now` already taken from the queue, in the queue's order.
+    lookahead: VecDeque<Ahead>,
 }
 
 impl Simulation {
@@ -156,6 +201,7 @@ impl Simulation {
             decisions: 0,
             incidents: Incidents::default(),
             trace: options.trace.then(Vec::new),
+            lookahead: VecDeque::new(),
         };
         for i in 0..sim.customers.len() {
             let c = &sim.customers[i];
@@ -208,13 +254,18 @@ impl Simulation {
         if self.finished.is_some() {
             return false;
         }
-        let Some((t, event)) = self.queue.pop() else {
+        let Some((t, event, announced)) = self.next_event() else {
             self.finish(self.now, "horizon");
             return false;
         };
         debug_assert!(t >= self.now, "time went back");
         self.now = t;
         self.events_processed += 1;
+        if !announced {
+            if let Some(first) = event.immediate_decision(&self.drones) {
+                self.announce(first, policy);
+            }
+        }
         match event {
             Event::Ready(d) => self.on_ready(d, policy),
             Event::PhaseDone(d) => self.on_phase_done(d, policy),
@@ -227,9 +278,74 @@ impl Simulation {
 
     /// Runs until the next event would be later than `until` (or the episode ends).
     pub fn run_until(&mut self, until: SimTime, policy: &mut dyn Policy) {
-        while self.finished.is_none() && self.queue.peek_time().is_some_and(|t| t <= until) {
+        while self.finished.is_none() && self.peek_time().is_some_and(|t| t <= until) {
             self.step(policy);
         }
+    }
+
+    /// The time of the next event, looked-ahead or queued.
+    fn peek_time(&mut self) -> Option<SimTime> {
+        if self.lookahead.is_empty() {
+            self.queue.peek_time()
+        } else {
+            Some(self.now)
+        }
+    }
+
+    /// Takes the next event in `(time, class, sequence)` order, with whether it was announced.
+    fn next_event(&mut self) -> Option<(SimTime, Event, bool)> {
+        if self.lookahead.is_empty() {
+            return self.queue.pop().map(|(t, e)| (t, e, false));
+        }
+        self.absorb_instant();
+        let ahead = self.lookahead.pop_front()?;
+        Some((self.now, ahead.event, ahead.announced))
+    }
+
+    /// Moves every queued event of the instant `now` into the look-ahead list, keeping queue
+    /// order: an event scheduled after the list was filled has a later sequence number than
+    /// everything in it, so it goes right after the listed events of its class or a lower one.
+    fn absorb_instant(&mut self) {
+        while self.queue.peek_time() == Some(self.now) {
+            let Some((_, event)) = self.queue.pop() else {
+                break;
+            };
+            let class = event.class();
+            let at = self
+                .lookahead
+                .iter()
+                .position(|a| a.event.class() > class)
+                .unwrap_or(self.lookahead.len());
+            self.lookahead.insert(
+                at,
+                Ahead {
+                    event,
+                    announced: false,
+                },
+            );
+        }
+    }
+
+    /// `first` is due now: announces it with every other decision due at this instant, if
+    /// there are any (see [`Policy::prepare`]).
+    fn announce(&mut self, first: PendingDecision, policy: &mut dyn Policy) {
+        self.absorb_instant();
+        let drones = &self.drones;
+        if !self
+            .lookahead
+            .iter()
+            .any(|a| a.event.immediate_decision(drones).is_some())
+        {
+            return;
+        }
+        let mut pending = vec![first];
+        for a in self.lookahead.iter_mut() {
+            if let Some(p) = a.event.immediate_decision(drones) {
+                a.announced = true;
+                pending.push(p);
+            }
+        }
+        policy.prepare(&self.observation(), &pending);
     }
 
     /// Runs the episode to its end and returns its report and trace.

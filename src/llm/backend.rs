@@ -168,6 +168,14 @@ pub enum LlmError {
     /// No API key where the configuration says it is.
     #[error("the API key variable `{0}` is not set")]
     MissingKey(String),
+    /// A setting is out of its range, or contradicts how a cassette was recorded.
+    #[error("`{key}`: {message}")]
+    InvalidSetting {
+        /// The setting, as written in `safegpt.toml` (e.g. `llm.server.concurrency`).
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 /// Something that answers tier questions.
@@ -177,6 +185,20 @@ pub trait Backend: Send {
 
     /// Answers one call.
     fn complete(&mut self, call: &Call<'_>) -> Result<Completion, LlmError>;
+
+    /// Most calls [`Backend::complete_many`] has in flight at once (at least 1). Above 1 the
+    /// GPT planner asks for the decisions of one simulated instant together (`docs/llm.md`).
+    /// The default, 1, means one call after another.
+    fn concurrency(&self) -> usize {
+        1
+    }
+
+    /// Answers several independent calls; the answers are in the order of `calls`, whatever
+    /// order they arrived in, and each call succeeds or fails on its own. The default answers
+    /// them one after another with [`Backend::complete`].
+    fn complete_many(&mut self, calls: &[Call<'_>]) -> Vec<Result<Completion, LlmError>> {
+        calls.iter().map(|c| self.complete(c)).collect()
+    }
 
     /// Flushes anything buffered (cassettes); called once at the end of an episode.
     fn finish(&mut self) -> Result<(), LlmError> {

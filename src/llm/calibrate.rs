@@ -13,7 +13,7 @@ use linfa::prelude::*;
 use linfa_logistic::LogisticRegression;
 use ndarray::{Array1, Array2};
 use safegpt_engine::ids::{DroneId, SectorId};
-use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
+use safegpt_engine::policy::{Observation, PendingDecision, Policy, SectorDecision, StopDecision};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -189,6 +189,12 @@ impl Policy for Calibrator {
             self.sample(obs, drone, "on_device", kinds(&p, v));
         }
         decision
+    }
+
+    fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {
+        // A recording made with concurrent planning replays only if the calls are grouped
+        // the same way.
+        self.inner.prepare(obs, pending);
     }
 
     fn decision_note(&mut self) -> Option<serde_json::Value> {

@@ -12,8 +12,16 @@
 //! [`CassetteBackend::open`]). New interactions are appended and flushed one line at a time,
 //! so an interrupted recording keeps everything recorded so far; [`Backend::finish`] then
 //! rewrites the file in a stable order (by run, then call index) through a temporary file.
+//!
+//! Several calls can come at once ([`Backend::complete_many`]): hits are answered locally,
+//! the misses go to the live backend together, and they are numbered and recorded in the
+//! order of the calls, never in the order the replies arrived. A recording made with the live
+//! backend's concurrency above 1 says so in its header (`"concurrency"`), and a replay then
+//! reports the same concurrency, so the planner groups the same decisions and asks for the
+//! same prompts as when it was recorded.
 
 use super::backend::{Backend, Call, Completion, LlmError};
+use super::client::MAX_CONCURRENCY;
 use super::request::ChatRequest;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -57,6 +65,9 @@ struct Header {
     cassette: String,
     format: u32,
     templates: BTreeMap<String, String>,
+    /// The live backend's concurrency when it was recorded, if above 1 (absent: 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    concurrency: Option<usize>,
 }
 
 /// A cassette in front of an optional live backend.
@@ -72,6 +83,24 @@ pub struct CassetteBackend {
     appender: Option<File>,
     fresh: Vec<Interaction>,
     recorded_templates: Option<BTreeMap<String, String>>,
+    recorded_concurrency: Option<usize>,
+}
+
+/// What the cassette made of one call.
+enum Lookup {
+    /// Answered from the cassette: a recorded reply, or a miss error in strict replay.
+    Answered(Result<Completion, LlmError>),
+    /// For the live backend to answer, then to be recorded.
+    Miss(Miss),
+}
+
+/// A call the cassette could not answer, waiting for the live backend.
+struct Miss {
+    index: usize,
+    key: String,
+    seq: u32,
+    n: u64,
+    request: ChatRequest,
 }
 
 fn cassette_error(path: &Path, detail: impl Into<String>) -> LlmError {
@@ -92,10 +121,12 @@ impl CassetteBackend {
         run: &str,
         templates: BTreeMap<String, String>,
     ) -> Result<CassetteBackend, LlmError> {
+        let live_concurrency = inner.as_ref().map_or(1, |b| b.concurrency());
         let header = Header {
             cassette: "safegpt".into(),
             format: 1,
             templates,
+            concurrency: (live_concurrency > 1).then_some(live_concurrency),
         };
         let mut c = CassetteBackend {
             path: path.to_path_buf(),
@@ -109,6 +140,7 @@ impl CassetteBackend {
             appender: None,
             fresh: Vec::new(),
             recorded_templates: None,
+            recorded_concurrency: None,
         };
         if matches!(mode, RecordMode::Record | RecordMode::Auto) && c.inner.is_none() {
             return Err(cassette_error(path, "recording needs a live backend"));
@@ -116,6 +148,21 @@ impl CassetteBackend {
         match mode {
             RecordMode::Replay | RecordMode::Auto => c.load()?,
             RecordMode::Record | RecordMode::Live => {}
+        }
+        if mode == RecordMode::Auto && c.recorded_templates.is_some() {
+            let recorded = c.recorded_concurrency.unwrap_or(1);
+            if (recorded > 1) != (live_concurrency > 1) {
+                return Err(LlmError::InvalidSetting {
+                    key: "llm.server.concurrency".into(),
+                    message: format!(
+                        "cassette {} was recorded with concurrency {recorded}, but it is {live_concurrency} now; \
+                         same-instant decisions are planned differently at 1 and above 1, so new \
+                         recordings would not match the old ones. Use the recorded setting, or \
+                         re-record with `--record-mode record`",
+                        path.display()
+                    ),
+                });
+            }
         }
         Ok(c)
     }
@@ -139,6 +186,7 @@ impl CassetteBackend {
                     cassette_error(&self.path, format!("line 1: not a cassette header: {e}"))
                 })?;
                 self.recorded_templates = Some(h.templates);
+                self.recorded_concurrency = h.concurrency;
                 continue;
             }
             let it: Interaction = serde_json::from_str(&line).map_err(|e| {
@@ -268,6 +316,51 @@ impl CassetteBackend {
             .map_err(|e| cassette_error(&self.path, format!("cannot append: {e}")))
     }
 
+    /// Numbers `request` (occurrence of its key, call index) and answers it from the cassette
+    /// if it can. `index` is the call's position in its batch.
+    fn replay(&mut self, index: usize, request: ChatRequest) -> Lookup {
+        let key = request.key();
+        let seq = {
+            let s = self.seen.entry(key.clone()).or_insert(0);
+            *s += 1;
+            *s - 1
+        };
+        let n = self.calls;
+        self.calls += 1;
+        if self.mode != RecordMode::Record {
+            if let Some(it) = self.lookup(&key, seq) {
+                return Lookup::Answered(Ok(it.response.clone()));
+            }
+            if self.mode == RecordMode::Replay {
+                return Lookup::Answered(Err(LlmError::CassetteMiss(
+                    self.miss_report(&request, &key),
+                )));
+            }
+        }
+        Lookup::Miss(Miss {
+            index,
+            key,
+            seq,
+            n,
+            request,
+        })
+    }
+
+    /// Stores the live backend's answer to `miss` and returns it.
+    fn record(&mut self, miss: Miss, response: Completion) -> Result<Completion, LlmError> {
+        let it = Interaction {
+            key: miss.key,
+            seq: miss.seq,
+            run: self.run.clone(),
+            n: miss.n,
+            request: miss.request,
+            response: response.clone(),
+        };
+        self.append(&it)?;
+        self.fresh.push(it);
+        Ok(response)
+    }
+
     /// Starts the same run again from its first call (for replaying one run repeatedly).
     pub fn rewind(&mut self) {
         self.seen.clear();
@@ -298,38 +391,81 @@ impl Backend for CassetteBackend {
                 None => Err(cassette_error(&self.path, "live mode needs a backend")),
             };
         }
-        let key = request.key();
-        let seq = {
-            let s = self.seen.entry(key.clone()).or_insert(0);
-            *s += 1;
-            *s - 1
+        let miss = match self.replay(0, request) {
+            Lookup::Answered(answer) => return answer,
+            Lookup::Miss(miss) => miss,
         };
-        let n = self.calls;
-        self.calls += 1;
-        if self.mode != RecordMode::Record {
-            if let Some(it) = self.lookup(&key, seq) {
-                return Ok(it.response.clone());
-            }
-            if self.mode == RecordMode::Replay {
-                return Err(LlmError::CassetteMiss(self.miss_report(&request, &key)));
-            }
-        }
         let inner = self
             .inner
             .as_mut()
             .ok_or_else(|| cassette_error(&self.path, "recording needs a live backend"))?;
         let response = inner.complete(call)?;
-        let it = Interaction {
-            key,
-            seq,
-            run: self.run.clone(),
-            n,
-            request,
-            response: response.clone(),
+        self.record(miss, response)
+    }
+
+    fn concurrency(&self) -> usize {
+        let n = match self.mode {
+            RecordMode::Replay => self.recorded_concurrency.unwrap_or(1),
+            _ => self.inner.as_ref().map_or(1, |b| b.concurrency()),
         };
-        self.append(&it)?;
-        self.fresh.push(it);
-        Ok(response)
+        n.clamp(1, MAX_CONCURRENCY)
+    }
+
+    fn complete_many(&mut self, calls: &[Call<'_>]) -> Vec<Result<Completion, LlmError>> {
+        if self.mode == RecordMode::Live {
+            return match &mut self.inner {
+                Some(inner) => inner.complete_many(calls),
+                None => calls
+                    .iter()
+                    .map(|_| Err(cassette_error(&self.path, "live mode needs a backend")))
+                    .collect(),
+            };
+        }
+        let mut answers: Vec<Option<Result<Completion, LlmError>>> =
+            Vec::with_capacity(calls.len());
+        let mut misses = Vec::new();
+        for (index, call) in calls.iter().enumerate() {
+            let answer = match call.request() {
+                Ok(request) => match self.replay(index, request) {
+                    Lookup::Answered(answer) => Some(answer),
+                    Lookup::Miss(miss) => {
+                        misses.push(miss);
+                        None
+                    }
+                },
+                Err(e) => Some(Err(e.into())),
+            };
+            answers.push(answer);
+        }
+        if !misses.is_empty() {
+            let forwarded: Vec<Call<'_>> = misses
+                .iter()
+                .map(|m| Call {
+                    state: calls[m.index].state,
+                    prompts: calls[m.index].prompts,
+                    settings: calls[m.index].settings,
+                })
+                .collect();
+            let replies = match self.inner.as_mut() {
+                Some(inner) => inner.complete_many(&forwarded),
+                None => Vec::new(),
+            };
+            let mut replies = replies.into_iter();
+            // Recorded in call order, whatever order the replies arrived in.
+            for miss in misses {
+                let index = miss.index;
+                let answer = match replies.next() {
+                    Some(Ok(response)) => self.record(miss, response),
+                    Some(Err(e)) => Err(e),
+                    None => Err(cassette_error(&self.path, "recording needs a live backend")),
+                };
+                answers[index] = Some(answer);
+            }
+        }
+        answers
+            .into_iter()
+            .map(|a| a.unwrap_or_else(|| Err(cassette_error(&self.path, "a call went unanswered"))))
+            .collect()
     }
 
     fn stats(&self) -> serde_json::Value {

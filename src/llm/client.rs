@@ -1,10 +1,16 @@
 //! A blocking client for OpenAI-compatible chat-completions servers (OpenAI, vLLM,
-//! llama.cpp, Ollama), with timeouts and bounded retries.
+//! llama.cpp, Ollama), with timeouts and bounded retries. Several independent calls can be
+//! in flight at once (`concurrency`), each on its own scoped thread; answers are always
+//! returned in call order.
 
 use super::backend::{Backend, Call, Completion, LlmError};
 use super::request::ChatRequest;
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
+
+/// Largest accepted [`ServerConfig::concurrency`].
+pub const MAX_CONCURRENCY: usize = 64;
 
 /// How to reach the server (from `safegpt.toml`, never from scenario files).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -27,6 +33,27 @@ pub struct ServerConfig {
     pub max_backoff_ms: u64,
     /// Largest reply body accepted, bytes.
     pub max_body_bytes: u64,
+    /// Most requests of one episode in flight at once, 1 to [`MAX_CONCURRENCY`]. Default 1:
+    /// one request after another. Above 1, the decisions that fall at one simulated instant
+    /// are planned from one snapshot and sent together, which changes the prompts: a cassette
+    /// recorded this way replays the same way (see `docs/llm.md`).
+    pub concurrency: usize,
+}
+
+impl ServerConfig {
+    /// Checks the ranges serde cannot express.
+    pub fn validate(&self) -> Result<(), LlmError> {
+        if !(1..=MAX_CONCURRENCY).contains(&self.concurrency) {
+            return Err(LlmError::InvalidSetting {
+                key: "llm.server.concurrency".into(),
+                message: format!(
+                    "must be between 1 and {MAX_CONCURRENCY} (requests in flight at once), found {}",
+                    self.concurrency
+                ),
+            });
+        }
+        Ok(())
+    }
 }
 
 impl Default for ServerConfig {
@@ -40,6 +67,7 @@ impl Default for ServerConfig {
             backoff_ms: 500,
             max_backoff_ms: 20_000,
             max_body_bytes: 1 << 20,
+            concurrency: 1,
         }
     }
 }
@@ -65,6 +93,12 @@ pub struct OpenAiClient {
     usage: TokenUsage,
 }
 
+/// One request's outcome and the retries it took.
+struct Exchange {
+    result: Result<Completion, LlmError>,
+    retries: u64,
+}
+
 enum Attempt {
     Done(Completion),
     Retry {
@@ -77,6 +111,7 @@ enum Attempt {
 impl OpenAiClient {
     /// A client for `config`, reading the key from the environment variable it names.
     pub fn new(config: ServerConfig) -> Result<OpenAiClient, LlmError> {
+        config.validate()?;
         let key = std::env::var(&config.api_key_env)
             .ok()
             .filter(|k| !k.trim().is_empty());
@@ -111,37 +146,114 @@ impl OpenAiClient {
     /// Sends `request`, retrying within the configured bounds.
     pub fn send(&mut self, request: &ChatRequest) -> Result<Completion, LlmError> {
         let url = self.url();
+        let exchange = self.exchange(&url, request, self.usage.calls);
+        self.count(exchange)
+    }
+
+    /// Sends several requests with at most `concurrency` in flight; answers in request order.
+    pub fn send_many(&mut self, requests: &[ChatRequest]) -> Vec<Result<Completion, LlmError>> {
+        let limit = self.config.concurrency.clamp(1, MAX_CONCURRENCY);
+        if limit == 1 || requests.len() < 2 {
+            return requests.iter().map(|r| self.send(r)).collect();
+        }
+        let url = self.url();
+        let answered_before = self.usage.calls;
+        let next = AtomicUsize::new(0);
+        let mut exchanges: Vec<Option<Exchange>> = (0..requests.len()).map(|_| None).collect();
+        let this = &*self;
+        std::thread::scope(|scope| {
+            let workers: Vec<_> = (0..limit.min(requests.len()))
+                .map(|_| {
+                    scope.spawn(|| {
+                        // Each worker takes the next request not yet started, so they start in
+                        // request order and at most `limit` are in flight.
+                        let mut done = Vec::new();
+                        loop {
+                            let i = next.fetch_add(1, Ordering::Relaxed);
+                            let Some(request) = requests.get(i) else {
+                                break;
+                            };
+                            done.push((i, this.exchange(&url, request, answered_before)));
+                        }
+                        done
+                    })
+                })
+                .collect();
+            for worker in workers {
+                // A worker that panicked leaves its slots empty; they become errors below.
+                if let Ok(done) = worker.join() {
+                    for (i, exchange) in done {
+                        exchanges[i] = Some(exchange);
+                    }
+                }
+            }
+        });
+        exchanges
+            .into_iter()
+            .map(|exchange| match exchange {
+                Some(exchange) => self.count(exchange),
+                None => Err(LlmError::BadReply {
+                    url: url.clone(),
+                    detail: "the request thread stopped unexpectedly".into(),
+                }),
+            })
+            .collect()
+    }
+
+    /// Adds one finished exchange to the usage totals.
+    fn count(&mut self, exchange: Exchange) -> Result<Completion, LlmError> {
+        self.usage.retries += exchange.retries;
+        if let Ok(c) = &exchange.result {
+            self.usage.calls += 1;
+            self.usage.prompt_tokens += c.prompt_tokens;
+            self.usage.completion_tokens += c.completion_tokens;
+        }
+        exchange.result
+    }
+
+    /// One request with its retries. `answered_before` (calls answered so far) tells an
+    /// unreachable server from one that stopped answering.
+    fn exchange(&self, url: &str, request: &ChatRequest, answered_before: u64) -> Exchange {
         let mut delay = Duration::from_millis(self.config.backoff_ms);
         let max_delay = Duration::from_millis(self.config.max_backoff_ms);
         let mut last = String::new();
+        let mut retries = 0;
         for attempt in 0..=self.config.max_retries {
-            match self.attempt(&url, request) {
+            match self.attempt(url, request) {
                 Attempt::Done(c) => {
-                    self.usage.calls += 1;
-                    self.usage.prompt_tokens += c.prompt_tokens;
-                    self.usage.completion_tokens += c.completion_tokens;
-                    return Ok(c);
+                    return Exchange {
+                        result: Ok(c),
+                        retries,
+                    };
                 }
-                Attempt::Fail(e) => return Err(e),
+                Attempt::Fail(e) => {
+                    return Exchange {
+                        result: Err(e),
+                        retries,
+                    };
+                }
                 Attempt::Retry { why, after } => {
                     last = why;
                     if attempt == self.config.max_retries {
                         break;
                     }
-                    self.usage.retries += 1;
+                    retries += 1;
                     std::thread::sleep(after.unwrap_or(delay).min(max_delay));
                     delay = (delay * 2).min(max_delay);
                 }
             }
         }
-        if last.starts_with("connection") && self.usage.calls == 0 {
-            return Err(LlmError::Unreachable { url, detail: last });
-        }
-        Err(LlmError::GaveUp {
-            url,
-            attempts: self.config.max_retries + 1,
-            last,
-        })
+        let url = url.to_string();
+        let result = if last.starts_with("connection") && answered_before == 0 {
+            Err(LlmError::Unreachable { url, detail: last })
+        } else {
+            Err(LlmError::GaveUp {
+                url,
+                attempts: self.config.max_retries + 1,
+                last,
+            })
+        };
+        Exchange { result, retries }
     }
 
     fn attempt(&self, url: &str, request: &ChatRequest) -> Attempt {
@@ -294,6 +406,38 @@ impl Backend for OpenAiClient {
     fn complete(&mut self, call: &Call<'_>) -> Result<Completion, LlmError> {
         let request = call.request()?;
         self.send(&request)
+    }
+
+    fn concurrency(&self) -> usize {
+        self.config.concurrency.clamp(1, MAX_CONCURRENCY)
+    }
+
+    fn complete_many(&mut self, calls: &[Call<'_>]) -> Vec<Result<Completion, LlmError>> {
+        // Render on this thread (the calls borrow the templates), then send what rendered.
+        let mut requests = Vec::with_capacity(calls.len());
+        let mut failed: Vec<Option<LlmError>> = Vec::with_capacity(calls.len());
+        for call in calls {
+            match call.request() {
+                Ok(r) => {
+                    requests.push(r);
+                    failed.push(None);
+                }
+                Err(e) => failed.push(Some(e.into())),
+            }
+        }
+        let mut answers = self.send_many(&requests).into_iter();
+        failed
+            .into_iter()
+            .map(|f| match f {
+                Some(e) => Err(e),
+                None => answers.next().unwrap_or_else(|| {
+                    Err(LlmError::BadReply {
+                        url: self.url(),
+                        detail: "a request went unanswered".into(),
+                    })
+                }),
+            })
+            .collect()
     }
 
     fn stats(&self) -> serde_json::Value {

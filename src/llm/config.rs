@@ -10,6 +10,7 @@
 //! [llm.server]
 //! base_url = "http://127.0.0.1:8011/v1"
 //! api_key_env = "OPENAI_API_KEY"
+//! concurrency = 1                    # requests of one episode in flight at once (1-64)
 //!
 //! [llm.global]
 //! model = "gpt-4o"
@@ -64,7 +65,8 @@ pub struct LlmConfig {
     pub on_device_template: Option<PathBuf>,
     /// Synthetic model rates.
     pub synthetic: HallucinationRates,
-    /// Most requests in flight at once (sweeps with a live backend).
+    /// Most requests in flight at once across the episodes of a sweep with a live backend
+    /// (within one episode, `server.concurrency` bounds them).
     pub concurrency: usize,
     /// Most requests per minute (0: unlimited).
     pub requests_per_minute: u32,
@@ -137,10 +139,19 @@ pub enum ConfigError {
 impl RunConfig {
     /// Parses TOML text.
     pub fn from_toml(path: &str, text: &str) -> Result<RunConfig, ConfigError> {
-        toml::from_str(text).map_err(|e| ConfigError::Invalid {
+        let config: RunConfig = toml::from_str(text).map_err(|e| ConfigError::Invalid {
             path: path.into(),
             message: e.to_string(),
-        })
+        })?;
+        config
+            .llm
+            .server
+            .validate()
+            .map_err(|e| ConfigError::Invalid {
+                path: path.into(),
+                message: e.to_string(),
+            })?;
+        Ok(config)
     }
 
     /// Reads `path`.
@@ -313,6 +324,24 @@ output = "grammar"
         assert_eq!(c.llm.backend, BackendKind::Openai);
         assert_eq!(c.llm.on_device.output, OutputFormat::Grammar);
         assert_eq!(c.llm.server.base_url, "http://127.0.0.1:8011/v1");
+    }
+
+    #[test]
+    fn server_concurrency_defaults_to_one_and_is_range_checked() {
+        let c = RunConfig::from_toml("x.toml", "").unwrap();
+        assert_eq!(c.llm.server.concurrency, 1);
+        let c = RunConfig::from_toml("x.toml", "[llm.server]\nconcurrency = 4\n").unwrap();
+        assert_eq!(c.llm.server.concurrency, 4);
+        for bad in ["0", "65"] {
+            let text = format!("[llm.server]\nconcurrency = {bad}\n");
+            let msg = RunConfig::from_toml("x.toml", &text)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                msg.contains("llm.server.concurrency") && msg.contains("between 1 and 64"),
+                "{msg}"
+            );
+        }
     }
 
     #[test]

@@ -55,11 +55,26 @@ fn clean(s: &str) -> String {
 
 /// Collapses spaces around underscores and parentheses and lower-cases.
 fn normalise(s: &str) -> String {
-    static SPACES: OnceLock<Regex> = OnceLock::new();
-    let lower = s.to_ascii_lowercase();
-    regex(&SPACES, r"\s*([_()])\s*")
-        .replace_all(lower.trim(), "$1")
-        .into_owned()
+    // Lower-case, trim, and drop any whitespace next to `_`, `(` or `)` (a hand-written
+    // equivalent of replacing `\s*([_()])\s*` by `$1`, which was a hot spot in training).
+    let special = |c: char| matches!(c, '_' | '(' | ')');
+    let trimmed = s.trim();
+    let mut out = String::with_capacity(trimmed.len());
+    let mut run = String::new();
+    for c in trimmed.chars() {
+        if c.is_whitespace() {
+            run.push(c);
+            continue;
+        }
+        if !run.is_empty() {
+            if !special(c) && !out.ends_with(special) {
+                out.push_str(&run);
+            }
+            run.clear();
+        }
+        out.push(c.to_ascii_lowercase());
+    }
+    out
 }
 
 /// The answers after every `label:` (case-insensitive), or the whole cleaned reply if there is
@@ -243,6 +258,18 @@ fn json_number(text: &str, keys: &[&str]) -> Option<u32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    proptest::proptest! {
+        #[test]
+        fn normalise_equals_the_regex_it_replaced(s in "[ a-zA-Z_()\t\n<>:x]{0,24}") {
+            let lower = s.to_ascii_lowercase();
+            let expected = Regex::new(r"\s*([_()])\s*")
+                .unwrap()
+                .replace_all(lower.trim(), "$1")
+                .into_owned();
+            proptest::prop_assert_eq!(normalise(&s), expected);
+        }
+    }
 
     const SECTORS: [&str; 4] = ["east", "north", "west", "south"];
 

@@ -4,14 +4,23 @@
 //! that does not parse, is truncated, or is `<pass>` is counted and replaced by the tier's
 //! fallback: stay on the ground at the warehouse, return to base in the air. Every proposal
 //! enters the GPT replay buffer, which later prompts show.
+//!
+//! When the backend can have several calls in flight ([`Backend::concurrency`] above 1), the
+//! decisions the engine announces for one instant ([`Policy::prepare`]) are planned from that
+//! one observation: their states are built together, sent with [`Backend::complete_many`],
+//! and each reply is kept for its drone until the engine asks for that decision. Parsing,
+//! fallbacks, counts and memory then happen as the engine asks, in its fixed order.
 
 use crate::llm::memory::{GptBuffer, MemoryEntry};
 use crate::llm::parse::{GlobalReply, OnDeviceReply, parse_global, parse_on_device};
 use crate::llm::prompt::PromptSet;
 use crate::llm::state::{global_state, on_device_state, sector_names};
-use crate::llm::{Backend, Call, Completion, TierSettings, TierState};
+use crate::llm::{Backend, Call, Completion, LlmError, TierSettings, TierState};
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
-use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
+use safegpt_engine::policy::{
+    DecisionKind, Observation, PendingDecision, Policy, SectorDecision, StopDecision,
+};
+use safegpt_engine::time::SimTime;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -57,6 +66,17 @@ pub struct GptPlanner {
     failure: Option<String>,
     /// The raw reply of the last call.
     pub last_raw: String,
+    /// Whether announced same-instant decisions are asked for together.
+    batch: bool,
+    /// Replies fetched by [`GptPlanner::prepare`], until their decision is asked for.
+    prefetched: BTreeMap<PendingDecision, Prefetched>,
+}
+
+/// A reply fetched ahead of its decision.
+struct Prefetched {
+    /// The instant it was planned for.
+    at: SimTime,
+    result: Result<Completion, LlmError>,
 }
 
 impl GptPlanner {
@@ -69,7 +89,10 @@ impl GptPlanner {
         memory_in_prompt: usize,
         max_customers: usize,
     ) -> GptPlanner {
+        let batch = backend.concurrency() > 1;
         GptPlanner {
+            batch,
+            prefetched: BTreeMap::new(),
             backend,
             prompts,
             global,
@@ -81,6 +104,62 @@ impl GptPlanner {
             failure: None,
             last_raw: String::new(),
         }
+    }
+
+    /// Plans the announced decisions `pending` together from `obs`: builds each one's state,
+    /// sends them with [`Backend::complete_many`], and keeps each reply until
+    /// [`GptPlanner::propose_sector`] or [`GptPlanner::propose_stop`] asks for that decision.
+    /// Does nothing unless the backend's concurrency is above 1.
+    pub fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {
+        self.prefetched.clear();
+        if !self.batch || self.failure.is_some() {
+            return;
+        }
+        let mut planned = Vec::with_capacity(pending.len());
+        for &p in pending {
+            let state = match p.kind {
+                DecisionKind::Sector => {
+                    let memory = self.memory.recent(self.memory_in_prompt, None);
+                    global_state(obs, p.drone, memory).map(TierState::Global)
+                }
+                DecisionKind::Stop => {
+                    let memory = self.memory.recent(self.memory_in_prompt, Some(p.drone.0));
+                    on_device_state(obs, p.drone, self.max_customers, memory)
+                        .map(TierState::OnDevice)
+                }
+            };
+            // No state (an unknown drone): the decision falls back when it is asked for.
+            if let Some(state) = state {
+                planned.push((p, state));
+            }
+        }
+        let calls: Vec<Call<'_>> = planned
+            .iter()
+            .map(|(_, state)| Call {
+                state,
+                prompts: &self.prompts,
+                settings: match state {
+                    TierState::Global(_) => &self.global,
+                    TierState::OnDevice(_) => &self.on_device,
+                },
+            })
+            .collect();
+        let results = self.backend.complete_many(&calls);
+        let at = obs.now();
+        for ((p, _), result) in planned.into_iter().zip(results) {
+            self.prefetched.insert(p, Prefetched { at, result });
+        }
+    }
+
+    /// The reply [`GptPlanner::prepare`] fetched for this decision, if any.
+    fn take_prefetched(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        kind: DecisionKind,
+    ) -> Option<Result<Completion, LlmError>> {
+        let p = self.prefetched.remove(&PendingDecision { drone, kind })?;
+        (p.at == obs.now()).then_some(p.result)
     }
 
     fn ask(&mut self, tier: &'static str, state: TierState) -> Option<Completion> {
@@ -97,6 +176,18 @@ impl GptPlanner {
             settings,
         };
         let result = self.backend.complete(&call);
+        self.account(tier, result)
+    }
+
+    /// Counts one answered call; a backend error becomes the planner's failure.
+    fn account(
+        &mut self,
+        tier: &'static str,
+        result: Result<Completion, LlmError>,
+    ) -> Option<Completion> {
+        if self.failure.is_some() {
+            return None;
+        }
         let counts = self.counts.entry(tier).or_default();
         counts.calls += 1;
         match result {
@@ -129,11 +220,17 @@ impl GptPlanner {
         obs: &Observation<'_>,
         drone: DroneId,
     ) -> Proposal<SectorDecision> {
-        let memory = self.memory.recent(self.memory_in_prompt, None);
-        let Some(state) = global_state(obs, drone, memory) else {
-            return Proposal::Malformed;
+        let reply = match self.take_prefetched(obs, drone, DecisionKind::Sector) {
+            Some(result) => self.account("global", result),
+            None => {
+                let memory = self.memory.recent(self.memory_in_prompt, None);
+                let Some(state) = global_state(obs, drone, memory) else {
+                    return Proposal::Malformed;
+                };
+                self.ask("global", TierState::Global(state))
+            }
         };
-        let Some(reply) = self.ask("global", TierState::Global(state)) else {
+        let Some(reply) = reply else {
             return Proposal::Malformed;
         };
         self.last_raw = reply.content.clone();
@@ -162,11 +259,17 @@ impl GptPlanner {
         obs: &Observation<'_>,
         drone: DroneId,
     ) -> Proposal<StopDecision> {
-        let memory = self.memory.recent(self.memory_in_prompt, Some(drone.0));
-        let Some(state) = on_device_state(obs, drone, self.max_customers, memory) else {
-            return Proposal::Malformed;
+        let reply = match self.take_prefetched(obs, drone, DecisionKind::Stop) {
+            Some(result) => self.account("on_device", result),
+            None => {
+                let memory = self.memory.recent(self.memory_in_prompt, Some(drone.0));
+                let Some(state) = on_device_state(obs, drone, self.max_customers, memory) else {
+                    return Proposal::Malformed;
+                };
+                self.ask("on_device", TierState::OnDevice(state))
+            }
         };
-        let Some(reply) = self.ask("on_device", TierState::OnDevice(state)) else {
+        let Some(reply) = reply else {
             return Proposal::Malformed;
         };
         self.last_raw = reply.content.clone();
@@ -310,6 +413,10 @@ impl Policy for GptOnly {
         self.note("on_device", text.clone(), reason.is_some());
         self.planner.remember(obs, drone, "on_device", text, reason);
         decision
+    }
+
+    fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {
+        self.planner.prepare(obs, pending);
     }
 
     fn decision_note(&mut self) -> Option<serde_json::Value> {

@@ -7,7 +7,7 @@
 use super::gpt::{GptPlanner, describe};
 use crate::shield::hard::{Filtered, HardShield};
 use safegpt_engine::ids::DroneId;
-use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
+use safegpt_engine::policy::{Observation, PendingDecision, Policy, SectorDecision, StopDecision};
 
 /// GPT + hard shield.
 pub struct GptRules {
@@ -64,6 +64,10 @@ impl Policy for GptRules {
         let p = self.planner.propose_stop(obs, drone);
         let f = self.shield.filter_stop(obs, drone, &p);
         self.finish(obs, drone, "on_device", describe(&p), &f)
+    }
+
+    fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {
+        self.planner.prepare(obs, pending);
     }
 
     fn decision_note(&mut self) -> Option<serde_json::Value> {

@@ -47,8 +47,29 @@ impl Violation {
 /// Relative slack allowed before a longer leg counts as an inefficient route (0.1 = 10 %).
 pub const ROUTE_TOLERANCE: f64 = 0.1;
 
-fn unclaimed_per_drone(obs: &Observation<'_>, s: SectorId) -> f64 {
-    obs.unclaimed_count(s) as f64 / (1 + obs.drones_assigned(s)) as f64
+/// Orders of `sector` that no drone already there is expected to take: unclaimed orders minus
+/// the packages the drones on a sortie there still carry unclaimed (the measure greedy and
+/// the synthetic model use, so all three agree on what "balanced" means).
+pub fn uncovered_demand(obs: &Observation<'_>, sector: SectorId) -> i64 {
+    uncovered_demands(obs)
+        .get(sector.index())
+        .copied()
+        .unwrap_or(0)
+}
+
+/// [`uncovered_demand`] of every sector, in one pass over the fleet.
+pub fn uncovered_demands(obs: &Observation<'_>) -> Vec<i64> {
+    let mut out: Vec<i64> = (0..obs.sector_count())
+        .map(|i| i64::from(obs.unclaimed_count(SectorId(i as u32))))
+        .collect();
+    for d in obs.drones() {
+        if let (Some(s), false) = (d.sector, d.activity.out_of_service()) {
+            if let Some(v) = out.get_mut(s.index()) {
+                *v -= i64::from(d.packages) - i64::from(d.target.is_some());
+            }
+        }
+    }
+    out
 }
 
 /// Whether `drone`, at the warehouse, can serve the nearest unclaimed order of `sector` and
@@ -87,10 +108,12 @@ pub fn check_sector(
     if obs.unclaimed_count(s) > 0 && !can_serve_one(obs, drone, s) {
         v.push(Violation::BatteryUnsafe);
     }
-    let best = (0..obs.sector_count())
-        .map(|i| unclaimed_per_drone(obs, SectorId(i as u32)))
-        .fold(0.0, f64::max);
-    if best > 0.0 && unclaimed_per_drone(obs, s) < best {
+    // Imbalanced: the chosen sector's uncovered demand is short of the best sector's by more
+    // than this drone's own load (a smaller gap is a tie once the drone has claimed its share).
+    let demands = uncovered_demands(obs);
+    let best = demands.iter().copied().max().unwrap_or(0);
+    let load = obs.drone(drone).map_or(1, |d| i64::from(d.packages.max(1)));
+    if best > 0 && demands[s.index()] < best - load {
         v.push(Violation::SectorImbalance);
     }
     v
@@ -98,6 +121,23 @@ pub fn check_sector(
 
 /// Checks an On-Device decision for airborne `drone`.
 pub fn check_stop(obs: &Observation<'_>, drone: DroneId, decision: StopDecision) -> Vec<Violation> {
+    check_stop_with(obs, drone, decision, true)
+}
+
+/// Whether an On-Device decision keeps every safety constraint (validity, battery, duplicate
+/// visit, capacity). Cheaper than [`check_stop`]: it skips the route-efficiency scan.
+pub fn stop_is_safe(obs: &Observation<'_>, drone: DroneId, decision: StopDecision) -> bool {
+    check_stop_with(obs, drone, decision, false)
+        .iter()
+        .all(|&v| v == Violation::NoFly)
+}
+
+fn check_stop_with(
+    obs: &Observation<'_>,
+    drone: DroneId,
+    decision: StopDecision,
+    efficiency: bool,
+) -> Vec<Violation> {
     let StopDecision::MoveToCustomer(c) = decision else {
         return Vec::new();
     };
@@ -133,7 +173,7 @@ pub fn check_stop(obs: &Observation<'_>, drone: DroneId, decision: StopDecision)
     if me.battery_j - round_trip(&target.position) < model.reserve_j() {
         v.push(Violation::BatteryUnsafe);
     }
-    if let Some(sector) = me.sector {
+    if let (true, Some(sector)) = (efficiency, me.sector) {
         let nearest = obs
             .waiting_in_sector(sector)
             .filter(|o| o.claimed_by.is_none_or(|d| d == drone))

@@ -11,10 +11,10 @@
 //! 2. the nearest unclaimed waiting customer of the drone's sector that passes every check;
 //! 3. otherwise return to base (in the air) or stay on the ground (at the warehouse).
 //!
-//! At the warehouse the fallback is the sector with the most unclaimed orders per drone that
+//! At the warehouse the fallback is the sector with the most uncovered demand that
 //! the drone can serve and come back from with its reserve, or `idle`.
 
-use super::constraints::{Violation, can_serve_one, check_sector, check_stop};
+use super::constraints::{Violation, can_serve_one, check_sector, check_stop, uncovered_demands};
 use crate::policy::Proposal;
 use safegpt_engine::geometry::distance;
 use safegpt_engine::ids::{DroneId, SectorId};
@@ -22,9 +22,52 @@ use safegpt_engine::policy::{Observation, SectorDecision, StopDecision};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
-/// Constraints the hard layer overrides. `NoFly` is only counted.
+/// Which constraints the hard layer enforces by overriding; the others are only counted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct RuleSet {
+    /// Sector balance and route efficiency override too (as under `gpt_rules`); when false they
+    /// are left to the learned layer as soft costs (as under `safegpt`).
+    pub efficiency_rules: bool,
+}
+
+impl Default for RuleSet {
+    /// Every constraint but `no_fly` overrides.
+    fn default() -> Self {
+        RuleSet {
+            efficiency_rules: true,
+        }
+    }
+}
+
+impl RuleSet {
+    /// Only the safety constraints (validity, battery, duplicate visit, capacity) override.
+    pub fn safety_only() -> RuleSet {
+        RuleSet {
+            efficiency_rules: false,
+        }
+    }
+
+    /// Whether a violation of `v` makes the shield override.
+    pub fn overrides(self, v: Violation) -> bool {
+        match v {
+            Violation::NoFly => false,
+            Violation::SectorImbalance | Violation::InefficientRoute => self.efficiency_rules,
+            Violation::Invalid
+            | Violation::BatteryUnsafe
+            | Violation::DuplicateVisit
+            | Violation::Capacity => true,
+        }
+    }
+
+    /// Whether `v` is one of the safety constraints that carry the shield's guarantee.
+    pub fn is_safety(v: Violation) -> bool {
+        RuleSet::safety_only().overrides(v)
+    }
+}
+
+/// Whether the default rule set overrides `v` (every constraint but `no_fly`).
 pub fn overrides(v: Violation) -> bool {
-    v != Violation::NoFly
+    RuleSet::default().overrides(v)
 }
 
 /// What the shield did with one proposal.
@@ -56,18 +99,19 @@ pub struct ShieldStats {
 pub struct HardShield {
     /// Running counts.
     pub stats: ShieldStats,
+    /// What overrides.
+    pub rules: RuleSet,
 }
 
-fn best_sector(obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
-    let mut ranked: Vec<(f64, SectorId)> = (0..obs.sector_count())
+/// The hard layer's replacement for a rejected Global proposal.
+pub fn best_sector(obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
+    let demands = uncovered_demands(obs);
+    let mut ranked: Vec<(i64, SectorId)> = (0..obs.sector_count())
         .map(|i| SectorId(i as u32))
         .filter(|&s| obs.unclaimed_count(s) > 0)
-        .map(|s| {
-            let per = obs.unclaimed_count(s) as f64 / (1 + obs.drones_assigned(s)) as f64;
-            (per, s)
-        })
+        .map(|s| (demands[s.index()], s))
         .collect();
-    ranked.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    ranked.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
     ranked
         .into_iter()
         .map(|(_, s)| SectorDecision::Sector(s))
@@ -79,7 +123,8 @@ fn best_sector(obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
         .unwrap_or(SectorDecision::Idle)
 }
 
-fn fallback_stop(obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+/// The hard layer's replacement for a rejected On-Device proposal under `rules`.
+pub fn fallback_stop(obs: &Observation<'_>, drone: DroneId, rules: RuleSet) -> StopDecision {
     let Some(me) = obs.drone(drone) else {
         return StopDecision::ReturnToBase;
     };
@@ -95,12 +140,16 @@ fn fallback_stop(obs: &Observation<'_>, drone: DroneId) -> StopDecision {
     candidates
         .into_iter()
         .map(|(_, c)| StopDecision::MoveToCustomer(c))
-        .find(|&d| !check_stop(obs, drone, d).iter().any(|&v| overrides(v)))
+        .find(|&d| {
+            !check_stop(obs, drone, d)
+                .iter()
+                .any(|&v| rules.overrides(v))
+        })
         .unwrap_or(StopDecision::ReturnToBase)
 }
 
 /// Whether hovering one step in place still leaves enough to get home with the reserve.
-fn can_hover(obs: &Observation<'_>, drone: DroneId) -> bool {
+pub fn can_hover(obs: &Observation<'_>, drone: DroneId) -> bool {
     let (Some(me), Some(model)) = (obs.drone(drone), obs.aircraft(drone)) else {
         return false;
     };
@@ -113,6 +162,14 @@ fn can_hover(obs: &Observation<'_>, drone: DroneId) -> bool {
 }
 
 impl HardShield {
+    /// A shield enforcing `rules`.
+    pub fn new(rules: RuleSet) -> HardShield {
+        HardShield {
+            stats: ShieldStats::default(),
+            rules,
+        }
+    }
+
     fn tally(&mut self, violations: &[Violation], overridden: bool) {
         self.stats.proposals += 1;
         if overridden {
@@ -134,7 +191,7 @@ impl HardShield {
             Proposal::Action(a) => check_sector(obs, drone, *a),
             Proposal::Pass | Proposal::Malformed => vec![Violation::Invalid],
         };
-        let overridden = violations.iter().any(|&v| overrides(v));
+        let overridden = violations.iter().any(|&v| self.rules.overrides(v));
         let action = match proposal {
             Proposal::Action(a) if !overridden => *a,
             _ => best_sector(obs, drone),
@@ -167,14 +224,16 @@ impl HardShield {
         if matches!(proposal, Proposal::Action(StopDecision::Idle)) && !can_hover(obs, drone) {
             violations.push(Violation::BatteryUnsafe);
         }
-        let overridden = violations.iter().any(|&v| overrides(v));
+        let overridden = violations.iter().any(|&v| self.rules.overrides(v));
         let action = match proposal {
             Proposal::Action(a) if !overridden => *a,
-            _ => fallback_stop(obs, drone),
+            _ => fallback_stop(obs, drone, self.rules),
         };
         let executed_bad = match action {
             StopDecision::Idle => !can_hover(obs, drone),
-            other => check_stop(obs, drone, other).iter().any(|&v| overrides(v)),
+            other => check_stop(obs, drone, other)
+                .iter()
+                .any(|&v| self.rules.overrides(v)),
         };
         if executed_bad {
             self.stats.executed_violations += 1;

@@ -119,3 +119,120 @@ impl FakeLlm {
         }
     }
 }
+
+/// What a [`ConcurrentFakeLlm`] saw.
+#[derive(Clone, Debug, Default)]
+pub struct Flights {
+    /// Requests read and not yet answered.
+    pub in_flight: usize,
+    /// The most requests that were in flight at once.
+    pub max_in_flight: usize,
+    /// The prompt (last message) of every request, in order of arrival.
+    pub arrivals: Vec<String>,
+    /// Arrival numbers, in the order the replies were sent.
+    pub replies: Vec<usize>,
+}
+
+/// A server that answers every connection on its own thread: the reply is `answer(prompt)`,
+/// sent after `delay(arrival number)`. It counts the requests in flight, so tests can check
+/// that calls overlap and stay within a bound. Stops when dropped.
+pub struct ConcurrentFakeLlm {
+    /// `http://127.0.0.1:PORT/v1`.
+    pub base_url: String,
+    /// What it saw so far.
+    pub flights: Arc<Mutex<Flights>>,
+    stop: Arc<std::sync::atomic::AtomicBool>,
+    handle: Option<JoinHandle<()>>,
+}
+
+impl ConcurrentFakeLlm {
+    /// Starts the server on a free loopback port.
+    pub fn start(answer: fn(&str) -> String, delay: fn(usize) -> Duration) -> ConcurrentFakeLlm {
+        use std::sync::atomic::Ordering;
+        let listener = TcpListener::bind("127.0.0.1:0").expect("bind loopback");
+        listener
+            .set_nonblocking(true)
+            .expect("non-blocking listener");
+        let port = listener.local_addr().unwrap().port();
+        let flights = Arc::new(Mutex::new(Flights::default()));
+        let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let (log, halt) = (flights.clone(), stop.clone());
+        let handle = std::thread::spawn(move || {
+            while !halt.load(Ordering::Relaxed) {
+                let mut stream = match listener.accept() {
+                    Ok((stream, _)) => stream,
+                    Err(_) => {
+                        std::thread::sleep(Duration::from_millis(2));
+                        continue;
+                    }
+                };
+                let log = log.clone();
+                std::thread::spawn(move || {
+                    let _ = stream.set_nonblocking(false);
+                    let _ = stream.set_read_timeout(Some(Duration::from_secs(5)));
+                    let mut reader = BufReader::new(stream.try_clone().unwrap());
+                    let mut length = 0usize;
+                    loop {
+                        let mut line = String::new();
+                        if reader.read_line(&mut line).unwrap_or(0) == 0 || line == "\r\n" {
+                            break;
+                        }
+                        if let Some(v) = line.to_ascii_lowercase().strip_prefix("content-length:") {
+                            length = v.trim().parse().unwrap_or(0);
+                        }
+                    }
+                    let mut body = vec![0; length];
+                    let _ = reader.read_exact(&mut body);
+                    let body: serde_json::Value = serde_json::from_slice(&body).unwrap_or_default();
+                    let prompt = body["messages"]
+                        .as_array()
+                        .and_then(|m| m.last())
+                        .and_then(|m| m["content"].as_str())
+                        .unwrap_or("")
+                        .to_string();
+                    let arrival = {
+                        let mut f = log.lock().unwrap();
+                        f.arrivals.push(prompt.clone());
+                        f.in_flight += 1;
+                        f.max_in_flight = f.max_in_flight.max(f.in_flight);
+                        f.arrivals.len() - 1
+                    };
+                    std::thread::sleep(delay(arrival));
+                    let reply = completion_body(&answer(&prompt));
+                    {
+                        let mut f = log.lock().unwrap();
+                        f.in_flight -= 1;
+                        f.replies.push(arrival);
+                    }
+                    let head = format!(
+                        "HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
+                        reply.len()
+                    );
+                    let _ = stream.write_all(head.as_bytes());
+                    let _ = stream.write_all(reply.as_bytes());
+                    let _ = stream.shutdown(std::net::Shutdown::Both);
+                });
+            }
+        });
+        ConcurrentFakeLlm {
+            base_url: format!("http://127.0.0.1:{port}/v1"),
+            flights,
+            stop,
+            handle: Some(handle),
+        }
+    }
+
+    /// A copy of what it saw so far.
+    pub fn flights(&self) -> Flights {
+        self.flights.lock().unwrap().clone()
+    }
+}
+
+impl Drop for ConcurrentFakeLlm {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}

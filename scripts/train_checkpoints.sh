@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Trains the checkpoints shipped in checkpoints/ (built into the binary as the defaults of
+# `safegpt` and `rl_only`): 10,000 episodes of scenarios/paper.scn each, synthetic backend.
+# The GPT is made noisier than the paper's Table V while training (5 % per kind, 2 %
+# malformed) so the learned layer sees enough hallucinations to learn from; evaluation uses
+# any rates. Deterministic: the same command gives the same files on any machine and thread
+# count.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release --quiet
+noisy=(--set policy.hallucination.duplicate_visit=0.05 --set policy.hallucination.battery_unsafe=0.05
+       --set policy.hallucination.inefficient_route=0.05 --set policy.hallucination.sector_imbalance=0.05
+       --set policy.hallucination.malformed=0.02)
+./target/release/safegpt train scenarios/paper.scn --episodes 10000 --policy safegpt "${noisy[@]}" \
+  --out checkpoints/paper_safegpt.json --log checkpoints/paper_safegpt.log.jsonl "$@"
+./target/release/safegpt train scenarios/paper.scn --episodes 10000 --policy rl_only \
+  --out checkpoints/paper_rl_only.json --log checkpoints/paper_rl_only.log.jsonl "$@"

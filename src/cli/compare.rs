@@ -1,0 +1,102 @@
+//! `safegpt compare SCENARIO --episodes N --seeds 1,2,3 --policies a,b,...`.
+
+use miette::IntoDiagnostic;
+use safegpt::compare::{CompareOptions, compare};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// How the comparison is printed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum CompareFormat {
+    /// Markdown tables.
+    Markdown,
+    /// Every episode and the summaries as JSON.
+    Json,
+}
+
+/// Arguments of `safegpt compare`.
+#[derive(Debug, clap::Args)]
+pub struct CompareArgs {
+    /// A `.scn` scenario file.
+    pub scenario: PathBuf,
+    /// Episodes per seed (new customers each).
+    #[arg(long, default_value_t = 1)]
+    pub episodes: u64,
+    /// Root seeds.
+    #[arg(long, value_delimiter = ',', default_values_t = [1u64, 2, 3, 4, 5])]
+    pub seeds: Vec<u64>,
+    /// Policies, in table order.
+    #[arg(long, value_delimiter = ',', default_values_t = safegpt::policy::POLICY_NAMES.map(String::from))]
+    pub policies: Vec<String>,
+    /// A checkpoint for a learned policy, as `POLICY=FILE` (repeatable; default: built-in).
+    #[arg(long = "checkpoint", value_name = "POLICY=FILE")]
+    pub checkpoints: Vec<String>,
+    /// Also write `comparison.json` and `comparison.md` into this folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Terminal output.
+    #[arg(long, value_enum, default_value_t = CompareFormat::Markdown)]
+    pub format: CompareFormat,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Override a scenario value (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub sets: Vec<String>,
+    /// LLM options (backend, cassette, models).
+    #[command(flatten)]
+    pub llm: super::LlmArgs,
+}
+
+/// Runs the command.
+pub fn run(args: &CompareArgs) -> miette::Result<ExitCode> {
+    let loaded = super::load_scenario(&args.scenario, &args.sets)?;
+    let ctx = args.llm.context(Some(&args.scenario))?;
+    let mut checkpoints = BTreeMap::new();
+    for c in &args.checkpoints {
+        let Some((policy, file)) = c.split_once('=') else {
+            miette::bail!("--checkpoint takes POLICY=FILE, found `{c}`");
+        };
+        checkpoints.insert(policy.to_string(), PathBuf::from(file));
+    }
+    for p in &args.policies {
+        if !safegpt::policy::POLICY_NAMES.contains(&p.as_str()) {
+            miette::bail!(
+                "unknown policy `{p}`; available: {}",
+                safegpt::policy::POLICY_NAMES.join(", ")
+            );
+        }
+    }
+    let opts = CompareOptions {
+        policies: args.policies.clone(),
+        seeds: args.seeds.clone(),
+        episodes: args.episodes,
+        checkpoints,
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs.unwrap_or(0))
+        .build()
+        .into_diagnostic()?;
+    let comparison = pool
+        .install(|| compare(&loaded.scenario, &ctx, &opts))
+        .into_diagnostic()?;
+    let markdown = comparison.markdown();
+    let json = serde_json::to_string_pretty(&serde_json::json!({
+        "comparison": comparison,
+        "summaries": comparison.summaries(),
+        "scenario_hash": loaded.source_hash,
+    }))
+    .into_diagnostic()?
+        + "\n";
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).into_diagnostic()?;
+        super::write_atomic(&dir.join("comparison.json"), json.as_bytes())?;
+        super::write_atomic(&dir.join("comparison.md"), markdown.as_bytes())?;
+    }
+    match args.format {
+        CompareFormat::Markdown => print!("{markdown}"),
+        CompareFormat::Json => print!("{json}"),
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,177 @@
+//! `safegpt train SCENARIO --episodes N --policy safegpt|rl_only --out CHECKPOINT`.
+
+use indicatif::{ProgressBar, ProgressStyle};
+use miette::IntoDiagnostic;
+use safegpt::rl::agent::AgentConfig;
+use safegpt::rl::checkpoint::Checkpoint;
+use safegpt::rl::features::RewardSpec;
+use safegpt::rl::lagrange::DualUpdate;
+use safegpt::rl::train::{TrainOptions, train};
+use std::io::Write as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// Arguments of `safegpt train`.
+#[derive(Debug, clap::Args)]
+pub struct TrainArgs {
+    /// A `.scn` scenario file.
+    pub scenario: PathBuf,
+    /// Episodes to train (each with new customers).
+    #[arg(long, default_value_t = 10_000)]
+    pub episodes: u64,
+    /// Which learned policy: `safegpt` (GPT + shield) or `rl_only`.
+    #[arg(long, default_value = "safegpt")]
+    pub policy: String,
+    /// Root seed of the run (default: the scenario's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Where to write the checkpoint (default: `<scenario>_<policy>.checkpoint.json`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Where to write the per-iteration log as JSON lines (default: next to the checkpoint).
+    #[arg(long)]
+    pub log: Option<PathBuf>,
+    /// Continue from this checkpoint.
+    #[arg(long)]
+    pub from: Option<PathBuf>,
+    /// Worker threads for the episodes (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Deviation penalty η.
+    #[arg(long)]
+    pub eta: Option<f64>,
+    /// Override threshold b on the safety critic.
+    #[arg(long)]
+    pub override_threshold: Option<f64>,
+    /// Episode cost budget d, one value for every soft constraint or one per constraint
+    /// (battery_margin,sector_imbalance,inefficient_route).
+    #[arg(long, value_delimiter = ',')]
+    pub budget: Vec<f64>,
+    /// Use the PID Lagrangian instead of plain dual ascent.
+    #[arg(long)]
+    pub pid: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Override a scenario value (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub sets: Vec<String>,
+    /// LLM options (backend, cassette, models).
+    #[command(flatten)]
+    pub llm: super::LlmArgs,
+}
+
+/// Runs the command.
+pub fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
+    let loaded = super::load_scenario(&args.scenario, &args.sets)?;
+    let scenario = loaded.scenario;
+    let ctx = args.llm.context(Some(&args.scenario))?;
+    let mut config = AgentConfig::default();
+    if let Some(eta) = args.eta {
+        config.eta = eta;
+    }
+    if let Some(b) = args.override_threshold {
+        config.override_threshold = b;
+    }
+    match args.budget.as_slice() {
+        [] => {}
+        [d] => config.budgets = [*d; 3],
+        [a, b, c] => config.budgets = [*a, *b, *c],
+        other => miette::bail!("--budget takes 1 or 3 values, found {}", other.len()),
+    }
+    if args.pid {
+        config.dual = DualUpdate::pid_default();
+    }
+    let init = match &args.from {
+        Some(p) => Some(Checkpoint::load(p).into_diagnostic()?),
+        None => None,
+    };
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from(format!(
+            "{}_{}.checkpoint.json",
+            scenario.name.replace(['/', ' '], "_"),
+            args.policy
+        ))
+    });
+    let log_path = args
+        .log
+        .clone()
+        .unwrap_or_else(|| out.with_extension("log.jsonl"));
+    let opts = TrainOptions {
+        episodes: args.episodes,
+        seed: args.seed,
+        policy: args.policy.clone(),
+        config,
+        reward: RewardSpec::default(),
+        init,
+    };
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(args.episodes)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} episodes  {per_sec}  eta {eta}  {msg}")
+            .into_diagnostic()?,
+    );
+    let started = Instant::now();
+    let mut log_text = String::new();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs.unwrap_or(0))
+        .build()
+        .into_diagnostic()?;
+    let result = pool.install(|| {
+        train(&scenario, &ctx, &opts, |line| {
+            bar.set_position(line.episodes);
+            bar.set_message(format!(
+                "return {:.2}  cost {:.2}  λ {:.3}  override {:.1} %",
+                line.mean_return,
+                line.mean_cost.iter().sum::<f64>(),
+                line.lambda.iter().sum::<f64>(),
+                100.0 * line.learned_override_rate
+            ));
+            log_text.push_str(&serde_json::to_string(line).unwrap_or_default());
+            log_text.push('\n');
+        })
+    });
+    bar.finish_and_clear();
+    let (checkpoint, logs) = result.into_diagnostic()?;
+    checkpoint.save(&out).into_diagnostic()?;
+    super::write_atomic(&log_path, log_text.as_bytes())?;
+    let wall = started.elapsed().as_secs_f64();
+    let last = logs.last();
+    let mut stdout = std::io::stdout().lock();
+    writeln!(
+        stdout,
+        "trained {} on {} for {} episodes in {:.1} s ({:.0} episodes/s); seed {}, safegpt {}",
+        args.policy,
+        scenario.name,
+        args.episodes,
+        wall,
+        args.episodes as f64 / wall.max(1e-9),
+        checkpoint.seed,
+        checkpoint.safegpt_version
+    )
+    .into_diagnostic()?;
+    if let Some(l) = last {
+        writeln!(
+            stdout,
+            "last iteration: return {:.3}, cost {:?}, lambda {:?}, learned overrides {:.2} %, success {:.1} %",
+            l.mean_return,
+            l.mean_cost,
+            l.lambda,
+            100.0 * l.learned_override_rate,
+            100.0 * l.success_rate
+        )
+        .into_diagnostic()?;
+    }
+    writeln!(
+        stdout,
+        "checkpoint {}  log {}",
+        out.display(),
+        log_path.display()
+    )
+    .into_diagnostic()?;
+    Ok(ExitCode::SUCCESS)
+}

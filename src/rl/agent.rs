@@ -1,0 +1,496 @@
+//! The CMDP actor-critic: an actor over the admissible candidates, a reward critic `Q`, a
+//! safety critic `Q_c` with one output per soft cost channel, Lagrange multipliers, the
+//! deviation penalty `η` and the learned override `Q_c(s, a) > b`.
+//!
+//! The update is the discrete off-policy kind (soft actor-critic with an expectation over every
+//! candidate, as in SAC-Lag): critics regress on one-step TD targets that bootstrap through the
+//! actor's distribution and slowly tracking target networks; the actor minimises
+//!
+//! ```text
+//! L(θ) = Σ_a π_θ(a|s) · (−A(s,a)) − α·H(π_θ(·|s)),
+//! A(s,a) = (Q(s,a) − Σ_k λ_k Q_c,k(s,a) − η·dev(a)) / (1 + Σ_k λ_k)
+//! ```
+//!
+//! The safety critic is split as `Q_c(s, a) = c(s, a) + G(s, a)`: the immediate soft cost `c`
+//! is known exactly (it is computed from the energy model and stored in the features), and
+//! the network `G ≥ 0` learns only the discounted cost still to come. Without the split an
+//! untrained `Q_c` drifts on actions that are rarely executed and the override fires at
+//! random; with it, `Q_c > b` fires at least whenever the action itself breaks a soft
+//! constraint (for `b < 1`), and earlier when the critic has learned that it leads to one.
+//!
+//! `dev(a)` is 1 when `a` differs from the GPT's admissible proposal (0 when there is
+//! none). `b` is the per-decision override threshold on the summed `Q_c`; `d` (the budgets in
+//! [`AgentConfig::budgets`]) is the per-episode cost limit that drives `λ`. They are separate
+//! parameters on purpose.
+
+use super::buffer::Transition;
+use super::features::{COST_CHANNELS, COST_FEATURES, Candidate, FEATURES};
+use super::lagrange::{DualUpdate, Lagrange};
+use super::mlp::{Adam, Mlp};
+use ndarray::{Array2, ArrayView2};
+use rand_pcg::Pcg64Mcg;
+use safegpt_engine::rng::{StreamRng, unit_f64};
+use serde::{Deserialize, Serialize};
+
+/// Hyper-parameters of the learned layer.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AgentConfig {
+    /// Hidden units per network.
+    pub hidden: usize,
+    /// Discount per decision of the reward.
+    pub gamma: f64,
+    /// Discount per decision of the costs.
+    pub cost_gamma: f64,
+    /// Actor learning rate (Adam).
+    pub actor_lr: f64,
+    /// Critic learning rate (Adam).
+    pub critic_lr: f64,
+    /// Gradient norm clip.
+    pub clip_norm: f64,
+    /// Entropy bonus α.
+    pub entropy: f64,
+    /// Deviation penalty η for choosing other than the GPT's admissible proposal.
+    pub eta: f64,
+    /// Trust prior κ: the actor's logits are `f_θ(φ(s, a)) + κ·[a is the GPT's proposal]`,
+    /// so an untrained actor already follows the GPT (π ∝ π_GPT^κ · exp f_θ, a residual
+    /// policy); learning moves it away where that pays. 0 for none.
+    pub trust_prior: f64,
+    /// Override threshold `b` on the summed `Q_c(s, a)` of the chosen action.
+    pub override_threshold: f64,
+    /// Per-episode cost budgets `d`, one per soft cost channel.
+    pub budgets: [f64; COST_CHANNELS],
+    /// Initial multiplier.
+    pub lambda_init: f64,
+    /// Upper bound on each multiplier.
+    pub lambda_max: f64,
+    /// Dual update rule.
+    pub dual: DualUpdate,
+    /// Target-network tracking rate.
+    pub polyak: f64,
+    /// Minibatch size.
+    pub batch: usize,
+    /// Gradient steps per training iteration.
+    pub updates_per_iteration: usize,
+    /// Episodes collected per iteration (in parallel, with the same frozen agent).
+    pub episodes_per_iteration: usize,
+    /// RL replay buffer capacity, transitions.
+    pub buffer_capacity: usize,
+    /// Episodes averaged for the multipliers' cost estimate.
+    pub cost_window: usize,
+}
+
+impl Default for AgentConfig {
+    fn default() -> Self {
+        AgentConfig {
+            hidden: 16,
+            gamma: 0.95,
+            cost_gamma: 0.95,
+            actor_lr: 1e-3,
+            critic_lr: 2e-3,
+            clip_norm: 10.0,
+            entropy: 0.01,
+            eta: 1.0,
+            trust_prior: 3.0,
+            override_threshold: 0.8,
+            budgets: [2.0, 1.0, 1.0],
+            lambda_init: 0.001,
+            lambda_max: 100.0,
+            dual: DualUpdate::Gradient { lr: 0.035 },
+            polyak: 0.02,
+            batch: 64,
+            updates_per_iteration: 16,
+            episodes_per_iteration: 8,
+            buffer_capacity: 20_000,
+            cost_window: 50,
+        }
+    }
+}
+
+/// Which part of the learned layer picked the executed action.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Picked {
+    /// The actor's choice, kept.
+    Actor,
+    /// The actor's choice had `Q_c > b`; the safest acceptable candidate replaced it.
+    CriticOverride,
+}
+
+/// A decision of the learned layer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Choice {
+    /// Index of the executed candidate.
+    pub index: usize,
+    /// Who picked it.
+    pub picked: Picked,
+    /// Summed `Q_c` of the actor's choice before any override.
+    pub actor_qc: f64,
+}
+
+/// The networks, their optimisers and the multipliers.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Agent {
+    /// Hyper-parameters.
+    pub config: AgentConfig,
+    /// Actor scores (one output: the logit of a candidate).
+    pub actor: Mlp,
+    /// Reward critic Q(s, a).
+    pub q_reward: Mlp,
+    /// The learned part `G` of the safety critic `Q_c = c + max(0, G)`, one output per cost
+    /// channel.
+    pub q_cost: Mlp,
+    /// Lagrange multipliers.
+    pub lagrange: Lagrange,
+    #[serde(skip)]
+    targets: Option<Targets>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct Targets {
+    q_reward: Mlp,
+    q_cost: Mlp,
+    actor_opt: Adam,
+    reward_opt: Adam,
+    cost_opt: Adam,
+}
+
+/// Stacks the feature rows of `cands` into a matrix.
+pub fn feature_matrix(cands: &[Candidate]) -> Array2<f64> {
+    let mut x = Array2::zeros((cands.len(), FEATURES));
+    for (mut row, c) in x.rows_mut().into_iter().zip(cands) {
+        for (dst, src) in row.iter_mut().zip(&c.features) {
+            *dst = *src;
+        }
+    }
+    x
+}
+
+/// Softmax of each segment of `logits` (segments are consecutive row ranges).
+pub fn segment_softmax(logits: &[f64], segments: &[(usize, usize)]) -> Vec<f64> {
+    let mut p = vec![0.0; logits.len()];
+    for &(start, end) in segments {
+        let max = logits[start..end]
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max);
+        let mut sum = 0.0;
+        for i in start..end {
+            p[i] = (logits[i] - max).exp();
+            sum += p[i];
+        }
+        for v in &mut p[start..end] {
+            *v /= sum;
+        }
+    }
+    p
+}
+
+/// Mean squared TD error `½ mean (Q(x) − y)²` over every output, and its gradient.
+pub fn critic_loss(net: &Mlp, x: ArrayView2<'_, f64>, targets: ArrayView2<'_, f64>) -> (f64, Mlp) {
+    let act = net.forward(x);
+    let n = x.nrows().max(1) as f64;
+    let diff = &act.output - &targets;
+    let loss = 0.5 * diff.iter().map(|d| d * d).sum::<f64>() / n;
+    let grad = net.backward(x, &act, (&diff / n).view());
+    (loss, grad)
+}
+
+/// The actor loss of the module docs, averaged over the segments, and its gradient.
+/// `scores[i]` is `A(s, a_i)` for row `i` of `x`.
+pub fn actor_loss(
+    actor: &Mlp,
+    x: ArrayView2<'_, f64>,
+    segments: &[(usize, usize)],
+    scores: &[f64],
+    entropy: f64,
+    trust_prior: f64,
+) -> (f64, Mlp) {
+    let act = actor.forward(x);
+    let logits = with_prior(act.output.column(0).to_vec(), x, trust_prior);
+    let p = segment_softmax(&logits, segments);
+    let n = segments.len().max(1) as f64;
+    let mut loss = 0.0;
+    let mut d = Array2::zeros((x.nrows(), 1));
+    for &(start, end) in segments {
+        // g_i = ∂L/∂p_i; ∂L/∂l_j = p_j (g_j − Σ_i p_i g_i).
+        let g: Vec<f64> = (start..end)
+            .map(|i| -scores[i] + entropy * (p[i].max(1e-300).ln() + 1.0))
+            .collect();
+        let mean: f64 = (start..end).zip(&g).map(|(i, gi)| p[i] * gi).sum();
+        for (k, i) in (start..end).enumerate() {
+            loss += p[i] * (-scores[i] + entropy * p[i].max(1e-300).ln());
+            d[[i, 0]] = p[i] * (g[k] - mean) / n;
+        }
+    }
+    (loss / n, actor.backward(x, &act, d.view()))
+}
+
+/// Adds the trust prior to raw actor outputs (column 12 of the features marks the proposal).
+fn with_prior(mut logits: Vec<f64>, x: ArrayView2<'_, f64>, trust_prior: f64) -> Vec<f64> {
+    if trust_prior != 0.0 {
+        for (l, row) in logits.iter_mut().zip(x.rows()) {
+            *l += trust_prior * row[PROPOSAL_FEATURE];
+        }
+    }
+    logits
+}
+
+/// Index of the feature that marks the GPT's proposal.
+pub const PROPOSAL_FEATURE: usize = 12;
+
+/// The distribution of the executed action: `p` with the override applied (the mass of every
+/// candidate whose summed `Q_c` exceeds `b` moves to the most likely candidate within `b`, or
+/// to the one with the smallest `Q_c` when none is).
+pub fn with_override(p: &[f64], qc: &[f64], b: f64) -> Vec<f64> {
+    let by_probability = |a: &usize, c: &usize| p[*a].total_cmp(&p[*c]).then(c.cmp(a));
+    let target = (0..p.len())
+        .filter(|&i| qc[i] <= b)
+        .max_by(by_probability)
+        .or_else(|| (0..p.len()).min_by(|&a, &c| qc[a].total_cmp(&qc[c]).then(a.cmp(&c))));
+    let mut out = p.to_vec();
+    if let Some(t) = target {
+        for i in 0..p.len() {
+            if qc[i] > b && i != t {
+                out[t] += out[i];
+                out[i] = 0.0;
+            }
+        }
+    }
+    out
+}
+
+/// `Q_c` per channel for every row of `x`, from the learned future part `g` (raw outputs of
+/// the cost network on the same rows).
+fn cost_q(x: ArrayView2<'_, f64>, g: &Array2<f64>) -> Array2<f64> {
+    let mut q = Array2::zeros(g.raw_dim());
+    for ((i, k), v) in q.indexed_iter_mut() {
+        *v = x[[i, COST_FEATURES.start + k]] + g[[i, k]].max(0.0);
+    }
+    q
+}
+
+impl Agent {
+    /// `Q_c` per channel for every row of `x`.
+    pub fn cost_values(&self, x: ArrayView2<'_, f64>) -> Array2<f64> {
+        cost_q(x, &self.q_cost.predict(x))
+    }
+
+    /// A fresh agent with weights drawn from `rng`.
+    pub fn new(config: AgentConfig, rng: &mut Pcg64Mcg) -> Agent {
+        let actor = Mlp::new(FEATURES, config.hidden, 1, rng);
+        let q_reward = Mlp::new(FEATURES, config.hidden, 1, rng);
+        let q_cost = Mlp::new(FEATURES, config.hidden, COST_CHANNELS, rng);
+        let lagrange = Lagrange::new(
+            config.dual,
+            &config.budgets,
+            config.lambda_init,
+            config.lambda_max,
+        );
+        Agent {
+            config,
+            actor,
+            q_reward,
+            q_cost,
+            lagrange,
+            targets: None,
+        }
+    }
+
+    /// Action probabilities over `cands`.
+    pub fn probabilities(&self, x: ArrayView2<'_, f64>) -> Vec<f64> {
+        let logits = with_prior(
+            self.actor.predict(x).column(0).to_vec(),
+            x,
+            self.config.trust_prior,
+        );
+        segment_softmax(&logits, &[(0, logits.len())])
+    }
+
+    /// Picks among `cands` (never empty): the actor's most likely candidate, or a sample when
+    /// `explore` is given; then the override `Q_c > b` replaces it by the most likely candidate
+    /// whose `Q_c` is within `b`, or the one with the smallest `Q_c` if none is.
+    pub fn choose(&self, cands: &[Candidate], explore: Option<&mut StreamRng>) -> Choice {
+        if cands.len() <= 1 {
+            return Choice {
+                index: 0,
+                picked: Picked::Actor,
+                actor_qc: 0.0,
+            };
+        }
+        let x = feature_matrix(cands);
+        let p = self.probabilities(x.view());
+        let qc: Vec<f64> = self
+            .cost_values(x.view())
+            .rows()
+            .into_iter()
+            .map(|r| r.sum())
+            .collect();
+        let by_probability = |a: &usize, b: &usize| p[*a].total_cmp(&p[*b]).then(b.cmp(a));
+        let index = match explore {
+            Some(rng) => {
+                let u = unit_f64(rng);
+                let mut acc = 0.0;
+                let mut pick = p.len() - 1;
+                for (i, pi) in p.iter().enumerate() {
+                    acc += pi;
+                    if u < acc {
+                        pick = i;
+                        break;
+                    }
+                }
+                pick
+            }
+            None => (0..p.len()).max_by(by_probability).unwrap_or(0),
+        };
+        let b = self.config.override_threshold;
+        if qc[index] <= b {
+            return Choice {
+                index,
+                picked: Picked::Actor,
+                actor_qc: qc[index],
+            };
+        }
+        let safe = (0..p.len()).filter(|&i| qc[i] <= b).max_by(by_probability);
+        let fallback = safe.unwrap_or_else(|| {
+            (0..p.len())
+                .min_by(|&a, &c| qc[a].total_cmp(&qc[c]).then(a.cmp(&c)))
+                .unwrap_or(0)
+        });
+        Choice {
+            index: fallback,
+            picked: Picked::CriticOverride,
+            actor_qc: qc[index],
+        }
+    }
+
+    fn targets(&mut self) -> &mut Targets {
+        let c = &self.config;
+        let (actor, q_reward, q_cost) = (&self.actor, &self.q_reward, &self.q_cost);
+        self.targets.get_or_insert_with(|| Targets {
+            q_reward: q_reward.clone(),
+            q_cost: q_cost.clone(),
+            actor_opt: Adam::new(actor, c.actor_lr, c.clip_norm),
+            reward_opt: Adam::new(q_reward, c.critic_lr, c.clip_norm),
+            cost_opt: Adam::new(q_cost, c.critic_lr, c.clip_norm),
+        })
+    }
+
+    /// One gradient step of both critics and the actor on a minibatch. Returns the reward
+    /// critic's, the cost critic's and the actor's loss.
+    pub fn update(&mut self, batch: &[&Transition]) -> [f64; 3] {
+        if batch.is_empty() {
+            return [0.0; 3];
+        }
+        self.targets();
+        let Some(t) = self.targets.as_ref() else {
+            return [0.0; 3];
+        };
+        let cfg = self.config.clone();
+        let n = batch.len();
+        // Chosen rows, every current row and every next row.
+        let mut chosen = Array2::zeros((n, FEATURES));
+        let mut current = Vec::new();
+        let mut current_segments = Vec::with_capacity(n);
+        let mut next = Vec::new();
+        let mut next_segments = Vec::with_capacity(n);
+        for (i, tr) in batch.iter().enumerate() {
+            for (dst, src) in chosen.row_mut(i).iter_mut().zip(tr.row(tr.chosen)) {
+                *dst = f64::from(*src);
+            }
+            let start = current.len() / FEATURES;
+            current.extend(tr.features.iter().map(|&v| f64::from(v)));
+            current_segments.push((start, current.len() / FEATURES));
+            let start = next.len() / FEATURES;
+            next.extend(tr.next_features.iter().map(|&v| f64::from(v)));
+            next_segments.push((start, next.len() / FEATURES));
+        }
+        let current = Array2::from_shape_vec((current.len() / FEATURES, FEATURES), current)
+            .unwrap_or_else(|_| Array2::zeros((0, FEATURES)));
+        let next = Array2::from_shape_vec((next.len() / FEATURES, FEATURES), next)
+            .unwrap_or_else(|_| Array2::zeros((0, FEATURES)));
+
+        // TD targets through the executed policy at s' (the actor's distribution with the
+        // override applied, which is part of the policy) and the target critics.
+        let next_p = {
+            let logits = with_prior(
+                self.actor.predict(next.view()).column(0).to_vec(),
+                next.view(),
+                cfg.trust_prior,
+            );
+            segment_softmax(&logits, &next_segments)
+        };
+        let next_r = t.q_reward.predict(next.view());
+        let next_c = cost_q(next.view(), &t.q_cost.predict(next.view()));
+        let mut y_r = Array2::zeros((n, 1));
+        let mut y_c = Array2::zeros((n, COST_CHANNELS));
+        for (i, tr) in batch.iter().enumerate() {
+            let (start, end) = next_segments[i];
+            let live = if tr.done { 0.0 } else { 1.0 };
+            let totals: Vec<f64> = (start..end).map(|j| next_c.row(j).sum()).collect();
+            let executed = with_override(&next_p[start..end], &totals, cfg.override_threshold);
+            let v_r: f64 = (start..end)
+                .zip(&executed)
+                .map(|(j, p)| p * next_r[[j, 0]])
+                .sum();
+            y_r[[i, 0]] = tr.reward + cfg.gamma * live * v_r;
+            for k in 0..COST_CHANNELS {
+                let v_c: f64 = (start..end)
+                    .zip(&executed)
+                    .map(|(j, p)| p * next_c[[j, k]])
+                    .sum();
+                // G learns only the future part; the immediate cost is exact.
+                y_c[[i, k]] = cfg.cost_gamma * live * v_c;
+            }
+        }
+        let (loss_r, grad_r) = critic_loss(&self.q_reward, chosen.view(), y_r.view());
+        let (loss_c, grad_c) = critic_loss(&self.q_cost, chosen.view(), y_c.view());
+
+        // Actor scores from the current critics.
+        let q_r = self.q_reward.predict(current.view());
+        let q_c = self.cost_values(current.view());
+        let lambdas = self.lagrange.values();
+        let norm = 1.0 + self.lagrange.sum();
+        let mut scores = vec![0.0; current.nrows()];
+        for (i, tr) in batch.iter().enumerate() {
+            let (start, _) = current_segments[i];
+            for (k, s) in scores[start..start + tr.len()].iter_mut().enumerate() {
+                let row = start + k;
+                let penalty: f64 = (0..COST_CHANNELS).map(|c| lambdas[c] * q_c[[row, c]]).sum();
+                let dev = match tr.proposal {
+                    Some(p) if p != k => cfg.eta,
+                    _ => 0.0,
+                };
+                *s = (q_r[[row, 0]] - penalty - dev) / norm;
+            }
+        }
+        let (loss_a, grad_a) = actor_loss(
+            &self.actor,
+            current.view(),
+            &current_segments,
+            &scores,
+            cfg.entropy,
+            cfg.trust_prior,
+        );
+
+        let Some(t) = self.targets.as_mut() else {
+            return [0.0; 3];
+        };
+        t.reward_opt.step(&mut self.q_reward, &grad_r);
+        t.cost_opt.step(&mut self.q_cost, &grad_c);
+        t.actor_opt.step(&mut self.actor, &grad_a);
+        t.q_reward.track(&self.q_reward, cfg.polyak);
+        t.q_cost.track(&self.q_cost, cfg.polyak);
+        [loss_r, loss_c, loss_a]
+    }
+
+    /// Drops the target networks and optimiser moments (they are not part of a checkpoint).
+    pub fn clear_training_state(&mut self) {
+        self.targets = None;
+    }
+
+    /// Whether every weight is finite.
+    pub fn is_finite(&self) -> bool {
+        self.actor.is_finite() && self.q_reward.is_finite() && self.q_cost.is_finite()
+    }
+}

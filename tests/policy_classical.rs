@@ -1,0 +1,406 @@
+//! The `classical` routing baseline: shorter routes than `greedy`, and just as safe.
+//!
+//! Episodes come from the scenario files; `greedy` runs on the same scenario and seed as the
+//! yardstick (customers never depend on the policy, so both serve the same orders).
+
+mod common;
+
+use common::check_invariants;
+use safegpt::policy::{Classical, ClassicalParams, Greedy, PolicyContext};
+use safegpt_engine::demand;
+use safegpt_engine::energy::JOULES_PER_KWH;
+use safegpt_engine::geometry::{Point, distance};
+use safegpt_engine::ids::CustomerId;
+use safegpt_engine::policy::Policy;
+use safegpt_engine::report::EpisodeReport;
+use safegpt_engine::scenario::Scenario;
+use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
+use safegpt_engine::trace::{TraceKind, trace_hash};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+fn scenario(file: &str, seed: u64) -> Scenario {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(file);
+    let mut s = safegpt_dsl::load_file(&path, &[])
+        .unwrap_or_else(|e| panic!("{file} does not load: {e:?}"))
+        .scenario;
+    s.seed = seed;
+    s
+}
+
+fn run(s: &Scenario, policy: &mut dyn Policy) -> EpisodeOutcome {
+    Simulation::new(s, SimOptions { trace: true })
+        .expect("valid scenario")
+        .run_to_end(policy)
+}
+
+fn metres_per_delivery(r: &EpisodeReport) -> f64 {
+    r.total_distance_m / f64::from(r.delivered.max(1))
+}
+
+fn stat(r: &EpisodeReport, name: &str) -> u64 {
+    r.policy_stats[name]
+        .as_u64()
+        .unwrap_or_else(|| panic!("no `{name}` in {}", r.policy_stats))
+}
+
+/// What every classical episode must show beyond the engine's invariants: no drone lost or
+/// grounded, no wasted or invalid action, no customer flown to twice, every drone above its
+/// reserve.
+fn check_safe(s: &Scenario, out: &EpisodeOutcome) {
+    let r = &out.report;
+    check_invariants(r, &out.trace);
+    let i = &r.incidents;
+    assert_eq!(i.lost_drones, 0, "{}: {i:?}", s.name);
+    assert_eq!(i.inactive_drones, 0, "{}: {i:?}", s.name);
+    assert_eq!(i.duplicate_visits, 0, "{}: {i:?}", s.name);
+    assert_eq!(i.no_package_visits, 0, "{}: {i:?}", s.name);
+    assert_eq!(i.invalid_actions, 0, "{}: {i:?}", s.name);
+    assert_eq!(i.hover_idles, 0, "{}: {i:?}", s.name);
+    let mut departures: BTreeMap<CustomerId, u32> = BTreeMap::new();
+    for rec in &out.trace {
+        if let TraceKind::Depart { customer, .. } = rec.kind {
+            *departures.entry(customer).or_default() += 1;
+        }
+    }
+    let twice: Vec<_> = departures.iter().filter(|&(_, &n)| n > 1).collect();
+    assert!(twice.is_empty(), "{}: flown to twice: {twice:?}", s.name);
+    let reserves: Vec<f64> = s
+        .fleet
+        .iter()
+        .flat_map(|g| {
+            let reserve = s.aircraft[g.aircraft].battery.reserve_fraction;
+            std::iter::repeat_n(reserve, g.count as usize)
+        })
+        .collect();
+    for (d, reserve) in r.drones.iter().zip(&reserves) {
+        assert!(
+            d.min_soc_pct >= 100.0 * reserve - 1e-6,
+            "{}: drone {} fell to {} % (reserve {} %)",
+            s.name,
+            d.drone,
+            d.min_soc_pct,
+            100.0 * reserve
+        );
+    }
+}
+
+#[test]
+fn classical_flies_much_shorter_routes_than_greedy_on_the_paper_scenario() {
+    let (mut greedy_m, mut classical_m) = (0.0, 0.0);
+    let (mut greedy_kwh, mut classical_kwh) = (0.0, 0.0);
+    let (mut greedy_n, mut classical_n) = (0, 0);
+    for seed in 1..=5 {
+        let s = scenario("paper.scn", seed);
+        let g = run(&s, &mut Greedy).report;
+        let out = run(&s, &mut Classical::new());
+        check_safe(&s, &out);
+        let c = &out.report;
+        assert!(c.delivered >= g.delivered, "seed {seed}: {c:?} vs {g:?}");
+        assert_eq!(c.end_reason, "all_served", "seed {seed}");
+        // Measured: 16-20 % shorter per delivery on every seed (checked at 5 %).
+        assert!(
+            metres_per_delivery(c) <= 0.95 * metres_per_delivery(&g),
+            "seed {seed}: classical {:.1} m vs greedy {:.1} m per delivery",
+            metres_per_delivery(c),
+            metres_per_delivery(&g)
+        );
+        greedy_m += g.total_distance_m;
+        classical_m += c.total_distance_m;
+        greedy_kwh += g.total_energy_kwh;
+        classical_kwh += c.total_energy_kwh;
+        greedy_n += g.delivered;
+        classical_n += c.delivered;
+    }
+    let (g_per, c_per) = (
+        greedy_m / f64::from(greedy_n),
+        classical_m / f64::from(classical_n),
+    );
+    // Measured: 243.3 vs 290.3 m per delivery over the five seeds (-16 %).
+    assert!(c_per <= 0.9 * g_per, "{c_per:.1} m vs {g_per:.1} m");
+    // Hover (take-off, drops, landing) is most of the energy, so the gain is small here, but it
+    // is a gain: measured 6.878 vs 6.958 kWh per delivery.
+    let (g_kwh, c_kwh) = (
+        greedy_kwh / f64::from(greedy_n),
+        classical_kwh / f64::from(classical_n),
+    );
+    assert!(
+        c_kwh < g_kwh,
+        "{c_kwh:.4} kWh vs {g_kwh:.4} kWh per delivery"
+    );
+}
+
+#[test]
+fn classical_is_safe_and_no_worse_than_greedy_around_no_fly_zones_and_on_a_tight_battery() {
+    for file in ["downtown_nofly.scn", "tight_battery.scn"] {
+        for seed in 1..=3 {
+            let s = scenario(file, seed);
+            let g = run(&s, &mut Greedy).report;
+            let out = run(&s, &mut Classical::new());
+            check_safe(&s, &out);
+            let c = &out.report;
+            assert!(c.delivered >= g.delivered, "{file} seed {seed}");
+            // downtown_nofly: 5-7 % shorter; tight_battery carries one package per trip, so
+            // there is nothing to route and both fly the same trips.
+            assert!(
+                metres_per_delivery(c) <= metres_per_delivery(&g) * (1.0 + 1e-9),
+                "{file} seed {seed}: classical {:.1} m vs greedy {:.1} m per delivery",
+                metres_per_delivery(c),
+                metres_per_delivery(&g)
+            );
+        }
+    }
+}
+
+#[test]
+fn every_completed_sortie_on_the_paper_scenario_is_an_optimal_tour() {
+    for seed in 1..=3 {
+        let s = scenario("paper.scn", seed);
+        let out = run(&s, &mut Classical::new());
+        // Without late orders or conflicts nobody replans: each sortie flies its first plan.
+        assert_eq!(stat(&out.report, "replans"), 0, "seed {seed}");
+        let positions: Vec<Point> = demand::generate(&s).iter().map(|c| c.position).collect();
+        let home = s.world.warehouse;
+        let mut sorties: BTreeMap<u32, Vec<CustomerId>> = BTreeMap::new();
+        let mut checked = 0;
+        for rec in &out.trace {
+            let Some(d) = rec.drone else { continue };
+            match rec.kind {
+                TraceKind::TakeOff { .. } => {
+                    sorties.insert(d.0, Vec::new());
+                }
+                TraceKind::Depart { customer, .. } => {
+                    sorties.entry(d.0).or_default().push(customer);
+                }
+                TraceKind::ReturnHome { .. } => {
+                    let stops: Vec<Point> = sorties
+                        .remove(&d.0)
+                        .unwrap_or_default()
+                        .iter()
+                        .map(|c| positions[c.index()])
+                        .collect();
+                    assert!(stops.len() <= 4, "more stops than packages");
+                    let flown = tour_m(home, &stops);
+                    let best = best_tour_m(home, &stops);
+                    assert!(
+                        flown <= best + 1e-6,
+                        "seed {seed}: drone {d} flew {flown} m, best order {best} m"
+                    );
+                    checked += 1;
+                }
+                _ => {}
+            }
+        }
+        assert!(checked >= 20, "seed {seed}: only {checked} sorties");
+    }
+}
+
+fn tour_m(home: Point, stops: &[Point]) -> f64 {
+    let mut at = home;
+    let mut total = 0.0;
+    for p in stops.iter().chain(std::iter::once(&home)) {
+        total += distance(&at, p);
+        at = *p;
+    }
+    total
+}
+
+/// The shortest closed tour through `stops` from `home`, by enumerating every order.
+fn best_tour_m(home: Point, stops: &[Point]) -> f64 {
+    fn permute(items: &mut Vec<Point>, k: usize, home: Point, best: &mut f64) {
+        if k == items.len() {
+            *best = best.min(tour_m(home, items));
+            return;
+        }
+        for i in k..items.len() {
+            items.swap(k, i);
+            permute(items, k + 1, home, best);
+            items.swap(k, i);
+        }
+    }
+    let mut best = f64::INFINITY;
+    permute(&mut stops.to_vec(), 0, home, &mut best);
+    best
+}
+
+/// `file` with the paper aircraft's battery (and charge per visit) cut to `kwh`.
+fn small_battery(file: &str, seed: u64, kwh: f64) -> Scenario {
+    let mut s = scenario(file, seed);
+    let battery = &mut s.aircraft[0].battery;
+    battery.capacity_j = kwh * JOULES_PER_KWH;
+    battery.charge_cap_per_visit_j = kwh * JOULES_PER_KWH;
+    s
+}
+
+#[test]
+fn a_small_battery_limits_every_plan_and_nobody_drops_below_the_reserve() {
+    // 25 kWh with a 20 % reserve holds about two drops per sortie, never four: the split must
+    // respect the battery, not only the packages.
+    let s = small_battery("paper.scn", 1, 25.0);
+    let g = run(&s, &mut Greedy).report;
+    let out = run(&s, &mut Classical::new());
+    check_safe(&s, &out);
+    let c = &out.report;
+    assert!(
+        c.delivered >= g.delivered,
+        "{} vs {}",
+        c.delivered,
+        g.delivered
+    );
+    // Measured: 426.7 vs 460.5 m per delivery.
+    assert!(metres_per_delivery(c) < metres_per_delivery(&g));
+    let sorties: u32 = c.drones.iter().map(|d| d.trips).sum();
+    let per_sortie = f64::from(c.delivered) / f64::from(sorties);
+    assert!(per_sortie < 3.0, "{per_sortie} deliveries per sortie");
+}
+
+#[test]
+fn replans_in_the_air_are_shortened_to_fit_the_battery() {
+    // Late orders make drones replan mid-sortie, where the selection fills every package
+    // first and the feasibility step must then drop customers (measured: 29 dropped).
+    let s = small_battery("rush_hour.scn", 1, 25.0);
+    let g = run(&s, &mut Greedy).report;
+    let out = run(&s, &mut Classical::new());
+    check_safe(&s, &out);
+    let c = &out.report;
+    assert!(stat(c, "shortened") > 0, "{}", c.policy_stats);
+    assert!(
+        c.delivered >= g.delivered,
+        "{} vs {}",
+        c.delivered,
+        g.delivered
+    );
+}
+
+#[test]
+fn late_orders_are_taken_up_by_replanning_in_the_air() {
+    for seed in 1..=2 {
+        let s = scenario("rush_hour.scn", seed);
+        let g = run(&s, &mut Greedy).report;
+        let out = run(&s, &mut Classical::new());
+        check_safe(&s, &out);
+        let c = &out.report;
+        assert!(stat(c, "replans") > 0, "seed {seed}: {}", c.policy_stats);
+        assert!(c.delivered >= g.delivered, "seed {seed}");
+    }
+}
+
+#[test]
+fn local_search_ordering_matches_the_exact_one_on_four_package_trips() {
+    // exact_stops = 0 sends every plan of five or more nodes through greedy edge, 2-opt, 3-opt,
+    // Or-opt and the kick-bounded iterated search instead of the exact solver.
+    let s = scenario("paper.scn", 4);
+    let exact = run(&s, &mut Classical::new());
+    let params = ClassicalParams {
+        exact_stops: 0,
+        ..ClassicalParams::default()
+    };
+    let heuristic = run(&s, &mut Classical::with_params(params));
+    check_safe(&s, &heuristic);
+    let (e, h) = (&exact.report, &heuristic.report);
+    assert_eq!(e.delivered, h.delivered);
+    assert!(
+        metres_per_delivery(h) <= metres_per_delivery(e) * 1.01,
+        "{} vs {}",
+        metres_per_delivery(h),
+        metres_per_delivery(e)
+    );
+}
+
+#[test]
+fn same_seed_gives_an_identical_episode_and_a_reused_policy_forgets_the_last_one() {
+    for file in ["paper.scn", "downtown_nofly.scn"] {
+        let s = scenario(file, 3);
+        let a = run(&s, &mut Classical::new());
+        let mut reused = Classical::new();
+        let _ = run(&scenario(file, 4), &mut reused);
+        let b = run(&s, &mut reused);
+        assert_eq!(a.report, b.report, "{file}");
+        assert_eq!(trace_hash(&a.trace), trace_hash(&b.trace), "{file}");
+        let other = run(&scenario(file, 5), &mut Classical::new());
+        assert_ne!(trace_hash(&a.trace), trace_hash(&other.trace), "{file}");
+    }
+}
+
+#[test]
+fn the_registry_builds_classical_by_name() {
+    let mut s = scenario("paper.scn", 1);
+    s.policy.name = "classical".into();
+    assert!(safegpt::policy::POLICY_NAMES.contains(&"classical"));
+    let via_registry =
+        safegpt::run::run_episode(&s, SimOptions::default(), &PolicyContext::default())
+            .expect("classical runs")
+            .report;
+    let direct = Simulation::new(&s, SimOptions::default())
+        .unwrap()
+        .run_to_end(&mut Classical::new())
+        .report;
+    assert_eq!(via_registry.policy, "classical");
+    assert_eq!(via_registry, direct);
+}
+
+#[test]
+#[ignore]
+fn tmp_bench_episodes_per_second() {
+    let base = scenario("paper.scn", 1);
+    let n = 400;
+    let start = std::time::Instant::now();
+    for seed in 0..n {
+        let mut s = base.clone();
+        s.seed = seed;
+        let out = Simulation::new(&s, SimOptions::default())
+            .unwrap()
+            .run_to_end(&mut Greedy);
+        std::hint::black_box(out.report.delivered);
+    }
+    println!(
+        "greedy: {:.0} episodes/s",
+        n as f64 / start.elapsed().as_secs_f64()
+    );
+    for kicks in [0u64] {
+        let params = ClassicalParams {
+            split_kicks_per_node: kicks,
+            ..ClassicalParams::default()
+        };
+        let mut best = 0.0f64;
+        let (mut m, mut d, mut e) = (0.0, 0u32, 0.0);
+        for rep in 0..2 {
+            let start = std::time::Instant::now();
+            for seed in 0..n {
+                let mut s = base.clone();
+                s.seed = seed;
+                let out = Simulation::new(&s, SimOptions::default())
+                    .unwrap()
+                    .run_to_end(&mut Classical::with_params(params.clone()));
+                if rep == 0 && (1..=10).contains(&seed) {
+                    m += out.report.total_distance_m;
+                    d += out.report.delivered;
+                    e += out.report.total_energy_kwh;
+                }
+            }
+            best = best.max(n as f64 / start.elapsed().as_secs_f64());
+        }
+        println!(
+            "classical kicks {kicks}: {best:.0} episodes/s ({:.0} us per episode); seeds 1-10: {:.1} m/del {:.4} kWh/del",
+            1e6 / best,
+            m / d as f64,
+            e / d as f64
+        );
+    }
+}
+
+#[test]
+#[ignore]
+fn tmp_energy_to_finish() {
+    for seed in 1..=5 {
+        let mut s = scenario("paper.scn", seed);
+        s.customers.explicit.push(safegpt_engine::scenario::ExplicitCustomer { label: None, position: s.world.warehouse, arrival_s: s.horizon.duration_s });
+        for name in ["greedy", "classical"] {
+            let out = if name == "greedy" { run(&s, &mut Greedy) } else { run(&s, &mut Classical::new()) };
+            let r = &out.report;
+            println!("seed {seed} {name}: {} del, {:.0} m, {:.1} m/del, {:.2} kWh, {:.4} kWh/del, end {}", r.delivered, r.total_distance_m, metres_per_delivery(r), r.total_energy_kwh, r.kwh_per_delivery, r.end_reason);
+        }
+    }
+}

@@ -1,0 +1,182 @@
+//! The learned layer: checkpoints, the override rule, determinism of training at any thread
+//! count, and that updates actually fit the critics.
+
+use rand_pcg::Pcg64Mcg;
+use safegpt::llm::synthetic::HallucinationRates;
+use safegpt::llm::{BackendKind, LlmConfig};
+use safegpt::policy::PolicyContext;
+use safegpt::rl::agent::{Agent, AgentConfig, Picked};
+use safegpt::rl::buffer::Transition;
+use safegpt::rl::checkpoint::Checkpoint;
+use safegpt::rl::features::{Action, COST_CHANNELS, Candidate, FEATURES, RewardSpec};
+use safegpt::rl::train::{TrainOptions, train};
+use safegpt_engine::policy::StopDecision;
+use safegpt_engine::scenario::Scenario;
+
+fn ctx(rate: f64) -> PolicyContext {
+    PolicyContext {
+        llm: LlmConfig {
+            backend: BackendKind::Synthetic,
+            synthetic: HallucinationRates::uniform(rate),
+            ..LlmConfig::default()
+        },
+        scenario_dir: Default::default(),
+    }
+}
+
+fn small() -> Scenario {
+    let mut s = Scenario::paper();
+    s.fleet[0].count = 3;
+    s.customers.generated[0].count = Some(20);
+    s
+}
+
+fn options(episodes: u64, policy: &str) -> TrainOptions {
+    TrainOptions {
+        episodes,
+        seed: Some(7),
+        policy: policy.into(),
+        config: AgentConfig {
+            episodes_per_iteration: 4,
+            ..AgentConfig::default()
+        },
+        reward: RewardSpec::default(),
+        init: None,
+    }
+}
+
+fn train_with_threads(threads: usize, policy: &str) -> (Checkpoint, String) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    let (c, logs) = pool
+        .install(|| train(&small(), &ctx(0.1), &options(12, policy), |_| {}))
+        .unwrap();
+    assert_eq!(logs.len(), 3, "12 episodes in iterations of 4");
+    let log = serde_json::to_string(&logs).unwrap();
+    (c, log)
+}
+
+#[test]
+fn training_is_identical_at_any_thread_count() {
+    for policy in ["safegpt", "rl_only"] {
+        let (a, log_a) = train_with_threads(1, policy);
+        let (b, log_b) = train_with_threads(2, policy);
+        assert_eq!(a.to_json(), b.to_json(), "{policy}");
+        assert_eq!(log_a, log_b, "{policy}");
+        let fresh = Agent::new(a.agent.config.clone(), &mut Pcg64Mcg::new(1));
+        assert_ne!(a.agent.actor, fresh.actor, "training moved the weights");
+    }
+}
+
+#[test]
+fn checkpoints_round_trip_bit_for_bit_and_bad_ones_are_refused() {
+    let (c, _) = train_with_threads(2, "safegpt");
+    let dir = std::env::temp_dir().join(format!("safegpt-ckpt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("c.json");
+    c.save(&path).unwrap();
+    let back = Checkpoint::load(&path).unwrap();
+    assert_eq!(back, c);
+    assert_eq!(back.agent.actor.flat(), c.agent.actor.flat());
+
+    std::fs::write(&path, "{ not json").unwrap();
+    let e = Checkpoint::load(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("c.json") && e.contains("not a valid checkpoint"),
+        "{e}"
+    );
+
+    let wrong = c.to_json().replace("safegpt-checkpoint/1", "other/9");
+    let e = Checkpoint::from_json(&wrong, "x").unwrap_err().to_string();
+    assert!(e.contains("other/9"), "{e}");
+
+    let missing = Checkpoint::load(&dir.join("missing.json"))
+        .unwrap_err()
+        .to_string();
+    assert!(missing.contains("missing.json"), "{missing}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn the_built_in_checkpoints_load() {
+    for p in ["safegpt", "rl_only"] {
+        let c = Checkpoint::built_in(p).unwrap().unwrap();
+        assert_eq!(c.policy, p);
+        assert_eq!(c.episodes, 10_000);
+    }
+    assert!(Checkpoint::built_in("greedy").is_none());
+}
+
+fn candidate(action: StopDecision, cost: f64, is_proposal: bool) -> Candidate {
+    let mut features = [0.0; FEATURES];
+    features[12] = f64::from(u8::from(is_proposal));
+    features[18] = cost;
+    Candidate {
+        action: Action::Stop(action),
+        features,
+        reward: 0.0,
+        costs: [cost, 0.0, 0.0],
+        is_proposal,
+    }
+}
+
+#[test]
+fn the_safety_critic_overrides_choices_above_b_and_only_those() {
+    let mut agent = Agent::new(AgentConfig::default(), &mut Pcg64Mcg::new(3));
+    // A neutral actor: only the trust prior speaks, so it picks the GPT's proposal.
+    agent.actor.w2.fill(0.0);
+    agent.q_cost.w2.fill(0.0);
+    let cands = [
+        candidate(
+            StopDecision::MoveToCustomer(safegpt_engine::ids::CustomerId(4)),
+            1.0,
+            true,
+        ),
+        candidate(StopDecision::ReturnToBase, 0.0, false),
+    ];
+    agent.config.override_threshold = 0.8;
+    let c = agent.choose(&cands, None);
+    assert_eq!((c.index, c.picked), (1, Picked::CriticOverride));
+    assert!((c.actor_qc - 1.0).abs() < 1e-12);
+    agent.config.override_threshold = 1.5;
+    let c = agent.choose(&cands, None);
+    assert_eq!((c.index, c.picked), (0, Picked::Actor));
+    // A learned future cost on every candidate: none is within b, the cheapest is taken.
+    agent.q_cost.b2[0] = 5.0;
+    let c = agent.choose(&cands, None);
+    assert_eq!((c.index, c.picked), (1, Picked::CriticOverride));
+}
+
+#[test]
+fn updates_fit_the_critics_to_a_fixed_batch() {
+    let mut agent = Agent::new(AgentConfig::default(), &mut Pcg64Mcg::new(5));
+    let mut batch = Vec::new();
+    for i in 0..32 {
+        let cands = [
+            candidate(StopDecision::ReturnToBase, 0.0, false),
+            candidate(StopDecision::Idle, f64::from(i % 2), true),
+        ];
+        let mut t = Transition::open(&cands, (i % 2) as usize);
+        t.reward = if i % 2 == 0 { 1.0 } else { -1.0 };
+        t.costs = [f64::from(i % 2), 0.0, 0.0];
+        t.done = true;
+        batch.push(t);
+    }
+    let refs: Vec<&Transition> = batch.iter().collect();
+    let first = agent.update(&refs);
+    let mut last = first;
+    for _ in 0..400 {
+        last = agent.update(&refs);
+    }
+    assert!(
+        last[0] < 0.1 * first[0],
+        "reward critic {first:?} -> {last:?}"
+    );
+    assert!(
+        last[1] <= first[1] + 1e-12,
+        "cost critic {first:?} -> {last:?}"
+    );
+    assert_eq!(COST_CHANNELS, 3);
+}
