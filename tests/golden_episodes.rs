@@ -178,3 +178,23 @@ fn paper_classical() {
     s.policy.name = "classical".into();
     check("paper_classical", &s, &PolicyContext::default());
 }
+
+/// How much of the paper episode the real-model SafeGPT cassette covers (SmolLM2 took 30-60 s
+/// per call while this machine was busy, so the recording stopped earlier than the GPT-only
+/// one; see docs/llm.md).
+const SAFEGPT_SMOLLM2_HORIZON: &str = "horizon=4 steps of 10 s";
+
+#[test]
+fn paper_safegpt_replayed_from_real_smollm2() {
+    let s = scn("paper.scn", &["policy=safegpt", SAFEGPT_SMOLLM2_HORIZON]);
+    let mut llm = safegpt::llm::RunConfig::load(&root().join("configs/smollm2.toml"))
+        .unwrap()
+        .llm;
+    llm.cassette = Some(root().join("tests/cassettes/paper_safegpt_smollm2.jsonl"));
+    llm.mode = RecordMode::Replay;
+    let ctx = PolicyContext {
+        llm,
+        scenario_dir: root().join("scenarios"),
+    };
+    check("paper_safegpt_smollm2", &s, &ctx);
+}

@@ -13,7 +13,7 @@ use safegpt_engine::geometry::{Point, distance};
 use safegpt_engine::ids::CustomerId;
 use safegpt_engine::policy::Policy;
 use safegpt_engine::report::EpisodeReport;
-use safegpt_engine::scenario::Scenario;
+use safegpt_engine::scenario::{ExplicitCustomer, Scenario};
 use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
 use safegpt_engine::trace::{TraceKind, trace_hash};
 use std::collections::BTreeMap;
@@ -87,10 +87,24 @@ fn check_safe(s: &Scenario, out: &EpisodeOutcome) {
     }
 }
 
+/// `s` with one order that never arrives (due at the horizon): the episode runs to the horizon
+/// instead of stopping at the last delivery, so every sortie is flown home, landed and counted.
+fn with_sorties_finished(mut s: Scenario) -> Scenario {
+    s.customers.explicit.push(ExplicitCustomer {
+        label: None,
+        position: s.world.warehouse,
+        arrival_s: s.horizon.duration_s,
+    });
+    s
+}
+
+fn kwh_per_delivery(r: &EpisodeReport) -> f64 {
+    r.total_energy_kwh / f64::from(r.delivered.max(1))
+}
+
 #[test]
 fn classical_flies_much_shorter_routes_than_greedy_on_the_paper_scenario() {
     let (mut greedy_m, mut classical_m) = (0.0, 0.0);
-    let (mut greedy_kwh, mut classical_kwh) = (0.0, 0.0);
     let (mut greedy_n, mut classical_n) = (0, 0);
     for seed in 1..=5 {
         let s = scenario("paper.scn", seed);
@@ -100,7 +114,7 @@ fn classical_flies_much_shorter_routes_than_greedy_on_the_paper_scenario() {
         let c = &out.report;
         assert!(c.delivered >= g.delivered, "seed {seed}: {c:?} vs {g:?}");
         assert_eq!(c.end_reason, "all_served", "seed {seed}");
-        // Measured: 16-20 % shorter per delivery on every seed (checked at 5 %).
+        // Measured: 14-19 % shorter per delivery on every seed (checked at 5 %).
         assert!(
             metres_per_delivery(c) <= 0.95 * metres_per_delivery(&g),
             "seed {seed}: classical {:.1} m vs greedy {:.1} m per delivery",
@@ -109,27 +123,31 @@ fn classical_flies_much_shorter_routes_than_greedy_on_the_paper_scenario() {
         );
         greedy_m += g.total_distance_m;
         classical_m += c.total_distance_m;
-        greedy_kwh += g.total_energy_kwh;
-        classical_kwh += c.total_energy_kwh;
         greedy_n += g.delivered;
         classical_n += c.delivered;
+        // Energy per package is mostly hover (take-off, drops, landing), the same for both,
+        // and the reported figure stops at the last delivery, whoever is still in the air, so
+        // it moves with the makespan (seed 2: greedy 6.856, classical 6.897 kWh). With every
+        // sortie flown home classical uses less on every seed (measured -0.5 to -0.7 %).
+        let s = with_sorties_finished(s);
+        let g = run(&s, &mut Greedy).report;
+        let out = run(&s, &mut Classical::new());
+        check_safe(&s, &out);
+        let c = &out.report;
+        assert_eq!((c.delivered, g.delivered), (100, 100), "seed {seed}");
+        assert!(
+            kwh_per_delivery(c) < kwh_per_delivery(&g),
+            "seed {seed}: classical {:.4} kWh vs greedy {:.4} kWh per delivery",
+            kwh_per_delivery(c),
+            kwh_per_delivery(&g)
+        );
     }
     let (g_per, c_per) = (
         greedy_m / f64::from(greedy_n),
         classical_m / f64::from(classical_n),
     );
-    // Measured: 243.3 vs 290.3 m per delivery over the five seeds (-16 %).
+    // Measured: 242.7 vs 290.3 m per delivery over the five seeds (-16 %).
     assert!(c_per <= 0.9 * g_per, "{c_per:.1} m vs {g_per:.1} m");
-    // Hover (take-off, drops, landing) is most of the energy, so the gain is small here, but it
-    // is a gain: measured 6.878 vs 6.958 kWh per delivery.
-    let (g_kwh, c_kwh) = (
-        greedy_kwh / f64::from(greedy_n),
-        classical_kwh / f64::from(classical_n),
-    );
-    assert!(
-        c_kwh < g_kwh,
-        "{c_kwh:.4} kWh vs {g_kwh:.4} kWh per delivery"
-    );
 }
 
 #[test]
@@ -142,7 +160,7 @@ fn classical_is_safe_and_no_worse_than_greedy_around_no_fly_zones_and_on_a_tight
             check_safe(&s, &out);
             let c = &out.report;
             assert!(c.delivered >= g.delivered, "{file} seed {seed}");
-            // downtown_nofly: 5-7 % shorter; tight_battery carries one package per trip, so
+            // downtown_nofly: 6-7 % shorter; tight_battery carries one package per trip, so
             // there is nothing to route and both fly the same trips.
             assert!(
                 metres_per_delivery(c) <= metres_per_delivery(&g) * (1.0 + 1e-9),
@@ -249,7 +267,7 @@ fn a_small_battery_limits_every_plan_and_nobody_drops_below_the_reserve() {
         c.delivered,
         g.delivered
     );
-    // Measured: 426.7 vs 460.5 m per delivery.
+    // Measured: 426.0 vs 460.5 m per delivery.
     assert!(metres_per_delivery(c) < metres_per_delivery(&g));
     let sorties: u32 = c.drones.iter().map(|d| d.trips).sum();
     let per_sortie = f64::from(c.delivered) / f64::from(sorties);
@@ -259,7 +277,7 @@ fn a_small_battery_limits_every_plan_and_nobody_drops_below_the_reserve() {
 #[test]
 fn replans_in_the_air_are_shortened_to_fit_the_battery() {
     // Late orders make drones replan mid-sortie, where the selection fills every package
-    // first and the feasibility step must then drop customers (measured: 29 dropped).
+    // first and the feasibility step must then drop customers (measured: 30 dropped).
     let s = small_battery("rush_hour.scn", 1, 25.0);
     let g = run(&s, &mut Greedy).report;
     let out = run(&s, &mut Classical::new());
@@ -339,68 +357,4 @@ fn the_registry_builds_classical_by_name() {
         .report;
     assert_eq!(via_registry.policy, "classical");
     assert_eq!(via_registry, direct);
-}
-
-#[test]
-#[ignore]
-fn tmp_bench_episodes_per_second() {
-    let base = scenario("paper.scn", 1);
-    let n = 400;
-    let start = std::time::Instant::now();
-    for seed in 0..n {
-        let mut s = base.clone();
-        s.seed = seed;
-        let out = Simulation::new(&s, SimOptions::default())
-            .unwrap()
-            .run_to_end(&mut Greedy);
-        std::hint::black_box(out.report.delivered);
-    }
-    println!(
-        "greedy: {:.0} episodes/s",
-        n as f64 / start.elapsed().as_secs_f64()
-    );
-    for kicks in [0u64] {
-        let params = ClassicalParams {
-            split_kicks_per_node: kicks,
-            ..ClassicalParams::default()
-        };
-        let mut best = 0.0f64;
-        let (mut m, mut d, mut e) = (0.0, 0u32, 0.0);
-        for rep in 0..2 {
-            let start = std::time::Instant::now();
-            for seed in 0..n {
-                let mut s = base.clone();
-                s.seed = seed;
-                let out = Simulation::new(&s, SimOptions::default())
-                    .unwrap()
-                    .run_to_end(&mut Classical::with_params(params.clone()));
-                if rep == 0 && (1..=10).contains(&seed) {
-                    m += out.report.total_distance_m;
-                    d += out.report.delivered;
-                    e += out.report.total_energy_kwh;
-                }
-            }
-            best = best.max(n as f64 / start.elapsed().as_secs_f64());
-        }
-        println!(
-            "classical kicks {kicks}: {best:.0} episodes/s ({:.0} us per episode); seeds 1-10: {:.1} m/del {:.4} kWh/del",
-            1e6 / best,
-            m / d as f64,
-            e / d as f64
-        );
-    }
-}
-
-#[test]
-#[ignore]
-fn tmp_energy_to_finish() {
-    for seed in 1..=5 {
-        let mut s = scenario("paper.scn", seed);
-        s.customers.explicit.push(safegpt_engine::scenario::ExplicitCustomer { label: None, position: s.world.warehouse, arrival_s: s.horizon.duration_s });
-        for name in ["greedy", "classical"] {
-            let out = if name == "greedy" { run(&s, &mut Greedy) } else { run(&s, &mut Classical::new()) };
-            let r = &out.report;
-            println!("seed {seed} {name}: {} del, {:.0} m, {:.1} m/del, {:.2} kWh, {:.4} kWh/del, end {}", r.delivered, r.total_distance_m, metres_per_delivery(r), r.total_energy_kwh, r.kwh_per_delivery, r.end_reason);
-        }
-    }
 }

@@ -10,9 +10,9 @@
 //! (each drone in a sector, on its way home included, counts as claiming as many orders as it
 //! has unclaimed packages); `idle` when there is none. A sharper count (a drone covers only the
 //! customers of its plan, none on the way home) was tried: it launches a drone for every new
-//! order, and on `rush_hour.scn` flew 79 sorties instead of 60 for the same deliveries, about
-//! 10 % more energy per package. Greedy's over-count batches orders, which pays while take-off
-//! and landing hovers dominate the energy.
+//! order, and on `rush_hour.scn` (seed 1) flew 79 sorties instead of 60 for the same
+//! deliveries (8.82 instead of 8.03 kWh per package over seeds 1-5). Greedy's over-count
+//! batches orders, which pays while take-off and landing hovers dominate the energy.
 //!
 //! **In the air** ([`Policy::next_stop`]) the drone follows a *plan*: the customers it will
 //! still visit, in order, before the warehouse. A plan is made in four steps.
@@ -60,22 +60,33 @@
 //! **Determinism.** Candidates are sorted by id, every tie is broken by index or id, plans and
 //! partitions live in `Vec`s indexed by drone and sector, and the solvers run with an iteration
 //! bound and no time limit, so the same observations give the same decisions on every machine.
+//!
+//! **Code map.** This file holds the policy's state, its [`Policy`] impl and the four-step plan
+//! (`Classical::make_plan`); the parts live beside it:
+//! - `takeoff`: the take-off selection, a giant tour cut into trips (Beasley's split) and the
+//!   per-sector partition kept between drones;
+//! - `replan`: the mid-sortie selection, cheapest insertion and best-improvement swaps;
+//! - `ordering`: exact or local-search ordering of a selection as an open path or closed tour,
+//!   over a sub-matrix of the leg lengths;
+//! - `energy`: the battery tests, from the aircraft model the engine charges.
 
+mod energy;
+mod ordering;
+mod replan;
+mod takeoff;
+
+use energy::{can_serve_one, fits};
+use ordering::{leg_matrix, path_length};
+use replan::select_by_insertion;
 use safegpt_engine::fleet::AircraftModel;
 use safegpt_engine::geometry::{Point, distance};
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::policy::{DroneView, Observation, Policy, SectorDecision, StopDecision};
-use safegpt_engine::routing::{
-    Costs, MatrixCosts, SolverOptions, StopGraph, StopMetric, solve_closed, solve_open,
-};
-use safegpt_engine::world::World;
+use safegpt_engine::routing::{StopGraph, StopMetric};
 
 /// Distance from the warehouse under which a drone counts as over it (right after take-off),
 /// metres.
 const AT_HOME_M: f64 = 1e-6;
-
-/// Relative gain below which a swap does not count as shortening a path.
-const GAIN_EPS: f64 = 1e-9;
 
 /// Tuning of the [`Classical`] policy.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -299,200 +310,6 @@ impl Classical {
             orders_seen,
         }
     }
-
-    /// The trip to fly from the best known partition of the sector's candidates into trips:
-    /// a fresh route-first cluster-second split ([`Classical::split`]), or what is left of the
-    /// partition the last drone sent here took its trip from, whichever needs less energy.
-    /// The trip is the feasible one with the least energy per package (ties: more packages,
-    /// then the lowest customer id). Returns nodes of `legs` (candidate `i` is node `i + 1`);
-    /// `None` if nothing fits.
-    fn trip_from_split(
-        &mut self,
-        model: &AircraftModel,
-        me: &DroneView,
-        sector: SectorId,
-        candidates: &[(CustomerId, Point)],
-        legs: &MatrixCosts,
-    ) -> Option<Vec<usize>> {
-        let capacity = me.packages as usize;
-        // The drone is airborne already: its take-off hover is paid.
-        let usable_j = me.battery_j + model.takeoff_energy_j() - model.reserve_j();
-        let node_of = |c: CustomerId| {
-            candidates
-                .binary_search_by_key(&c, |&(id, _)| id)
-                .ok()
-                .map(|i| i + 1)
-        };
-        let cached: Option<Vec<Vec<usize>>> = self.partitions.get(sector.index()).and_then(|p| {
-            let trips: Vec<Vec<usize>> = p
-                .iter()
-                .map(|t| t.iter().filter_map(|&c| node_of(c)).collect::<Vec<usize>>())
-                .filter(|t| !t.is_empty())
-                .collect();
-            let covered: usize = trips.iter().map(Vec::len).sum();
-            let within_capacity = trips.iter().all(|t| t.len() <= capacity);
-            (covered == candidates.len() && within_capacity).then_some(trips)
-        });
-        let fresh = self.split(legs, model, capacity, usable_j);
-        let cached = cached.map(|trips| {
-            let trips: Vec<(f64, Vec<usize>)> = trips
-                .into_iter()
-                .map(|t| {
-                    let t = self.closed_order(legs, &t);
-                    (trip_energy_j(model, legs, &t), t)
-                })
-                .collect();
-            (trips.iter().map(|t| t.0).sum::<f64>(), trips)
-        });
-        let mut best = match (fresh, cached) {
-            (Some(f), Some(c)) => {
-                if c.0 < f.0 {
-                    c
-                } else {
-                    f
-                }
-            }
-            (f, c) => f.or(c)?,
-        };
-        let pick = best
-            .1
-            .iter()
-            .enumerate()
-            .filter(|(_, t)| t.0 <= usable_j && t.1.len() <= capacity)
-            .min_by(|(_, a), (_, b)| {
-                let per = |t: &(f64, Vec<usize>)| t.0 / t.1.len() as f64;
-                per(a)
-                    .total_cmp(&per(b))
-                    .then(b.1.len().cmp(&a.1.len()))
-                    .then(a.1.iter().min().cmp(&b.1.iter().min()))
-            })
-            .map(|(i, _)| i)?;
-        let chosen = best.1.remove(pick).1;
-        if self.partitions.len() <= sector.index() {
-            self.partitions.resize(sector.index() + 1, Vec::new());
-        }
-        self.partitions[sector.index()] = best
-            .1
-            .iter()
-            .map(|t| t.1.iter().map(|&n| candidates[n - 1].0).collect())
-            .collect();
-        Some(chosen)
-    }
-
-    /// Route first, cluster second over all candidates (nodes `1..=m` of `legs`, the drone
-    /// over the warehouse at node 0, the warehouse itself at node `m + 1`): a giant tour from
-    /// the warehouse (`routing::solve_closed`, [`ClassicalParams::split_kicks_per_node`] kicks
-    /// per node), then Beasley's optimal split of it, in both directions, into consecutive
-    /// trips of at most `capacity` customers and `usable_j` joules, each ordered exactly by
-    /// [`Classical::closed_order`]. Returns the total energy and the trips with their energies,
-    /// joules; `None` if some customer fits no trip.
-    ///
-    /// This is `routing::build_trips`'s scheme with the aircraft model's energies and a kick
-    /// budget the policy controls (`build_trips` spends 50 kicks per node on its giant tour,
-    /// which made episodes 40 times slower for no gain; see `docs/routing.md`).
-    fn split(
-        &self,
-        legs: &MatrixCosts,
-        model: &AircraftModel,
-        capacity: usize,
-        usable_j: f64,
-    ) -> Option<Partition> {
-        let home = legs.len() - 1;
-        let nodes: Vec<usize> = std::iter::once(home).chain(1..home).collect();
-        let sub = SubCosts {
-            legs,
-            nodes: &nodes,
-        };
-        let options = self.solver(nodes.len(), 1, self.params.split_kicks_per_node);
-        let giant: Vec<usize> = solve_closed(&sub, &options).order()[1..]
-            .iter()
-            .map(|&i| nodes[i])
-            .collect();
-        let n = giant.len();
-        // windows[j][l - 1]: the trip through giant[j..j + l], while it fits the battery (with
-        // a metric, a longer window never needs less energy). A trip's energy does not depend
-        // on its direction, so the backward split reads the same table.
-        let windows: Vec<Vec<(f64, Vec<usize>)>> = (0..n)
-            .map(|j| {
-                let mut row = Vec::new();
-                for i in j + 1..=(j + capacity).min(n) {
-                    let trip = self.closed_order(legs, &giant[j..i]);
-                    let energy_j = trip_energy_j(model, legs, &trip);
-                    if energy_j > usable_j {
-                        break;
-                    }
-                    row.push((energy_j, trip));
-                }
-                row
-            })
-            .collect();
-        let forward = split_sequence(n, capacity, |j, i| windows[j].get(i - j - 1));
-        let backward = split_sequence(n, capacity, |j, i| windows[n - i].get(i - j - 1));
-        match (forward, backward) {
-            (Some(f), Some(b)) => Some(if b.0 < f.0 { b } else { f }),
-            (f, b) => f.or(b),
-        }
-    }
-
-    /// The shortest closed tour from the warehouse (last node of `legs`) through `trip`
-    /// (nodes of `legs`), as the customers in visiting order: exact for up to
-    /// [`ClassicalParams::exact_stops`] customers, local search beyond.
-    fn closed_order(&self, legs: &MatrixCosts, trip: &[usize]) -> Vec<usize> {
-        if trip.len() <= 2 {
-            return trip.to_vec();
-        }
-        let nodes: Vec<usize> = std::iter::once(legs.len() - 1)
-            .chain(trip.iter().copied())
-            .collect();
-        let sub = SubCosts {
-            legs,
-            nodes: &nodes,
-        };
-        let options = self.solver(nodes.len(), 1, self.params.kicks_per_node);
-        solve_closed(&sub, &options).order()[1..]
-            .iter()
-            .map(|&i| nodes[i])
-            .collect()
-    }
-
-    /// Solver options for `nodes` nodes: exact up to [`ClassicalParams::exact_stops`] customers
-    /// plus `ends` fixed nodes, otherwise local search and `kicks_per_node` kicks per node.
-    fn solver(&self, nodes: usize, ends: usize, kicks_per_node: u64) -> SolverOptions {
-        SolverOptions {
-            time_limit: None,
-            iterations: Some(kicks_per_node * nodes as u64),
-            seed: 0,
-            exact_up_to: self.params.exact_stops + ends,
-            ..SolverOptions::default()
-        }
-    }
-
-    /// The shortest open path from node 0 through `chosen` (nodes of `legs`) to the last node.
-    fn order(&self, legs: &MatrixCosts, chosen: &[usize]) -> Vec<usize> {
-        if chosen.len() <= 1 {
-            return chosen.to_vec();
-        }
-        let end = legs.len() - 1;
-        let nodes: Vec<usize> = std::iter::once(0)
-            .chain(chosen.iter().copied())
-            .chain(std::iter::once(end))
-            .collect();
-        let sub = SubCosts {
-            legs,
-            nodes: &nodes,
-        };
-        let options = self.solver(nodes.len(), 2, self.params.kicks_per_node);
-        match solve_open(&sub, 0, Some(nodes.len() - 1), &options) {
-            Ok(tour) => {
-                let order = tour.order();
-                order[1..order.len() - 1]
-                    .iter()
-                    .map(|&i| nodes[i])
-                    .collect()
-            }
-            Err(_) => chosen.to_vec(),
-        }
-    }
 }
 
 impl Policy for Classical {
@@ -582,200 +399,4 @@ fn unclaimed(c: &safegpt_engine::policy::CustomerView) -> bool {
 /// Orders of `sector` that have arrived (waiting or served).
 fn orders_seen(obs: &Observation<'_>, sector: SectorId) -> usize {
     obs.waiting_in_sector(sector).count() + obs.served_in_sector(sector).count()
-}
-
-/// Energy to fly from `from` through `stops` (dropping at each) to the warehouse and land,
-/// joules, from the aircraft model the engine charges.
-fn path_energy_j(world: &World, model: &AircraftModel, from: Point, stops: &[Point]) -> f64 {
-    let home = world.warehouse();
-    let mut at = from;
-    let mut energy = model.landing_energy_j();
-    for p in stops {
-        energy += model.leg_energy_j(world.leg_length_m(&at, p)) + model.drop_energy_j();
-        at = *p;
-    }
-    energy + model.leg_energy_j(world.leg_length_m(&at, &home))
-}
-
-/// A partition into trips with its total energy: `(total J, [(trip J, customers in order)])`.
-type Partition = (f64, Vec<(f64, Vec<usize>)>);
-
-/// Beasley's split: the cheapest cut of a sequence of `n` customers into consecutive trips of
-/// at most `capacity`, by dynamic programming; `window(j, i)` is the trip through positions
-/// `j..i` with its energy, or `None` when it does not fit. `None` if no cut exists.
-fn split_sequence<'a>(
-    n: usize,
-    capacity: usize,
-    window: impl Fn(usize, usize) -> Option<&'a (f64, Vec<usize>)>,
-) -> Option<Partition> {
-    let mut best = vec![f64::INFINITY; n + 1];
-    let mut from = vec![usize::MAX; n + 1];
-    best[0] = 0.0;
-    for j in 0..n {
-        if !best[j].is_finite() {
-            continue;
-        }
-        for i in j + 1..=(j + capacity).min(n) {
-            let Some((energy_j, _)) = window(j, i) else {
-                break;
-            };
-            if best[j] + energy_j < best[i] {
-                best[i] = best[j] + energy_j;
-                from[i] = j;
-            }
-        }
-    }
-    if !best[n].is_finite() {
-        return None;
-    }
-    let mut trips = Vec::new();
-    let mut i = n;
-    while i > 0 {
-        let j = from[i];
-        trips.push(window(j, i)?.clone());
-        i = j;
-    }
-    trips.reverse();
-    Some((best[n], trips))
-}
-
-/// Energy of a whole sortie through `trip` (nodes of `legs`, from node 0, the drone over the
-/// warehouse, to the last node, the warehouse), joules: take-off, cruise, drops and landing.
-fn trip_energy_j(model: &AircraftModel, legs: &MatrixCosts, trip: &[usize]) -> f64 {
-    model.takeoff_energy_j()
-        + model.leg_energy_j(path_length(legs, trip))
-        + model.drop_energy_j() * trip.len() as f64
-        + model.landing_energy_j()
-}
-
-/// Whether `me` can fly `stops` and land with its reserve kept.
-fn fits(world: &World, model: &AircraftModel, me: &DroneView, stops: &[Point]) -> bool {
-    me.battery_j - path_energy_j(world, model, me.position, stops) >= model.reserve_j()
-}
-
-/// Whether `drone`, at the warehouse, can take off, serve the nearest unclaimed order of
-/// `sector`, fly home and land while keeping its reserve (greedy's test).
-fn can_serve_one(obs: &Observation<'_>, drone: DroneId, sector: SectorId) -> bool {
-    let (Some(me), Some(model)) = (obs.drone(drone), obs.aircraft(drone)) else {
-        return false;
-    };
-    let world = obs.world();
-    let home = world.warehouse();
-    obs.waiting_in_sector(sector)
-        .filter(unclaimed)
-        .map(|c| world.leg_length_m(&home, &c.position))
-        .min_by(f64::total_cmp)
-        .is_some_and(|leg_m| {
-            let need_j = model.takeoff_energy_j()
-                + 2.0 * model.leg_energy_j(leg_m)
-                + model.drop_energy_j()
-                + model.landing_energy_j();
-            me.battery_j - need_j >= model.reserve_j()
-        })
-}
-
-/// Leg lengths between `from` and `stops` one query at a time (the fallback when the stop
-/// graph cannot be built), metres.
-fn leg_matrix(world: &World, from: Point, stops: &[Point]) -> MatrixCosts {
-    let points: Vec<Point> = std::iter::once(from).chain(stops.iter().copied()).collect();
-    let n = points.len();
-    let mut cells = vec![0.0; n * n];
-    for i in 0..n {
-        for j in i + 1..n {
-            let d = world.leg_length_m(&points[i], &points[j]);
-            cells[i * n + j] = d;
-            cells[j * n + i] = d;
-        }
-    }
-    MatrixCosts::new(cells).expect("finite, non-negative and symmetric by construction")
-}
-
-/// Length of the open path node 0 → `order` → last node of `legs`, metres.
-fn path_length(legs: &MatrixCosts, order: &[usize]) -> f64 {
-    let end = legs.len() - 1;
-    let mut at = 0;
-    let mut total = 0.0;
-    for &n in order.iter().chain(std::iter::once(&end)) {
-        total += legs.cost(at, n);
-        at = n;
-    }
-    total
-}
-
-/// Picks `k` of the `m` candidate nodes (`1..=m` of `legs`; node 0 is the drone, `m + 1` the
-/// warehouse) for a short open path: cheapest insertion, then best-improvement swaps for at
-/// most `passes` rounds. Returns the nodes in path order.
-fn select_by_insertion(legs: &MatrixCosts, m: usize, k: usize, passes: usize) -> Vec<usize> {
-    let end = m + 1;
-    let c = |a: usize, b: usize| legs.cost(a, b);
-    let mut path = vec![0, end];
-    let mut in_path = vec![false; m + 2];
-    // Cheapest place for `node` in `path`: (added length, index to insert at).
-    let best_place = |path: &[usize], node: usize| -> (f64, usize) {
-        let mut best = (f64::INFINITY, 1);
-        for i in 1..path.len() {
-            let delta = c(path[i - 1], node) + c(node, path[i]) - c(path[i - 1], path[i]);
-            if delta < best.0 {
-                best = (delta, i);
-            }
-        }
-        best
-    };
-    for _ in 0..k {
-        let mut best = (f64::INFINITY, 0, 1);
-        for node in (1..=m).filter(|&n| !in_path[n]) {
-            let (delta, at) = best_place(&path, node);
-            if delta < best.0 {
-                best = (delta, node, at);
-            }
-        }
-        if best.1 == 0 {
-            break;
-        }
-        path.insert(best.2, best.1);
-        in_path[best.1] = true;
-    }
-    for _ in 0..passes {
-        let length = path_length(legs, &path[1..path.len() - 1]);
-        let mut best: Option<(f64, usize, usize, usize)> = None;
-        let mut threshold = GAIN_EPS * length.max(1.0);
-        for i in 1..path.len() - 1 {
-            let out = path[i];
-            let removed = c(path[i - 1], out) + c(out, path[i + 1]) - c(path[i - 1], path[i + 1]);
-            let mut reduced = path.clone();
-            reduced.remove(i);
-            for node in (1..=m).filter(|&n| !in_path[n]) {
-                let (added, at) = best_place(&reduced, node);
-                let gain = removed - added;
-                if gain > threshold {
-                    threshold = gain;
-                    best = Some((gain, i, node, at));
-                }
-            }
-        }
-        let Some((_, i, node, at)) = best else {
-            break;
-        };
-        in_path[path[i]] = false;
-        path.remove(i);
-        path.insert(at, node);
-        in_path[node] = true;
-    }
-    path[1..path.len() - 1].to_vec()
-}
-
-/// The costs of `legs` restricted to `nodes` (node `i` here is `nodes[i]` there).
-struct SubCosts<'a> {
-    legs: &'a MatrixCosts,
-    nodes: &'a [usize],
-}
-
-impl Costs for SubCosts<'_> {
-    fn len(&self) -> usize {
-        self.nodes.len()
-    }
-
-    fn cost(&self, i: usize, j: usize) -> f64 {
-        self.legs.cost(self.nodes[i], self.nodes[j])
-    }
 }

@@ -1,0 +1,64 @@
+//! Training throughput of the learned layer: `safegpt` on the paper scenario with the
+//! synthetic backend, as episodes per second on every core, next to `gpt_only` episodes run
+//! one after another in the same process (the baseline: an episode without learning).
+//! The issue's target is 10,000 episodes in 60 s (167 episodes/s) on this 2-core machine.
+//! Run with `cargo bench --bench train` (add `-- 10000` for the full 10,000 episodes).
+
+use safegpt::llm::{BackendKind, LlmConfig};
+use safegpt::policy::PolicyContext;
+use safegpt::rl::agent::AgentConfig;
+use safegpt::rl::features::RewardSpec;
+use safegpt::rl::train::{TrainOptions, train};
+use safegpt::run::run_episode;
+use safegpt_engine::scenario::Scenario;
+use safegpt_engine::sim::SimOptions;
+use std::time::Instant;
+
+fn main() {
+    if std::env::args().any(|a| a == "--test" || a == "--list") {
+        return;
+    }
+    let episodes: u64 = std::env::args()
+        .skip(1)
+        .find_map(|a| a.parse().ok())
+        .unwrap_or(2_000);
+    let ctx = PolicyContext {
+        llm: LlmConfig {
+            backend: BackendKind::Synthetic,
+            ..LlmConfig::default()
+        },
+        scenario_dir: Default::default(),
+    };
+    let mut s = Scenario::paper();
+
+    s.policy.name = "gpt_only".into();
+    let n = 500;
+    let start = Instant::now();
+    for seed in 0..n {
+        let mut sc = s.clone();
+        sc.seed = seed;
+        run_episode(&sc, SimOptions::default(), &ctx).expect("runs");
+    }
+    let baseline = n as f64 / start.elapsed().as_secs_f64();
+
+    let opts = TrainOptions {
+        episodes,
+        seed: None,
+        policy: "safegpt".into(),
+        config: AgentConfig::default(),
+        reward: RewardSpec::default(),
+        init: None,
+    };
+    let start = Instant::now();
+    train(&s, &ctx, &opts, |_| {}).expect("trains");
+    let wall = start.elapsed().as_secs_f64();
+    let rate = episodes as f64 / wall;
+    println!(
+        "train safegpt: {episodes} episodes in {wall:.1} s = {rate:.0} episodes/s on {} threads \
+         (10,000 would take {:.0} s); gpt_only without learning, one thread: {baseline:.0} \
+         episodes/s; ratio {:.2}",
+        rayon::current_num_threads(),
+        10_000.0 / rate,
+        rate / baseline
+    );
+}
