@@ -186,7 +186,18 @@ const SAFEGPT_SMOLLM2_HORIZON: &str = "horizon=4 steps of 10 s";
 
 #[test]
 fn paper_safegpt_replayed_from_real_smollm2() {
-    let s = scn("paper.scn", &["policy=safegpt", SAFEGPT_SMOLLM2_HORIZON]);
+    // The checkpoint the cassette was recorded with, so retraining the built-in one does not
+    // change the prompts this replay asks for.
+    let checkpoint = format!(
+        "policy.checkpoint=\"{}\"",
+        root()
+            .join("tests/cassettes/paper_safegpt_smollm2.checkpoint.json")
+            .display()
+    );
+    let s = scn(
+        "paper.scn",
+        &["policy=safegpt", SAFEGPT_SMOLLM2_HORIZON, &checkpoint],
+    );
     let mut llm = safegpt::llm::RunConfig::load(&root().join("configs/smollm2.toml"))
         .unwrap()
         .llm;
