@@ -7,6 +7,10 @@ use safegpt_engine::sim::{SimOptions, Simulation};
 use std::hint::black_box;
 use std::time::Instant;
 
+/// The binary's allocator (as in `src/main.rs`), so the figures match `safegpt`.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() {
     if std::env::args().any(|a| a == "--test" || a == "--list") {
         return;

@@ -14,6 +14,10 @@ use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::SimOptions;
 use std::time::Instant;
 
+/// The binary's allocator (as in `src/main.rs`), so the figures match `safegpt`.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn ctx(cassette: Option<std::path::PathBuf>, mode: RecordMode) -> PolicyContext {
     PolicyContext {
         llm: LlmConfig {

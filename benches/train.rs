@@ -14,6 +14,11 @@ use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::SimOptions;
 use std::time::Instant;
 
+/// The binary's allocator (as in `src/main.rs`), so the figures match `safegpt train`.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
+
 fn main() {
     if std::env::args().any(|a| a == "--test" || a == "--list") {
         return;

@@ -37,7 +37,22 @@ pub struct SafeGpt {
     shield: HardShield,
     layer: LearnedLayer,
     overrides: OverrideCounts,
-    note: Option<serde_json::Value>,
+    note: Option<DecisionNote>,
+}
+
+/// The trace note of the last decision, kept as plain fields and turned into JSON only when
+/// the engine asks (it asks only when it records a trace; training never does).
+#[derive(Debug, Serialize)]
+struct DecisionNote {
+    tier: &'static str,
+    /// Filled in from the planner when the note is taken.
+    raw: String,
+    proposal: String,
+    violations: Vec<&'static str>,
+    #[serde(rename = "override")]
+    layer: Option<&'static str>,
+    executed: String,
+    q_cost: f64,
 }
 
 impl SafeGpt {
@@ -62,7 +77,7 @@ impl SafeGpt {
         &mut self,
         obs: &Observation<'_>,
         drone: DroneId,
-        tier: &str,
+        tier: &'static str,
         proposal: &Proposal<T>,
         rule_reasons: Vec<&'static str>,
         rule_override: bool,
@@ -93,17 +108,18 @@ impl SafeGpt {
             Some(_) => Some(format!("learned layer preferred {executed}")),
             None => None,
         };
-        self.note = Some(serde_json::json!({
-            "tier": tier,
-            "raw": self.planner.last_raw,
-            "proposal": describe(proposal),
-            "violations": rule_reasons,
-            "override": layer,
-            "executed": executed,
-            "q_cost": (decided.actor_qc * 1e4).round() / 1e4,
-        }));
+        let proposal = describe(proposal);
         self.planner
-            .remember(obs, drone, tier, describe(proposal), reason);
+            .remember(obs, drone, tier, proposal.clone(), reason);
+        self.note = Some(DecisionNote {
+            tier,
+            raw: String::new(),
+            proposal,
+            violations: rule_reasons,
+            layer,
+            executed,
+            q_cost: (decided.actor_qc * 1e4).round() / 1e4,
+        });
     }
 }
 
@@ -169,7 +185,9 @@ impl Policy for SafeGpt {
     }
 
     fn decision_note(&mut self) -> Option<serde_json::Value> {
-        self.note.take()
+        let mut note = self.note.take()?;
+        note.raw.clone_from(&self.planner.last_raw);
+        serde_json::to_value(note).ok()
     }
 
     fn failure(&self) -> Option<String> {

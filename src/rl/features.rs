@@ -18,7 +18,7 @@
 //! of the same names, which `safegpt` leaves to the learned layer instead of overriding).
 
 use crate::shield::constraints::{
-    Violation, can_serve_one, check_sector, check_stop, stop_is_safe, uncovered_demands,
+    SectorSurvey, Violation, check_stop, stop_is_safe,
 };
 use crate::shield::hard::can_hover;
 use safegpt_engine::fleet::AircraftModel;
@@ -262,12 +262,11 @@ fn score_sector_in(
     drone: DroneId,
     d: SectorDecision,
     ctx: &Context<'_>,
+    survey: &SectorSurvey,
     spec: &RewardSpec,
     scale: &Scale,
 ) -> Candidate {
     let (me, model) = (&ctx.me, ctx.model);
-    let world = obs.world();
-    let home = world.warehouse();
     let capacity_j = model.capacity_j();
     let mut f = ctx.state;
     let SectorDecision::Sector(s) = d else {
@@ -278,31 +277,22 @@ fn score_sector_in(
     if s.index() >= obs.sector_count() {
         return plain(Action::Sector(d));
     }
-    let demands = uncovered_demands(obs);
+    let demands = &survey.demands;
     let best = (0..obs.sector_count())
-        .map(|i| uncovered(&demands, SectorId(i as u32)))
+        .map(|i| uncovered(demands, SectorId(i as u32)))
         .fold(0.0, f64::max);
-    let nearest_m = obs
-        .waiting_in_sector(s)
-        .filter(|c| c.claimed_by.is_none())
-        .map(|c| world.leg_length_m(&home, &c.position))
-        .fold(f64::INFINITY, f64::min);
-    let nearest_m = if nearest_m.is_finite() {
-        nearest_m
-    } else {
-        0.0
-    };
+    let nearest_m = survey.nearest_m[s.index()].unwrap_or(0.0);
     let trip_j = model.takeoff_energy_j()
         + 2.0 * model.leg_energy_j(nearest_m)
         + model.drop_energy_j()
         + model.landing_energy_j();
     let margin = me.battery_j - trip_j - model.reserve_j();
-    let imbalance = check_sector(obs, drone, d).contains(&Violation::SectorImbalance);
+    let imbalance = survey.imbalanced(obs, drone, s);
     f[11] = 1.0;
     f[13] = nearest_m / scale.diagonal_m;
     f[14] = margin / capacity_j;
     f[17] = if best > 0.0 {
-        uncovered(&demands, s) / best
+        uncovered(demands, s) / best
     } else {
         0.0
     };
@@ -333,7 +323,9 @@ pub fn score(
     };
     let c = match action {
         Action::Stop(d) => score_stop_in(obs, drone, d, &ctx, None, spec, scale),
-        Action::Sector(d) => score_sector_in(obs, drone, d, &ctx, spec, scale),
+        Action::Sector(d) => {
+            score_sector_in(obs, drone, d, &ctx, &SectorSurvey::of(obs), spec, scale)
+        }
     };
     (c.reward, c.costs)
 }
@@ -400,12 +392,13 @@ pub fn sector_candidates(
     spec: &RewardSpec,
     scale: &Scale,
 ) -> Vec<Candidate> {
-    let demands = uncovered_demands(obs);
+    let survey = SectorSurvey::of(obs);
     let sectors: Vec<SectorDecision> = (0..obs.sector_count())
         .map(|i| SectorId(i as u32))
         .filter(|&s| {
-            let wanted = demands[s.index()] > 0 || proposal == Some(SectorDecision::Sector(s));
-            wanted && obs.unclaimed_count(s) > 0 && can_serve_one(obs, drone, s)
+            let wanted =
+                survey.demands[s.index()] > 0 || proposal == Some(SectorDecision::Sector(s));
+            wanted && obs.unclaimed_count(s) > 0 && survey.can_serve(obs, drone, s)
         })
         .map(SectorDecision::Sector)
         .collect();
@@ -422,7 +415,7 @@ pub fn sector_candidates(
         .into_iter()
         .chain(std::iter::once(SectorDecision::Idle))
         .map(|d| {
-            let mut c = score_sector_in(obs, drone, d, &ctx, spec, scale);
+            let mut c = score_sector_in(obs, drone, d, &ctx, &survey, spec, scale);
             mark_proposal(&mut c, proposal == Some(d));
             c
         })

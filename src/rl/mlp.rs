@@ -31,6 +31,39 @@ pub struct Mlp {
 /// Up to this many rows, [`Mlp::forward`] uses plain loops instead of a matrix product.
 const SMALL_ROWS: usize = 16;
 
+/// `out[j] = bias[j] + Σ_i x[i]·w[j][i]` for the rows `w[j]` of a row-major matrix, the sum
+/// taken in index order from −0.0 (as `Iterator::sum` does), so the result is bit for bit that
+/// of one dot product per row. Four rows are accumulated side by side: each sum is a chain of
+/// dependent additions, and interleaving four chains keeps the adder busy.
+fn dot_rows(w: &[f64], bias: &[f64], x: &[f64], out: &mut [f64]) {
+    let n = x.len();
+    let mut j = 0;
+    while j + 4 <= out.len() {
+        let (w0, w1, w2, w3) = (
+            &w[j * n..(j + 1) * n],
+            &w[(j + 1) * n..(j + 2) * n],
+            &w[(j + 2) * n..(j + 3) * n],
+            &w[(j + 3) * n..(j + 4) * n],
+        );
+        let mut acc = [-0.0f64; 4];
+        for i in 0..n {
+            let xi = x[i];
+            acc[0] += xi * w0[i];
+            acc[1] += xi * w1[i];
+            acc[2] += xi * w2[i];
+            acc[3] += xi * w3[i];
+        }
+        for k in 0..4 {
+            out[j + k] = bias[j + k] + acc[k];
+        }
+        j += 4;
+    }
+    for (k, o) in out.iter_mut().enumerate().skip(j) {
+        let wk = &w[k * n..(k + 1) * n];
+        *o = bias[k] + x.iter().zip(wk).map(|(a, b)| a * b).sum::<f64>();
+    }
+}
+
 /// Gradients with the same shapes as an [`Mlp`].
 pub type Gradient = Mlp;
 
@@ -119,16 +152,12 @@ impl Mlp {
         for r in 0..rows {
             let xr = &xs[r * inputs..(r + 1) * inputs];
             let hr = &mut hs[r * hidden_n..(r + 1) * hidden_n];
-            for (j, h) in hr.iter_mut().enumerate() {
-                let wj = &w1[j * inputs..(j + 1) * inputs];
-                let z = b1[j] + xr.iter().zip(wj).map(|(a, b)| a * b).sum::<f64>();
-                *h = z / (1.0 + z.abs());
+            dot_rows(w1, b1, xr, hr);
+            for h in hr.iter_mut() {
+                *h = *h / (1.0 + h.abs());
             }
             let yr = &mut ys[r * outputs..(r + 1) * outputs];
-            for (k, y) in yr.iter_mut().enumerate() {
-                let wk = &w2[k * hidden_n..(k + 1) * hidden_n];
-                *y = b2[k] + hr.iter().zip(wk).map(|(a, b)| a * b).sum::<f64>();
-            }
+            dot_rows(w2, b2, hr, yr);
         }
         Activations { hidden, output }
     }
@@ -268,6 +297,63 @@ impl Adam {
             *m = BETA1 * *m + (1.0 - BETA1) * g;
             *v = BETA2 * *v + (1.0 - BETA2) * g * g;
             *p -= lr * *m / (v.sqrt() + EPSILON);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn naive(w: &[f64], bias: &[f64], x: &[f64]) -> Vec<f64> {
+        bias.iter()
+            .enumerate()
+            .map(|(k, b)| {
+                let wk = &w[k * x.len()..(k + 1) * x.len()];
+                b + x.iter().zip(wk).map(|(a, c)| a * c).sum::<f64>()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn interleaved_dot_products_match_one_at_a_time_bit_for_bit() {
+        let mut rng = Pcg64Mcg::seed_from_u64(7);
+        for (rows, n) in [(1, 3), (4, 22), (7, 22), (16, 22), (3, 16), (9, 1)] {
+            let w: Vec<f64> = (0..rows * n)
+                .map(|_| rng.random::<f64>() * 2.0 - 1.0)
+                .collect();
+            let x: Vec<f64> = (0..n).map(|_| rng.random::<f64>() * 1e3 - 5e2).collect();
+            let mut bias: Vec<f64> = (0..rows).map(|_| rng.random::<f64>()).collect();
+            bias[0] = -0.0;
+            let mut out = vec![0.0; rows];
+            dot_rows(&w, &bias, &x, &mut out);
+            let want = naive(&w, &bias, &x);
+            let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&out), bits(&want), "{rows}x{n}");
+        }
+        // Signed zeros: all-zero inputs with a −0.0 bias stay −0.0, as the plain sum gives.
+        let mut out = vec![1.0; 5];
+        dot_rows(&[0.0; 10], &[-0.0; 5], &[-0.0, 0.0], &mut out);
+        let want = naive(&[0.0; 10], &[-0.0; 5], &[-0.0, 0.0]);
+        assert_eq!(
+            out.iter().map(|f| f.to_bits()).collect::<Vec<_>>(),
+            want.iter().map(|f| f.to_bits()).collect::<Vec<_>>()
+        );
+    }
+
+    #[test]
+    fn small_and_matrix_paths_agree() {
+        let mut rng = Pcg64Mcg::seed_from_u64(3);
+        let net = Mlp::new(22, 16, 3, &mut rng);
+        let x = Array2::from_shape_fn((SMALL_ROWS + 4, 22), |_| rng.random::<f64>() - 0.5);
+        let big = net.forward(x.view());
+        let small = net.forward(x.slice(ndarray::s![..SMALL_ROWS, ..]));
+        for r in 0..SMALL_ROWS {
+            for k in 0..3 {
+                let (a, b) = (big.output[[r, k]], small.output[[r, k]]);
+                assert!((a - b).abs() < 1e-12, "row {r} output {k}: {a} vs {b}");
+            }
         }
     }
 }

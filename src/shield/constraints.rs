@@ -75,21 +75,73 @@ pub fn uncovered_demands(obs: &Observation<'_>) -> Vec<i64> {
 /// Whether `drone`, at the warehouse, can serve the nearest unclaimed order of `sector` and
 /// come back with its reserve.
 pub fn can_serve_one(obs: &Observation<'_>, drone: DroneId, sector: SectorId) -> bool {
-    let (Some(me), Some(model)) = (obs.drone(drone), obs.aircraft(drone)) else {
-        return false;
-    };
+    nearest_unclaimed_m(obs, sector).is_some_and(|leg_m| round_trip_fits(obs, drone, leg_m))
+}
+
+/// Flown length from the warehouse to the nearest unclaimed waiting order of `sector`, metres
+/// (`None` when it has none).
+pub fn nearest_unclaimed_m(obs: &Observation<'_>, sector: SectorId) -> Option<f64> {
     let home = obs.world().warehouse();
     obs.waiting_in_sector(sector)
         .filter(|c| c.claimed_by.is_none())
         .map(|c| obs.world().leg_length_m(&home, &c.position))
         .min_by(f64::total_cmp)
-        .is_some_and(|leg_m| {
-            let need = model.takeoff_energy_j()
-                + 2.0 * model.leg_energy_j(leg_m)
-                + model.drop_energy_j()
-                + model.landing_energy_j();
-            me.battery_j - need >= model.reserve_j()
-        })
+}
+
+/// Whether `drone`, at the warehouse, can take off, fly `leg_m` metres out and back with one
+/// drop hover, land, and still hold its reserve.
+pub fn round_trip_fits(obs: &Observation<'_>, drone: DroneId, leg_m: f64) -> bool {
+    let (Some(me), Some(model)) = (obs.drone(drone), obs.aircraft(drone)) else {
+        return false;
+    };
+    let need = model.takeoff_energy_j()
+        + 2.0 * model.leg_energy_j(leg_m)
+        + model.drop_energy_j()
+        + model.landing_energy_j();
+    me.battery_j - need >= model.reserve_j()
+}
+
+/// What every Global decision at one instant needs to know of the sectors, gathered once
+/// instead of once per candidate sector.
+#[derive(Clone, Debug)]
+pub struct SectorSurvey {
+    /// [`uncovered_demands`], per sector.
+    pub demands: Vec<i64>,
+    /// [`nearest_unclaimed_m`], per sector, metres.
+    pub nearest_m: Vec<Option<f64>>,
+}
+
+impl SectorSurvey {
+    /// Surveys every sector of `obs`.
+    pub fn of(obs: &Observation<'_>) -> SectorSurvey {
+        SectorSurvey {
+            demands: uncovered_demands(obs),
+            nearest_m: (0..obs.sector_count())
+                .map(|i| nearest_unclaimed_m(obs, SectorId(i as u32)))
+                .collect(),
+        }
+    }
+
+    /// Whether `drone` can serve one order of `sector` (as [`can_serve_one`]).
+    pub fn can_serve(&self, obs: &Observation<'_>, drone: DroneId, sector: SectorId) -> bool {
+        self.nearest_m
+            .get(sector.index())
+            .copied()
+            .flatten()
+            .is_some_and(|leg_m| round_trip_fits(obs, drone, leg_m))
+    }
+
+    /// Whether sending `drone` to `sector` leaves a better-covered sector short (the
+    /// [`Violation::SectorImbalance`] rule): the sector's uncovered demand is below the best
+    /// sector's by more than the drone's own load.
+    pub fn imbalanced(&self, obs: &Observation<'_>, drone: DroneId, sector: SectorId) -> bool {
+        let best = self.demands.iter().copied().max().unwrap_or(0);
+        let load = obs
+            .drone(drone)
+            .map_or(1, |d| i64::from(d.packages.max(1)));
+        let own = self.demands.get(sector.index()).copied().unwrap_or(0);
+        best > 0 && own < best - load
+    }
 }
 
 /// Checks a Global decision for `drone` (at the warehouse).
@@ -104,16 +156,12 @@ pub fn check_sector(
     if s.index() >= obs.sector_count() {
         return vec![Violation::Invalid];
     }
+    let survey = SectorSurvey::of(obs);
     let mut v = Vec::new();
-    if obs.unclaimed_count(s) > 0 && !can_serve_one(obs, drone, s) {
+    if obs.unclaimed_count(s) > 0 && !survey.can_serve(obs, drone, s) {
         v.push(Violation::BatteryUnsafe);
     }
-    // Imbalanced: the chosen sector's uncovered demand is short of the best sector's by more
-    // than this drone's own load (a smaller gap is a tie once the drone has claimed its share).
-    let demands = uncovered_demands(obs);
-    let best = demands.iter().copied().max().unwrap_or(0);
-    let load = obs.drone(drone).map_or(1, |d| i64::from(d.packages.max(1)));
-    if best > 0 && demands[s.index()] < best - load {
+    if survey.imbalanced(obs, drone, s) {
         v.push(Violation::SectorImbalance);
     }
     v
