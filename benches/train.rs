@@ -18,7 +18,6 @@ use std::time::Instant;
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
-
 fn main() {
     if std::env::args().any(|a| a == "--test" || a == "--list") {
         return;

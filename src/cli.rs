@@ -6,9 +6,14 @@ mod calibrate;
 mod check;
 mod compare;
 mod fmt;
+mod merge;
+mod plot;
+mod report;
 mod run;
+mod sweep;
 mod train;
 mod tsp;
+mod view;
 
 use clap::{Parser, Subcommand};
 use miette::IntoDiagnostic;
@@ -35,10 +40,20 @@ enum Command {
     Check(check::CheckArgs),
     /// Rewrite scenario files in the canonical layout (or `--check` that they are).
     Fmt(fmt::FmtArgs),
+    /// Run every point of a sweep x seeds x policies in parallel into a results folder.
+    Sweep(sweep::SweepArgs),
+    /// Join the folders of `sweep --shard K/N` slices into one sweep folder.
+    Merge(merge::MergeArgs),
+    /// Draw the figures of a comparison, training run or sweep folder as SVG and PNG.
+    Plot(plot::PlotArgs),
+    /// Print the tables of a comparison, training run or sweep folder as Markdown.
+    Report(report::ReportArgs),
     /// Train the learned layer of `safegpt` or `rl_only` and write a checkpoint.
     Train(train::TrainArgs),
     /// Solve a TSPLIB EUC_2D instance and print the tour as 0-based node indices.
     Tsp(tsp::TspArgs),
+    /// Write an HTML page that animates one episode's trace, or two side by side.
+    View(view::ViewArgs),
 }
 
 /// Parses the command line and runs the chosen subcommand.
@@ -52,6 +67,11 @@ pub fn main() -> ExitCode {
         Command::Fmt(args) => fmt::run(args),
         Command::Tsp(args) => tsp::run(args),
         Command::Train(args) => train::run(args),
+        Command::Sweep(args) => sweep::run(args),
+        Command::Merge(args) => merge::run(args),
+        Command::Plot(args) => plot::run(args),
+        Command::Report(args) => report::run(args),
+        Command::View(args) => view::run(args),
     };
     match result {
         Ok(code) => code,
@@ -66,6 +86,23 @@ pub fn main() -> ExitCode {
 /// every diagnostic and returns an error.
 pub(crate) fn load_scenario(path: &Path, sets: &[String]) -> miette::Result<safegpt_dsl::Loaded> {
     safegpt_dsl::load_file(path, sets).map_err(|d| {
+        eprint!("{}", d.render_human());
+        miette::miette!(
+            "{} has {} problem(s); fix them and run `safegpt check {}`",
+            path.display(),
+            d.problems().len(),
+            path.display()
+        )
+    })
+}
+
+/// [`load_scenario`] with sweep axes from the command line.
+pub(crate) fn load_scenario_sweeping(
+    path: &Path,
+    sets: &[String],
+    axes: &[String],
+) -> miette::Result<safegpt_dsl::Loaded> {
+    safegpt_dsl::load_file_sweeping(path, sets, axes).map_err(|d| {
         eprint!("{}", d.render_human());
         miette::miette!(
             "{} has {} problem(s); fix them and run `safegpt check {}`",

@@ -17,8 +17,8 @@ use rayon::prelude::*;
 use safegpt_engine::policy::Policy;
 use safegpt_engine::rng::stream_seed;
 use safegpt_engine::scenario::Scenario;
-use safegpt_engine::sim::{SimOptions, Simulation};
-use serde::Serialize;
+use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
+use serde::{Deserialize, Serialize};
 use stats::Estimate;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -49,7 +49,7 @@ pub struct CompareOptions {
 }
 
 /// Overrides by layer.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Overrides {
     /// By the hard layer.
     pub rule: u64,
@@ -60,7 +60,7 @@ pub struct Overrides {
 }
 
 /// Everything measured in one episode.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeMetrics {
     /// Policy.
     pub policy: String,
@@ -119,14 +119,25 @@ fn run_one(
     seed: u64,
     episode: u64,
 ) -> Result<EpisodeMetrics, RunError> {
-    let mut scenario = base.clone();
+    let mut scenario = for_policy(base, policy_name, &opts.checkpoints);
     scenario.seed = if opts.episodes <= 1 {
         seed
     } else {
         stream_seed(seed, "compare_episode", episode)
     };
+    measure(&scenario, ctx, SimOptions::default(), seed, episode).map(|(m, _)| m)
+}
+
+/// `base` set up for `policy_name`: the policy named, the parameters of other policies
+/// dropped (one scenario serves every policy), and the checkpoint from `checkpoints` if one
+/// is given for it.
+pub fn for_policy(
+    base: &Scenario,
+    policy_name: &str,
+    checkpoints: &BTreeMap<String, PathBuf>,
+) -> Scenario {
+    let mut scenario = base.clone();
     scenario.policy.name = policy_name.to_string();
-    // One scenario serves every policy: each keeps only the parameters it takes.
     if !matches!(policy_name, "safegpt" | "rl_only") {
         scenario.policy.params.remove("checkpoint");
         scenario.policy.params.remove("override_threshold");
@@ -137,16 +148,29 @@ fn run_one(
             .params
             .retain(|k, _| policy::LEARNED_PARAMS.contains(&k.as_str()));
     }
-    if let Some(path) = opts.checkpoints.get(policy_name) {
+    if let Some(path) = checkpoints.get(policy_name) {
         let abs = std::path::absolute(path).unwrap_or_else(|_| path.clone());
         scenario.policy.params.insert(
             "checkpoint".into(),
             serde_json::Value::String(abs.display().to_string()),
         );
     }
-    let inner = policy::build(&scenario, ctx)?;
-    let mut meter = Meter::new(inner, Scale::of(&scenario));
-    let sim = Simulation::new(&scenario, SimOptions::default()).map_err(RunError::Scenario)?;
+    scenario
+}
+
+/// Runs one episode of `scenario` under its policy with the comparison's meter around it.
+/// `seed` and `episode` only label the result.
+pub fn measure(
+    scenario: &Scenario,
+    ctx: &PolicyContext,
+    options: SimOptions,
+    seed: u64,
+    episode: u64,
+) -> Result<(EpisodeMetrics, EpisodeOutcome), RunError> {
+    let policy_name = scenario.policy.name.as_str();
+    let inner = policy::build(scenario, ctx)?;
+    let mut meter = Meter::new(inner, Scale::of(scenario));
+    let sim = Simulation::new(scenario, options).map_err(RunError::Scenario)?;
     let outcome = sim.run_to_end(&mut meter);
     if let Some(message) = meter.failure() {
         return Err(RunError::Failed {
@@ -192,7 +216,7 @@ fn run_one(
             actor: 0,
         },
     };
-    Ok(EpisodeMetrics {
+    let metrics = EpisodeMetrics {
         policy: policy_name.to_string(),
         seed,
         episode,
@@ -218,11 +242,12 @@ fn run_one(
         episode_return: m.episode_return,
         episode_cost: COSTS.iter().map(|k| k.to_string()).zip(m.costs).collect(),
         executed_safety_violations: m.executed_safety(),
-    })
+    };
+    Ok((metrics, outcome))
 }
 
 /// Every episode of a comparison, with what produced it.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Comparison {
     /// Scenario name.
     pub scenario: String,

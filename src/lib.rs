@@ -13,9 +13,15 @@
 //! ```
 
 pub mod compare;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod io;
 pub mod llm;
+pub mod plot;
 pub mod policy;
 pub mod rl;
 pub mod run;
 pub mod shield;
+pub mod sweep;
+pub mod tables;
+pub mod view;

@@ -18,6 +18,7 @@ pub use safegpt::{OverrideCounts, SafeGpt};
 use crate::llm::cassette::CassetteBackend;
 use crate::llm::client::OpenAiClient;
 use crate::llm::config::ConfigError;
+use crate::llm::on_error::{ErrorsAsReplies, OnError};
 use crate::llm::prompt::{PromptError, PromptSet};
 use crate::llm::synthetic::Synthetic;
 use crate::llm::{Backend, BackendKind, LlmConfig, LlmError, RecordMode};
@@ -95,11 +96,22 @@ pub fn make_backend(
     prompts: &PromptSet,
 ) -> Result<Box<dyn Backend>, LlmError> {
     let live = || -> Result<Box<dyn Backend>, LlmError> {
-        Ok(match cfg.backend {
+        let backend: Box<dyn Backend> = match cfg.backend {
             BackendKind::Synthetic => {
                 Box::new(Synthetic::new(scenario.seed, cfg.synthetic.clone()))
             }
-            BackendKind::Openai => Box::new(OpenAiClient::new(cfg.server.clone())?),
+            BackendKind::Openai => Box::new(OpenAiClient::new(cfg.server.clone())?.with_gate(
+                crate::llm::gate::Gate::shared(
+                    &cfg.server.base_url,
+                    cfg.concurrency,
+                    cfg.requests_per_minute,
+                ),
+            )),
+        };
+        // Below the cassette, so failed calls are recorded and replay the same way.
+        Ok(match cfg.on_error {
+            OnError::Stop => backend,
+            OnError::Fallback => Box::new(ErrorsAsReplies::new(backend)),
         })
     };
     match (&cfg.cassette, cfg.mode) {
@@ -114,7 +126,9 @@ pub fn make_backend(
                 path,
                 mode,
                 inner,
-                &run_label(scenario),
+                &cfg.cassette_run
+                    .clone()
+                    .unwrap_or_else(|| run_label(scenario)),
                 hashes,
             )?))
         }

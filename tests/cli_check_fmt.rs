@@ -29,7 +29,7 @@ fn check_accepts_every_shipped_scenario() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(
-        stdout.contains("scenarios/fleet_sweep.scn: ok (10 drones, 60 runs"),
+        stdout.contains("scenarios/fleet_sweep.scn: ok (10 drones, 180 runs"),
         "{stdout}"
     );
 }

@@ -1,6 +1,7 @@
 //! The load pipeline: read (with imports) -> parse `--set` -> resolve -> lower -> checks ->
 //! engine validation -> sweep.
 
+use crate::ast::Axis;
 use crate::diagnostics::{Diag, Diagnostics, Severity};
 use crate::grammar;
 use crate::hash::sha256_hex;
@@ -46,6 +47,17 @@ impl std::fmt::Debug for Ctx {
 /// Reads `path` and its imports. The path is shown in diagnostics as given (an absolute path
 /// under the current directory is shown relative to it).
 pub fn load_file(path: &Path, sets: &[String]) -> Result<Loaded, Diagnostics> {
+    load_file_sweeping(path, sets, &[])
+}
+
+/// [`load_file`] with sweep axes from the command line (`--sweep fleet.size=5,10,20`, also
+/// `path=[a, b]` or `path=1..10`). Each replaces the file's axis of the same path or is added
+/// after the file's axes.
+pub fn load_file_sweeping(
+    path: &Path,
+    sets: &[String],
+    axes: &[String],
+) -> Result<Loaded, Diagnostics> {
     let display = match std::env::current_dir() {
         Ok(cwd) if path.is_absolute() => path
             .strip_prefix(&cwd)
@@ -53,19 +65,24 @@ pub fn load_file(path: &Path, sets: &[String]) -> Result<Loaded, Diagnostics> {
             .unwrap_or_else(|_| path.to_path_buf()),
         _ => path.to_path_buf(),
     };
-    load_disk(path, &normalize(&display), sets)
+    load_disk(path, &normalize(&display), sets, axes)
 }
 
 /// Reads `root/path` and its imports, showing paths relative to `root` in diagnostics (so
 /// rendered reports do not depend on where the checkout is).
 pub fn load_file_in(root: &Path, path: &Path, sets: &[String]) -> Result<Loaded, Diagnostics> {
-    load_disk(&root.join(path), &normalize(path), sets)
+    load_disk(&root.join(path), &normalize(path), sets, &[])
 }
 
-fn load_disk(disk: &Path, display: &str, sets: &[String]) -> Result<Loaded, Diagnostics> {
+fn load_disk(
+    disk: &Path,
+    display: &str,
+    sets: &[String],
+    axes: &[String],
+) -> Result<Loaded, Diagnostics> {
     match std::fs::read(disk) {
         Ok(bytes) => match String::from_utf8(bytes) {
-            Ok(text) => load_text(display, text, disk, sets),
+            Ok(text) => load_text(display, text, disk, sets, axes),
             Err(_) => Err(io_error(
                 display,
                 "is not UTF-8 text",
@@ -92,7 +109,22 @@ fn io_error(display: &str, what: &str, help: &str) -> Diagnostics {
 /// directory part of `name`, taken as a path from the current directory (so a bare name
 /// resolves imports in the current directory).
 pub fn load_str(name: &str, source: &str, sets: &[String]) -> Result<Loaded, Diagnostics> {
-    load_text(name, source.to_string(), &PathBuf::from(name), sets)
+    load_text(name, source.to_string(), &PathBuf::from(name), sets, &[])
+}
+
+/// `path=a,b,c` as a list value (`path=[a, b, c]`); lists and ranges pass as they are.
+fn axis_text(spec: &str) -> String {
+    match spec.split_once('=') {
+        Some((path, values)) => {
+            let v = values.trim();
+            if v.starts_with('[') || v.contains("..") {
+                spec.to_string()
+            } else {
+                format!("{path}=[{v}]")
+            }
+        }
+        None => spec.to_string(),
+    }
 }
 
 fn load_text(
@@ -100,6 +132,7 @@ fn load_text(
     text: String,
     disk: &Path,
     sets: &[String],
+    axis_specs: &[String],
 ) -> Result<Loaded, Diagnostics> {
     let mut ws = Workspace::load(display, text, disk);
     let file_errors = has_errors(&ws.diags);
@@ -112,6 +145,27 @@ fn load_text(
                 let mut d = *d;
                 d.code = "scn::set::syntax";
                 d.help = Some("write `--set path=value`, e.g. `--set fleet.size=20` or `--set horizon=\"600 steps of 10 s\"`".into());
+                ws.diags.push(d);
+            }
+        }
+    }
+    let mut cli_axes = Vec::new();
+    for (i, spec) in axis_specs.iter().enumerate() {
+        let text = axis_text(spec);
+        let id = ws.map.add(format!("<--sweep {}>", i + 1), text.clone());
+        match grammar::parse_override(id, &text) {
+            Ok((path, values)) => cli_axes.push(Axis {
+                path,
+                values,
+                span: Span::new(id, 0, text.len()),
+            }),
+            Err(d) => {
+                let mut d = *d;
+                d.code = "scn::sweep::syntax";
+                d.help = Some(
+                    "write `--sweep path=a,b,c` or `--sweep path=1..10`, e.g. `--sweep fleet.size=5,10,20`"
+                        .into(),
+                );
                 ws.diags.push(d);
             }
         }
@@ -139,7 +193,14 @@ fn load_text(
             return Err(Diagnostics::new(&ctx.ws.map, diags));
         }
     };
-    let sweep = match build_sweep(&ctx, &resolved) {
+    let mut axes = resolved.axes.clone();
+    for a in cli_axes {
+        match axes.iter_mut().find(|x| x.path.dotted() == a.path.dotted()) {
+            Some(x) => *x = a,
+            None => axes.push(a),
+        }
+    }
+    let sweep = match build_sweep(&ctx, &axes, resolved.sweep_span) {
         Ok(s) => s,
         Err(d) => {
             diags.extend(d);

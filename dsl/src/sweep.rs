@@ -12,7 +12,7 @@
 use crate::ast::{Axis, Value, ValueKind};
 use crate::diagnostics::{Diag, Diagnostics};
 use crate::load::{Ctx, Loaded, build};
-use crate::resolve::{Override, Resolved};
+use crate::resolve::Override;
 use safegpt_engine::scenario::Scenario;
 use std::collections::BTreeMap;
 
@@ -110,9 +110,13 @@ impl Loaded {
 
 /// Reads the sweep axes and checks each value on its own (every combination is checked by
 /// [`Loaded::expand_sweep`]).
-pub(crate) fn build_sweep(ctx: &Ctx, resolved: &Resolved) -> Result<Option<Sweep>, Vec<Diag>> {
-    if resolved.axes.is_empty() {
-        if let Some(span) = resolved.sweep_span {
+pub(crate) fn build_sweep(
+    ctx: &Ctx,
+    all_axes: &[Axis],
+    sweep_span: Option<crate::source::Span>,
+) -> Result<Option<Sweep>, Vec<Diag>> {
+    if all_axes.is_empty() {
+        if let Some(span) = sweep_span {
             return Err(vec![
                 Diag::error("scn::sweep::empty", span, "the sweep has no axis")
                     .label("empty sweep")
@@ -123,7 +127,7 @@ pub(crate) fn build_sweep(ctx: &Ctx, resolved: &Resolved) -> Result<Option<Sweep
     }
     let mut diags = Vec::new();
     let mut axes = Vec::new();
-    for axis in &resolved.axes {
+    for axis in all_axes {
         if let Some(a) = axes
             .iter()
             .find(|a: &&SweepAxis| a.path == axis.path.dotted())
@@ -149,7 +153,7 @@ pub(crate) fn build_sweep(ctx: &Ctx, resolved: &Resolved) -> Result<Option<Sweep
             .iter()
             .try_fold(1usize, |acc, a: &SweepAxis| acc.checked_mul(a.values.len()));
         if total.is_none_or(|t| t > MAX_RUNS) {
-            let span = resolved.sweep_span.unwrap_or_default();
+            let span = sweep_span.unwrap_or_default();
             diags.push(
                 Diag::error(
                     "scn::sweep::too_large",

@@ -90,6 +90,7 @@ pub mod rng;
 pub mod routing;
 pub mod scenario;
 pub mod sim;
+mod spatial;
 pub mod time;
 pub mod trace;
 pub mod world;

@@ -1,19 +1,33 @@
 //! A read-only view of the world at a decision point.
 
 use crate::fleet::{Activity, AircraftModel, Drone};
-use crate::geometry::Point;
+use crate::geometry::{Point, distance};
 use crate::ids::{CustomerId, DroneId, SectorId};
+use crate::spatial::{ClaimableIndex, box_distance};
 use crate::time::SimTime;
 use crate::world::{Customer, CustomerStatus, World};
+use std::collections::BTreeSet;
 
-/// Counts kept per sector, updated as orders arrive, are claimed and are served.
+/// Counts kept per sector, updated as orders arrive, are claimed and are served, and as
+/// drones take off, claim, drop and land.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub(crate) struct SectorCounts {
     /// Ordered and not yet delivered.
     pub waiting: u32,
     /// Waiting and not claimed by any drone.
     pub unclaimed: u32,
+    /// In-service drones (not lost or grounded) whose sortie is in the sector.
+    pub drones: u32,
+    /// Packages on board those drones.
+    pub packages: u32,
+    /// Those drones that have a target customer (flying to it or dropping there).
+    pub targets: u32,
 }
+
+/// Relative slack on the bound of [`Observation::nearest_unclaimed_by_leg`]: a computed path
+/// around no-fly zones is a sum of a few straight segments, so rounding can make it shorter
+/// than the straight line by a few ulps, never by anything near this.
+const LEG_BOUND_SLACK: f64 = 1e-9;
 
 /// What a policy may see. Cheap to build; borrows the simulator's state.
 pub struct Observation<'a> {
@@ -22,6 +36,8 @@ pub struct Observation<'a> {
     pub(crate) drones: &'a [Drone],
     pub(crate) customers: &'a [Customer],
     pub(crate) by_sector: &'a [Vec<CustomerId>],
+    pub(crate) waiting_by_sector: &'a [BTreeSet<CustomerId>],
+    pub(crate) claimable: &'a ClaimableIndex,
     pub(crate) counts: &'a [SectorCounts],
     pub(crate) unsectored: &'a [CustomerId],
 }
@@ -123,18 +139,57 @@ impl<'a> Observation<'a> {
         Some(view(c))
     }
 
-    /// Orders waiting for delivery in `sector` (arrived, not served), in arrival order.
+    /// Orders waiting for delivery in `sector` (arrived, not served), in customer id order.
+    /// Costs the number of waiting orders, not of all customers.
     pub fn waiting_in_sector(&self, sector: SectorId) -> impl Iterator<Item = CustomerView> + '_ {
-        self.by_sector
+        self.waiting_by_sector
             .get(sector.index())
-            .map_or(&[][..], |v| v.as_slice())
-            .iter()
-            .map(|&c| &self.customers[c.index()])
-            .filter(|c| c.is_waiting())
-            .map(view)
+            .into_iter()
+            .flatten()
+            .map(|&c| view(&self.customers[c.index()]))
     }
 
-    /// Orders of `sector` already delivered, in arrival order.
+    /// The unclaimed waiting order of `sector` nearest to `from` in a straight line, with
+    /// that distance in metres; ties go to the lowest customer id.
+    ///
+    /// The same answer as the minimum of `waiting_in_sector(sector)` filtered on
+    /// `claimed_by.is_none()`, by `(distance(from, c.position), c.id)`, found in a 2-d tree
+    /// (about logarithmic in the sector's customers instead of linear).
+    pub fn nearest_unclaimed(&self, sector: SectorId, from: &Point) -> Option<(f64, CustomerView)> {
+        self.claimable
+            .nearest(
+                sector,
+                |p| distance(from, p),
+                |min, max| box_distance(from, min, max),
+            )
+            .map(|(d, c)| (d, view(&self.customers[c.index()])))
+    }
+
+    /// The unclaimed waiting order of `sector` with the shortest flight from `from`
+    /// ([`World::leg_length_m`], around no-fly zones), with that length in metres; ties go to
+    /// the lowest customer id. Without no-fly zones this is [`Observation::nearest_unclaimed`].
+    ///
+    /// The same answer as the minimum of `waiting_in_sector(sector)` filtered on
+    /// `claimed_by.is_none()`, by `(world.leg_length_m(from, c.position), c.id)`: a flight is
+    /// never shorter than the straight line, so the tree prunes by straight-line distance.
+    pub fn nearest_unclaimed_by_leg(
+        &self,
+        sector: SectorId,
+        from: &Point,
+    ) -> Option<(f64, CustomerView)> {
+        if self.world.paths.is_none() {
+            return self.nearest_unclaimed(sector, from);
+        }
+        self.claimable
+            .nearest(
+                sector,
+                |p| self.world.leg_length_m(from, p),
+                |min, max| box_distance(from, min, max) * (1.0 - LEG_BOUND_SLACK),
+            )
+            .map(|(d, c)| (d, view(&self.customers[c.index()])))
+    }
+
+    /// Orders of `sector` already delivered, in customer id order.
     pub fn served_in_sector(&self, sector: SectorId) -> impl Iterator<Item = CustomerView> + '_ {
         self.by_sector
             .get(sector.index())
@@ -145,14 +200,19 @@ impl<'a> Observation<'a> {
             .map(view)
     }
 
-    /// Every waiting order in every sector (and those outside all sectors), sector by sector.
+    /// Every waiting order in every sector (and those outside all sectors), sector by sector,
+    /// each in customer id order.
     pub fn waiting(&self) -> impl Iterator<Item = CustomerView> + '_ {
-        self.by_sector
+        let unsectored = self
+            .unsectored
+            .iter()
+            .map(|&c| &self.customers[c.index()])
+            .filter(|c| c.is_waiting());
+        self.waiting_by_sector
             .iter()
             .flatten()
-            .chain(self.unsectored.iter())
             .map(|&c| &self.customers[c.index()])
-            .filter(|c| c.is_waiting())
+            .chain(unsectored)
             .map(view)
     }
 
@@ -166,12 +226,22 @@ impl<'a> Observation<'a> {
         self.counts.get(sector.index()).map_or(0, |c| c.unclaimed)
     }
 
-    /// Number of drones currently assigned to `sector` (on a sortie there).
+    /// Number of drones currently assigned to `sector` (on a sortie there, not lost or
+    /// grounded).
     pub fn drones_assigned(&self, sector: SectorId) -> usize {
-        self.drones
-            .iter()
-            .filter(|d| d.sector == Some(sector) && !d.activity.out_of_service())
-            .count()
+        self.counts.get(sector.index()).map_or(0, |c| c.drones) as usize
+    }
+
+    /// Packages on board the drones assigned to `sector` (see
+    /// [`Observation::drones_assigned`]).
+    pub fn packages_assigned(&self, sector: SectorId) -> u32 {
+        self.counts.get(sector.index()).map_or(0, |c| c.packages)
+    }
+
+    /// Number of drones assigned to `sector` that have a target customer (flying to it or
+    /// dropping there).
+    pub fn targets_assigned(&self, sector: SectorId) -> u32 {
+        self.counts.get(sector.index()).map_or(0, |c| c.targets)
     }
 }
 

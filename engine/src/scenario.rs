@@ -6,7 +6,7 @@
 
 mod validate;
 
-pub use validate::ScenarioError;
+pub use validate::{MAX_CUSTOMERS, MAX_DECISION_STEPS, MAX_DRONES, ScenarioError};
 
 use crate::energy::{JOULES_PER_KWH, RotorParams};
 use crate::geometry::{Bounds, Compass, Point, SectorShape, Zone, point};

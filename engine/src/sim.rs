@@ -24,10 +24,11 @@ use crate::policy::{DecisionKind, PendingDecision, Policy};
 use crate::queue::EventQueue;
 use crate::report::{DroneReport, EpisodeReport, Incidents, kwh, mean_std};
 use crate::scenario::{Scenario, ScenarioError};
+use crate::spatial::ClaimableIndex;
 use crate::time::{SimDuration, SimTime};
 use crate::trace::{TraceKind, TraceRecord};
 use crate::world::{Customer, CustomerStatus, World};
-use std::collections::VecDeque;
+use std::collections::{BTreeSet, VecDeque};
 
 /// Tie-break classes: at one instant, batteries run out first, then orders arrive, then drones
 /// act, and the horizon closes the instant last.
@@ -112,7 +113,12 @@ pub struct Simulation {
     pub(crate) world: World,
     pub(crate) drones: Vec<Drone>,
     pub(crate) customers: Vec<Customer>,
+    /// Every customer of each sector, in id order.
     pub(crate) by_sector: Vec<Vec<CustomerId>>,
+    /// The waiting (ordered, undelivered) customers of each sector.
+    pub(crate) waiting_by_sector: Vec<BTreeSet<CustomerId>>,
+    /// The claimable (waiting, unclaimed) customers of each sector, for nearest queries.
+    pub(crate) claimable: ClaimableIndex,
     pub(crate) unsectored: Vec<CustomerId>,
     pub(crate) counts: Vec<SectorCounts>,
     pub(crate) queue: EventQueue<Event>,
@@ -153,6 +159,7 @@ impl Simulation {
                 None => unsectored.push(c.id),
             }
         }
+        let claimable = ClaimableIndex::new(&customers, world.sector_count());
         let mut drones = Vec::new();
         for group in &scenario.fleet {
             let model = &world.aircraft[group.aircraft];
@@ -189,7 +196,9 @@ impl Simulation {
             charger_power_w: scenario.chargers.power_w,
             drones,
             customers,
+            waiting_by_sector: vec![BTreeSet::new(); by_sector.len()],
             by_sector,
+            claimable,
             unsectored,
             now: SimTime::ZERO,
             end,
@@ -244,9 +253,59 @@ impl Simulation {
             drones: &self.drones,
             customers: &self.customers,
             by_sector: &self.by_sector,
+            waiting_by_sector: &self.waiting_by_sector,
+            claimable: &self.claimable,
             counts: &self.counts,
             unsectored: &self.unsectored,
         }
+    }
+
+    /// Recomputes every incrementally kept index (per-sector counts and drone loads, waiting
+    /// sets, the claimable-customer trees) from the drones and customers, and describes the
+    /// first mismatch. For tests; costs a pass over everything.
+    #[doc(hidden)]
+    pub fn verify_indexes(&self) -> Result<(), String> {
+        let mut counts = vec![SectorCounts::default(); self.counts.len()];
+        let mut waiting = vec![BTreeSet::new(); self.counts.len()];
+        for c in &self.customers {
+            if let (Some(s), true) = (c.sector, c.is_waiting()) {
+                counts[s.index()].waiting += 1;
+                waiting[s.index()].insert(c.id);
+                if c.claimed_by.is_none() {
+                    counts[s.index()].unclaimed += 1;
+                }
+            }
+            let claimable = c.sector.is_some() && c.is_waiting() && c.claimed_by.is_none();
+            if self.claimable.is_live(c.id) != claimable {
+                return Err(format!(
+                    "customer {}: claimable {claimable} but not so in the tree",
+                    c.id
+                ));
+            }
+        }
+        for d in &self.drones {
+            if let (Some(s), false) = (d.sector, d.activity.out_of_service()) {
+                counts[s.index()].drones += 1;
+                counts[s.index()].packages += d.packages;
+                counts[s.index()].targets += u32::from(d.target.is_some());
+            }
+        }
+        for (i, (kept, fresh)) in self.counts.iter().zip(&counts).enumerate() {
+            if kept != fresh {
+                return Err(format!("sector {i}: kept {kept:?}, recomputed {fresh:?}"));
+            }
+            if self.waiting_by_sector[i] != waiting[i] {
+                return Err(format!("sector {i}: waiting set differs"));
+            }
+            let live = self.claimable.live_count(crate::ids::SectorId(i as u32));
+            if live != fresh.unclaimed {
+                return Err(format!(
+                    "sector {i}: {live} claimable in the tree, {} unclaimed",
+                    fresh.unclaimed
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Processes the next event; returns `false` once the episode is over.
@@ -311,11 +370,16 @@ impl Simulation {
                 break;
             };
             let class = event.class();
-            let at = self
-                .lookahead
-                .iter()
-                .position(|a| a.event.class() > class)
-                .unwrap_or(self.lookahead.len());
+            // The list is sorted by class, so when its last event's class is not higher
+            // (the usual case) the search would end at the back anyway.
+            let at = match self.lookahead.back() {
+                Some(last) if last.event.class() > class => self
+                    .lookahead
+                    .iter()
+                    .position(|a| a.event.class() > class)
+                    .unwrap_or(self.lookahead.len()),
+                _ => self.lookahead.len(),
+            };
             self.lookahead.insert(
                 at,
                 Ahead {
@@ -385,7 +449,10 @@ impl Simulation {
         cust.status = CustomerStatus::Waiting;
         if let Some(s) = cust.sector {
             self.counts[s.index()].waiting += 1;
+            self.waiting_by_sector[s.index()].insert(c);
+            // A customer can only be claimed once waiting, so this one is unclaimed.
             self.counts[s.index()].unclaimed += 1;
+            self.claimable.set_live(c, true);
         }
         self.ordered += 1;
         self.record(None, TraceKind::OrderArrived { customer: c });

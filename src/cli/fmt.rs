@@ -42,8 +42,9 @@ pub fn run(args: &FmtArgs) -> miette::Result<ExitCode> {
         if args.check {
             println!("would reformat {name}");
             failed = true;
-        } else if let Err(e) = std::fs::write(file, formatted) {
-            eprintln!("error: cannot write {name}: {e}");
+        } else if let Err(e) = safegpt::io::write_atomic(file, formatted.as_bytes()) {
+            // Atomic: a crash while formatting never leaves half a scenario file.
+            eprintln!("error: {e}");
             failed = true;
         } else {
             println!("formatted {name}");

@@ -1,6 +1,7 @@
 //! `safegpt run [SCENARIO] --seed N --policy NAME --out DIR --trace --format table|json`.
 
 use miette::{IntoDiagnostic, WrapErr};
+use safegpt::llm::request::sha256_hex;
 use safegpt::run::{render_table, run_episode};
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::SimOptions;
@@ -32,12 +33,18 @@ pub struct RunArgs {
     /// Override the scenario's policy.
     #[arg(long)]
     pub policy: Option<String>,
-    /// Write `report.json` (and `trace.jsonl` with `--trace`) into this folder.
+    /// Write `report.json` (and `trace.jsonl` with `--trace`) into this folder, with a
+    /// `manifest.json` that says what produced them (version, scenario hashes, seed, policy,
+    /// cassette) and their SHA-256.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Record the full event trace (written to `--out`, or to stdout as JSON lines without it).
     #[arg(long)]
     pub trace: bool,
+    /// Also write `view.html`, an animated page of the episode, into `--out` (implies
+    /// `--trace`).
+    #[arg(long, requires = "out")]
+    pub view: bool,
     /// Terminal output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
@@ -48,12 +55,16 @@ pub struct RunArgs {
 
 /// Runs the command.
 pub fn run(args: &RunArgs) -> miette::Result<ExitCode> {
-    let (mut scenario, wants_trace) = match &args.scenario {
+    let (mut scenario, wants_trace, source_hash) = match &args.scenario {
         Some(path) => {
             let loaded = super::load_scenario(path, &args.sets)?;
-            (loaded.scenario, loaded.outputs.trace)
+            (
+                loaded.scenario,
+                loaded.outputs.trace,
+                Some(loaded.source_hash),
+            )
         }
-        None => (Scenario::paper(), false),
+        None => (Scenario::paper(), false, None),
     };
     if let Some(seed) = args.seed {
         scenario.seed = seed;
@@ -63,7 +74,7 @@ pub fn run(args: &RunArgs) -> miette::Result<ExitCode> {
     }
     let started = Instant::now();
     let ctx = args.llm.context(args.scenario.as_deref())?;
-    let trace = args.trace || wants_trace;
+    let trace = args.trace || wants_trace || args.view;
     let outcome = run_episode(&scenario, SimOptions { trace }, &ctx).into_diagnostic()?;
     let wall = started.elapsed().as_secs_f64();
     let report_json = serde_json::to_string_pretty(&outcome.report).into_diagnostic()? + "\n";
@@ -72,9 +83,28 @@ pub fn run(args: &RunArgs) -> miette::Result<ExitCode> {
             .into_diagnostic()
             .wrap_err_with(|| format!("cannot create {}", dir.display()))?;
         super::write_atomic(&dir.join("report.json"), report_json.as_bytes())?;
+        let mut files = serde_json::Map::new();
+        files.insert(
+            "report.json".into(),
+            sha256_hex(report_json.as_bytes()).into(),
+        );
         if trace {
             let lines = trace::to_json_lines(&outcome.trace);
             super::write_atomic(&dir.join("trace.jsonl"), lines.as_bytes())?;
+            files.insert("trace.jsonl".into(), sha256_hex(lines.as_bytes()).into());
+        }
+        let manifest = manifest(
+            args,
+            &scenario,
+            source_hash.as_deref(),
+            &ctx,
+            &outcome.report.engine_version,
+            files,
+        );
+        let text = serde_json::to_string_pretty(&manifest).into_diagnostic()? + "\n";
+        super::write_atomic(&dir.join("manifest.json"), text.as_bytes())?;
+        if args.view {
+            super::view::write_for_run(dir, &scenario, &outcome.trace, &outcome.report.policy)?;
         }
     }
     match args.format {
@@ -85,4 +115,48 @@ pub fn run(args: &RunArgs) -> miette::Result<ExitCode> {
         print!("{}", trace::to_json_lines(&outcome.trace));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// What produced a run's files, so a published result can be traced back and re-run: the
+/// versions, the hash of the scenario files read (`source_hash`, as `safegpt check` prints)
+/// and of the scenario actually run after `--set`, `--seed` and `--policy`
+/// (`scenario_sha256`, over its JSON), the seed, the policy, the LLM backend and cassette
+/// (file name, mode and SHA-256), and the SHA-256 of every file written. Nothing here
+/// depends on the wall clock or on where the checkout is.
+fn manifest(
+    args: &RunArgs,
+    scenario: &Scenario,
+    source_hash: Option<&str>,
+    ctx: &safegpt::policy::PolicyContext,
+    engine_version: &str,
+    files: serde_json::Map<String, serde_json::Value>,
+) -> serde_json::Value {
+    let scenario_json = serde_json::to_string(scenario).unwrap_or_default();
+    let llm = &ctx.llm;
+    let cassette = llm.cassette.as_ref().map(|path| {
+        serde_json::json!({
+            "file": path.file_name().map(|n| n.to_string_lossy().into_owned()),
+            "mode": llm.mode,
+            "sha256": std::fs::read(path).ok().map(|b| sha256_hex(&b)),
+        })
+    });
+    serde_json::json!({
+        "safegpt_version": env!("CARGO_PKG_VERSION"),
+        "engine_version": engine_version,
+        "scenario": scenario.name,
+        "scenario_file": args
+            .scenario
+            .as_ref()
+            .and_then(|p| p.file_name())
+            .map(|n| n.to_string_lossy().into_owned()),
+        "source_hash": source_hash,
+        "sets": args.sets,
+        "scenario_sha256": sha256_hex(scenario_json.as_bytes()),
+        "seed": scenario.seed,
+        "policy": scenario.policy.name,
+        "llm_backend": llm.backend,
+        "llm_on_error": llm.on_error,
+        "cassette": cassette,
+        "files": files,
+    })
 }

@@ -26,7 +26,7 @@ use super::request::ChatRequest;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
-use std::io::{BufRead, BufReader, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// How the cassette is used.
@@ -84,6 +84,8 @@ pub struct CassetteBackend {
     fresh: Vec<Interaction>,
     recorded_templates: Option<BTreeMap<String, String>>,
     recorded_concurrency: Option<usize>,
+    /// Bytes of the file that hold whole, valid lines (what `auto` appends after).
+    valid_len: u64,
 }
 
 /// What the cassette made of one call.
@@ -101,6 +103,11 @@ struct Miss {
     seq: u32,
     n: u64,
     request: ChatRequest,
+}
+
+/// The first 12 characters of a key, for messages (a key read from a file may be shorter).
+fn short(key: &str) -> &str {
+    key.char_indices().nth(12).map_or(key, |(i, _)| &key[..i])
 }
 
 fn cassette_error(path: &Path, detail: impl Into<String>) -> LlmError {
@@ -141,6 +148,7 @@ impl CassetteBackend {
             fresh: Vec::new(),
             recorded_templates: None,
             recorded_concurrency: None,
+            valid_len: 0,
         };
         if matches!(mode, RecordMode::Record | RecordMode::Auto) && c.inner.is_none() {
             return Err(cassette_error(path, "recording needs a live backend"));
@@ -168,37 +176,97 @@ impl CassetteBackend {
     }
 
     fn load(&mut self) -> Result<(), LlmError> {
-        let file = match File::open(&self.path) {
-            Ok(f) => f,
+        let bytes = match std::fs::read(&self.path) {
+            Ok(b) => b,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound && self.mode == RecordMode::Auto => {
                 return Ok(());
             }
             Err(e) => return Err(cassette_error(&self.path, format!("cannot open: {e}"))),
         };
-        for (i, line) in BufReader::new(file).lines().enumerate() {
-            let line =
-                line.map_err(|e| cassette_error(&self.path, format!("line {}: {e}", i + 1)))?;
-            if line.trim().is_empty() {
-                continue;
+        self.read(&bytes)
+    }
+
+    /// Reads a cassette's bytes. A last line without its newline that does not parse is the
+    /// trace of an interrupted append: it is left out (and cut off before `auto` appends),
+    /// so a recording stopped at any point replays everything it holds. Any other bad line
+    /// is an error naming it.
+    fn read(&mut self, bytes: &[u8]) -> Result<(), LlmError> {
+        let mut start = 0;
+        let mut i = 0;
+        self.valid_len = 0;
+        while start < bytes.len() {
+            let (end, complete) = match bytes[start..].iter().position(|&b| b == b'\n') {
+                Some(p) => (start + p, true),
+                None => (bytes.len(), false),
+            };
+            let raw = &bytes[start..end];
+            let next = if complete { end + 1 } else { end };
+            let line_no = i + 1;
+            let first = i == 0;
+            i += 1;
+            let parsed = self.read_line(raw, first, line_no);
+            match parsed {
+                Ok(()) => self.valid_len = next as u64,
+                Err(_) if !complete => break,
+                Err(e) => return Err(e),
             }
-            if i == 0 {
-                let h: Header = serde_json::from_str(&line).map_err(|e| {
-                    cassette_error(&self.path, format!("line 1: not a cassette header: {e}"))
-                })?;
-                self.recorded_templates = Some(h.templates);
-                self.recorded_concurrency = h.concurrency;
-                continue;
-            }
-            let it: Interaction = serde_json::from_str(&line).map_err(|e| {
-                cassette_error(
-                    &self.path,
-                    format!("line {}: corrupt interaction ({e}); the other lines are intact, remove or re-record this one", i + 1),
-                )
-            })?;
-            self.recorded
-                .insert((format!("{}\u{0}{}", it.run, it.key), it.seq), it);
+            start = next;
         }
         Ok(())
+    }
+
+    fn read_line(&mut self, raw: &[u8], first: bool, line_no: usize) -> Result<(), LlmError> {
+        let line = std::str::from_utf8(raw)
+            .map_err(|_| cassette_error(&self.path, format!("line {line_no}: not UTF-8 text")))?;
+        if line.trim().is_empty() {
+            return Ok(());
+        }
+        if first {
+            let h: Header = serde_json::from_str(line).map_err(|e| {
+                cassette_error(&self.path, format!("line 1: not a cassette header: {e}"))
+            })?;
+            self.recorded_templates = Some(h.templates);
+            self.recorded_concurrency = h.concurrency;
+            return Ok(());
+        }
+        let it: Interaction = serde_json::from_str(line).map_err(|e| {
+            cassette_error(
+                &self.path,
+                format!("line {line_no}: corrupt interaction ({e}); the other lines are intact, remove or re-record this one"),
+            )
+        })?;
+        self.recorded
+            .insert((format!("{}\u{0}{}", it.run, it.key), it.seq), it);
+        Ok(())
+    }
+
+    /// A cassette read from memory for strict replay, as [`CassetteBackend::open`] in `replay`
+    /// mode reads the file `path` (for the fuzz targets and tests; nothing is written).
+    pub fn replay_from_bytes(
+        path: &Path,
+        bytes: &[u8],
+        run: &str,
+    ) -> Result<CassetteBackend, LlmError> {
+        let mut c = CassetteBackend::open(path, RecordMode::Live, None, run, BTreeMap::new())?;
+        c.mode = RecordMode::Replay;
+        c.read(bytes)?;
+        Ok(c)
+    }
+
+    /// Answers `request` from the cassette alone, numbering it as a call of this run: the
+    /// recorded reply, or the miss error of strict replay.
+    pub fn replay_request(&mut self, request: ChatRequest) -> Result<Completion, LlmError> {
+        match self.replay(0, request) {
+            Lookup::Answered(answer) => answer,
+            Lookup::Miss(miss) => Err(LlmError::CassetteMiss(
+                self.miss_report(&miss.request, &miss.key),
+            )),
+        }
+    }
+
+    /// Every interaction read from the file, in (run, key, occurrence) order.
+    pub fn recorded(&self) -> impl Iterator<Item = &Interaction> {
+        self.recorded.values()
     }
 
     fn lookup(&self, key: &str, seq: u32) -> Option<&Interaction> {
@@ -251,7 +319,7 @@ impl CassetteBackend {
                 "Global"
             },
             request.model,
-            &key[..12],
+            short(key),
             self.run,
         );
         match nearest {
@@ -267,7 +335,7 @@ impl CassetteBackend {
                     .unwrap_or("<end of prompt>");
                 msg.push_str(&format!(
                     "\nNearest recorded: call {} of run {} (key {}); the prompts first differ at line {line_no}:\n  wanted:   {want}\n  recorded: {got}",
-                    it.n, it.run, &it.key[..12]
+                    it.n, it.run, short(&it.key)
                 ));
             }
         }
@@ -290,13 +358,30 @@ impl CassetteBackend {
                 std::fs::create_dir_all(dir)
                     .map_err(|e| cassette_error(&self.path, e.to_string()))?;
             }
-            let fresh_file = self.mode == RecordMode::Record || !self.path.exists();
+            let fresh_file =
+                self.mode == RecordMode::Record || !self.path.exists() || self.valid_len == 0;
             let mut f = OpenOptions::new()
                 .create(true)
                 .append(true)
                 .truncate(false)
                 .open(&self.path)
                 .map_err(|e| cassette_error(&self.path, format!("cannot open for writing: {e}")))?;
+            if !fresh_file {
+                // Cut off what an interrupted append left after the last whole line, and end
+                // that line if a hand edit removed its newline.
+                let len = f.metadata().map(|m| m.len()).unwrap_or(self.valid_len);
+                if len > self.valid_len {
+                    f.set_len(self.valid_len)
+                        .map_err(|e| cassette_error(&self.path, e.to_string()))?;
+                }
+                let ends_line = std::fs::read(&self.path)
+                    .map(|b| b.last().is_none_or(|&c| c == b'\n'))
+                    .unwrap_or(true);
+                if !ends_line {
+                    f.write_all(b"\n")
+                        .map_err(|e| cassette_error(&self.path, e.to_string()))?;
+                }
+            }
             if fresh_file {
                 f.set_len(0)
                     .map_err(|e| cassette_error(&self.path, e.to_string()))?;
@@ -520,4 +605,41 @@ impl Backend for CassetteBackend {
         }
         Ok(())
     }
+}
+
+/// Joins the cassettes `dir/*.jsonl` (a sweep's per-run cassettes; `out` itself is skipped)
+/// into one cassette at `out`, interactions sorted by run and call index, the header taken
+/// from the first file. Runs keep their labels, so the joined file replays any of them.
+/// Returns the number of interactions written.
+pub fn merge_files(dir: &Path, out: &Path) -> Result<usize, LlmError> {
+    let entries = std::fs::read_dir(dir).map_err(|e| cassette_error(dir, e.to_string()))?;
+    let mut paths: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "jsonl") && p.file_name() != out.file_name())
+        .collect();
+    paths.sort();
+    let mut header: Option<String> = None;
+    let mut lines: Vec<(String, u64, String)> = Vec::new();
+    for p in &paths {
+        let mut c = CassetteBackend::open(p, RecordMode::Replay, None, "", BTreeMap::new())?;
+        if header.is_none() {
+            c.header.templates = c.recorded_templates.take().unwrap_or_default();
+            c.header.concurrency = c.recorded_concurrency;
+            header = Some(serde_json::to_string(&c.header).unwrap_or_default());
+        }
+        for it in c.recorded() {
+            let line = serde_json::to_string(it)
+                .map_err(|e| cassette_error(p, format!("cannot re-encode: {e}")))?;
+            lines.push((it.run.clone(), it.n, line));
+        }
+    }
+    lines.sort_by(|a, b| (&a.0, a.1).cmp(&(&b.0, b.1)));
+    let mut text = header.unwrap_or_default();
+    text.push('\n');
+    for (_, _, l) in &lines {
+        text.push_str(l);
+        text.push('\n');
+    }
+    crate::io::write_atomic(out, text.as_bytes()).map_err(|e| cassette_error(out, e))?;
+    Ok(lines.len())
 }

@@ -91,6 +91,7 @@ pub struct OpenAiClient {
     agent: ureq::Agent,
     key: Option<String>,
     usage: TokenUsage,
+    gate: Option<std::sync::Arc<super::gate::Gate>>,
 }
 
 /// One request's outcome and the retries it took.
@@ -128,7 +129,15 @@ impl OpenAiClient {
             agent,
             key,
             usage: TokenUsage::default(),
+            gate: None,
         })
+    }
+
+    /// Sends every request through `gate` (shared with the process's other clients of the
+    /// same server; see [`super::gate`]).
+    pub fn with_gate(mut self, gate: std::sync::Arc<super::gate::Gate>) -> OpenAiClient {
+        self.gate = Some(gate);
+        self
     }
 
     /// Tokens and calls so far.
@@ -257,6 +266,7 @@ impl OpenAiClient {
     }
 
     fn attempt(&self, url: &str, request: &ChatRequest) -> Attempt {
+        let _permit = self.gate.as_ref().map(|g| g.enter());
         let mut req = self
             .agent
             .post(url)
@@ -274,7 +284,7 @@ impl OpenAiClient {
             }
             Err(e) => {
                 return Attempt::Retry {
-                    why: format!("connection failed: {}", redact(&e.to_string())),
+                    why: format!("connection failed: {}", self.scrub(&e.to_string())),
                     after: None,
                 };
             }
@@ -285,7 +295,10 @@ impl OpenAiClient {
             .get("retry-after")
             .and_then(|v| v.to_str().ok())
             .and_then(|v| v.trim().parse::<f64>().ok())
-            .map(|s| Duration::from_secs_f64(s.clamp(0.0, 600.0)));
+            // `NaN`, `inf` and negative values are ignored (the back-off applies); an HTTP
+            // date is ignored too. The wait is capped by `max_backoff_ms` in `exchange`.
+            .filter(|s| s.is_finite() && *s >= 0.0)
+            .map(|s| Duration::from_secs_f64(s.min(600.0)));
         let body = response
             .body_mut()
             .with_config()
@@ -309,7 +322,7 @@ impl OpenAiClient {
                 return Attempt::Retry {
                     why: format!(
                         "connection failed while reading: {}",
-                        redact(&e.to_string())
+                        self.scrub(&e.to_string())
                     ),
                     after: None,
                 };
@@ -317,22 +330,42 @@ impl OpenAiClient {
         };
         match status {
             200..=299 => match parse_completion(&body) {
-                Ok(c) => Attempt::Done(c),
+                Ok(mut c) => {
+                    // A server that echoes the key must not get it into cassettes or traces.
+                    if let Some(k) = &self.key {
+                        if c.content.contains(k.as_str()) {
+                            c.content = c.content.replace(k.as_str(), "[redacted]");
+                        }
+                    }
+                    Attempt::Done(c)
+                }
                 Err(detail) => Attempt::Fail(LlmError::BadReply {
                     url: url.into(),
-                    detail,
+                    detail: self.scrub(&detail),
                 }),
             },
             429 | 500..=599 => Attempt::Retry {
-                why: format!("HTTP {status}: {}", excerpt(&body)),
+                why: format!("HTTP {status}: {}", excerpt(&self.scrub(&body))),
                 after: retry_after,
             },
             _ => Attempt::Fail(LlmError::Refused {
                 url: url.into(),
                 status,
-                body: excerpt(&body),
+                body: excerpt(&self.scrub(&body)),
             }),
         }
+    }
+}
+
+impl OpenAiClient {
+    /// Removes the key itself, and anything that looks like a key, from a text that may be
+    /// shown or stored (error messages, replies).
+    fn scrub(&self, s: &str) -> String {
+        let s = match &self.key {
+            Some(k) => s.replace(k.as_str(), "[redacted]"),
+            None => s.to_string(),
+        };
+        redact(&s)
     }
 }
 

@@ -6,6 +6,7 @@
 //! backend = "openai"                 # synthetic | openai
 //! cassette = "cassettes/paper.jsonl" # optional record/replay file
 //! mode = "replay"                    # replay | record | auto | live
+//! on_error = "stop"                  # stop | fallback: what a failed call does to the run
 //!
 //! [llm.server]
 //! base_url = "http://127.0.0.1:8011/v1"
@@ -22,6 +23,7 @@
 use super::backend::TierSettings;
 use super::cassette::RecordMode;
 use super::client::ServerConfig;
+use super::on_error::OnError;
 use super::request::OutputFormat;
 use super::synthetic::HallucinationRates;
 use serde::{Deserialize, Serialize};
@@ -47,6 +49,10 @@ pub struct LlmConfig {
     pub backend: BackendKind,
     /// A cassette to replay from or record into.
     pub cassette: Option<PathBuf>,
+    /// The run's label in the cassette (default `scenario/seed/policy`). Sweeps set it to the
+    /// run id, so runs that share a seed and policy but differ in another axis stay apart
+    /// when their cassettes are merged.
+    pub cassette_run: Option<String>,
     /// How the cassette is used.
     pub mode: RecordMode,
     /// The server.
@@ -70,6 +76,11 @@ pub struct LlmConfig {
     pub concurrency: usize,
     /// Most requests per minute (0: unlimited).
     pub requests_per_minute: u32,
+    /// What a call that still fails after the client's retries does: `stop` the episode with
+    /// an error (default), or `fallback`: count it and let the policy's fallback (the shield
+    /// under `gpt_rules` and `safegpt`) act. Errors of the set-up (unreachable server, bad
+    /// key, cassette miss) always stop. See [`super::on_error`].
+    pub on_error: OnError,
 }
 
 impl Default for LlmConfig {
@@ -84,6 +95,7 @@ impl Default for LlmConfig {
         LlmConfig {
             backend: BackendKind::Synthetic,
             cassette: None,
+            cassette_run: None,
             mode: RecordMode::Replay,
             server: ServerConfig::default(),
             global: tier("gpt-4o"),
@@ -95,6 +107,7 @@ impl Default for LlmConfig {
             synthetic: HallucinationRates::default(),
             concurrency: 4,
             requests_per_minute: 0,
+            on_error: OnError::Stop,
         }
     }
 }
@@ -304,6 +317,7 @@ mod tests {
 backend = "openai"
 cassette = "cassettes/paper.jsonl"
 mode = "replay"
+on_error = "fallback"
 [llm.server]
 base_url = "http://127.0.0.1:8011/v1"
 api_key_env = "OPENAI_API_KEY"
@@ -324,6 +338,8 @@ output = "grammar"
         assert_eq!(c.llm.backend, BackendKind::Openai);
         assert_eq!(c.llm.on_device.output, OutputFormat::Grammar);
         assert_eq!(c.llm.server.base_url, "http://127.0.0.1:8011/v1");
+        assert_eq!(c.llm.on_error, OnError::Fallback);
+        assert_eq!(RunConfig::default().llm.on_error, OnError::Stop);
     }
 
     #[test]

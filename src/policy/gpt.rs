@@ -2,8 +2,10 @@
 //!
 //! Each decision renders the tier's state, asks the backend, and parses the reply. A reply
 //! that does not parse, is truncated, or is `<pass>` is counted and replaced by the tier's
-//! fallback: stay on the ground at the warehouse, return to base in the air. Every proposal
-//! enters the GPT replay buffer, which later prompts show.
+//! fallback: stay on the ground at the warehouse, return to base in the air. So is a failed
+//! call under `[llm] on_error = "fallback"` (counted as `backend_errors` too; see
+//! [`crate::llm::on_error`]). Every proposal enters the GPT replay buffer, which later
+//! prompts show.
 //!
 //! When the backend can have several calls in flight ([`Backend::concurrency`] above 1), the
 //! decisions the engine announces for one instant ([`Policy::prepare`]) are planned from that
@@ -12,6 +14,7 @@
 //! fallbacks, counts and memory then happen as the engine asks, in its fixed order.
 
 use crate::llm::memory::{GptBuffer, MemoryEntry};
+use crate::llm::on_error::is_error_reply;
 use crate::llm::parse::{GlobalReply, OnDeviceReply, parse_global, parse_on_device};
 use crate::llm::prompt::PromptSet;
 use crate::llm::state::{global_state, on_device_state, sector_names};
@@ -33,12 +36,20 @@ pub struct TierCounts {
     pub parsed: u64,
     /// `<pass>` replies.
     pub passes: u64,
-    /// Malformed or truncated replies.
+    /// Malformed or truncated replies (including failed calls under `on_error = "fallback"`).
     pub malformed: u64,
+    /// Calls that failed after the client's retries and became malformed proposals
+    /// (`on_error = "fallback"`); left out of the report when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub backend_errors: u64,
     /// Prompt tokens reported.
     pub prompt_tokens: u64,
     /// Completion tokens reported.
     pub completion_tokens: u64,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
 
 /// What one tier's reply became.
@@ -192,6 +203,9 @@ impl GptPlanner {
         counts.calls += 1;
         match result {
             Ok(c) => {
+                if is_error_reply(&c) {
+                    counts.backend_errors += 1;
+                }
                 counts.prompt_tokens += c.prompt_tokens;
                 counts.completion_tokens += c.completion_tokens;
                 Some(c)
@@ -233,8 +247,8 @@ impl GptPlanner {
         let Some(reply) = reply else {
             return Proposal::Malformed;
         };
-        self.last_raw = reply.content.clone();
-        let parsed = if reply.finish_reason == "length" {
+        self.last_raw = raw_text(&reply);
+        let parsed = if reply.finish_reason == "length" || is_error_reply(&reply) {
             GlobalReply::Malformed(reply.content)
         } else {
             parse_global(&reply.content, &sector_names(obs))
@@ -272,8 +286,8 @@ impl GptPlanner {
         let Some(reply) = reply else {
             return Proposal::Malformed;
         };
-        self.last_raw = reply.content.clone();
-        let parsed = if reply.finish_reason == "length" {
+        self.last_raw = raw_text(&reply);
+        let parsed = if reply.finish_reason == "length" || is_error_reply(&reply) {
             OnDeviceReply::Malformed(reply.content)
         } else {
             parse_on_device(&reply.content)
@@ -333,6 +347,16 @@ impl GptPlanner {
             "tiers": self.counts,
             "backend_stats": self.backend.stats(),
         })
+    }
+}
+
+/// The reply text kept for the trace note; a failed call (`on_error = "fallback"`) shows as
+/// `<error: KIND>`.
+fn raw_text(reply: &Completion) -> String {
+    if is_error_reply(reply) {
+        format!("<{}>", reply.finish_reason)
+    } else {
+        reply.content.clone()
     }
 }
 

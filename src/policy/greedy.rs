@@ -8,7 +8,6 @@
 //!   there, dropping, and flying home and landing keeps the battery reserve; otherwise (or with
 //!   no package left, or none to serve) return to base.
 
-use safegpt_engine::geometry::distance;
 use safegpt_engine::ids::{DroneId, SectorId};
 use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
 
@@ -25,10 +24,8 @@ impl Greedy {
         };
         let home = obs.world().warehouse();
         let nearest_m = obs
-            .waiting_in_sector(sector)
-            .filter(|c| c.claimed_by.is_none())
-            .map(|c| obs.world().leg_length_m(&home, &c.position))
-            .min_by(f64::total_cmp);
+            .nearest_unclaimed_by_leg(sector, &home)
+            .map(|(leg_m, _)| leg_m);
         nearest_m.is_some_and(|leg_m| {
             let needed_j = model.takeoff_energy_j()
                 + 2.0 * model.leg_energy_j(leg_m)
@@ -45,16 +42,13 @@ impl Policy for Greedy {
     }
 
     fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
-        let mut expected_claims = vec![0i64; obs.sector_count()];
-        for d in obs.drones() {
-            if let (Some(s), false) = (d.sector, d.activity.out_of_service()) {
-                expected_claims[s.index()] += d.packages as i64 - d.target.is_some() as i64;
-            }
-        }
         let mut ranked: Vec<(i64, SectorId)> = (0..obs.sector_count())
             .map(|i| {
                 let s = SectorId(i as u32);
-                (obs.unclaimed_count(s) as i64 - expected_claims[i], s)
+                // Each drone out there still claims one order per package beyond its target.
+                let expected_claims =
+                    i64::from(obs.packages_assigned(s)) - i64::from(obs.targets_assigned(s));
+                (i64::from(obs.unclaimed_count(s)) - expected_claims, s)
             })
             .filter(|&(score, _)| score > 0)
             .collect();
@@ -77,12 +71,7 @@ impl Policy for Greedy {
             return StopDecision::ReturnToBase;
         }
         let home = obs.world().warehouse();
-        let nearest = obs
-            .waiting_in_sector(sector)
-            .filter(|c| c.claimed_by.is_none())
-            .map(|c| (distance(&me.position, &c.position), c))
-            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.id.cmp(&b.1.id)));
-        let Some((_, customer)) = nearest else {
+        let Some((_, customer)) = obs.nearest_unclaimed(sector, &me.position) else {
             return StopDecision::ReturnToBase;
         };
         let world = obs.world();

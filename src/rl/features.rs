@@ -17,9 +17,7 @@
 //! reserve plus a margin), `sector_imbalance` and `inefficient_route` (the shield's constraints
 //! of the same names, which `safegpt` leaves to the learned layer instead of overriding).
 
-use crate::shield::constraints::{
-    SectorSurvey, Violation, check_stop, stop_is_safe,
-};
+use crate::shield::constraints::{SectorSurvey, Violation, check_stop, stop_is_safe};
 use crate::shield::hard::can_hover;
 use safegpt_engine::fleet::AircraftModel;
 use safegpt_engine::geometry::{Point, distance};

@@ -154,7 +154,7 @@ impl Mlp {
             let hr = &mut hs[r * hidden_n..(r + 1) * hidden_n];
             dot_rows(w1, b1, xr, hr);
             for h in hr.iter_mut() {
-                *h = *h / (1.0 + h.abs());
+                *h /= 1.0 + h.abs();
             }
             let yr = &mut ys[r * outputs..(r + 1) * outputs];
             dot_rows(w2, b2, hr, yr);

@@ -136,9 +136,7 @@ impl SectorSurvey {
     /// sector's by more than the drone's own load.
     pub fn imbalanced(&self, obs: &Observation<'_>, drone: DroneId, sector: SectorId) -> bool {
         let best = self.demands.iter().copied().max().unwrap_or(0);
-        let load = obs
-            .drone(drone)
-            .map_or(1, |d| i64::from(d.packages.max(1)));
+        let load = obs.drone(drone).map_or(1, |d| i64::from(d.packages.max(1)));
         let own = self.demands.get(sector.index()).copied().unwrap_or(0);
         best > 0 && own < best - load
     }

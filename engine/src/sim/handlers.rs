@@ -1,7 +1,7 @@
 //! What each event does to the world.
 
 use super::{Event, Simulation, class};
-use crate::fleet::{Activity, Phase};
+use crate::fleet::{Activity, Drone, Phase};
 use crate::geometry::Point;
 use crate::ids::{CustomerId, DroneId, SectorId};
 use crate::policy::{Policy, SectorDecision, StopDecision};
@@ -140,10 +140,11 @@ impl Simulation {
             model.spec.phases.takeoff_s,
             model.takeoff_energy_j(),
         );
-        let drone = &mut self.drones[d.index()];
-        drone.sector = Some(sector);
-        drone.packages = packages;
-        drone.stats.trips += 1;
+        self.update_drone(d, |drone| {
+            drone.sector = Some(sector);
+            drone.packages = packages;
+            drone.stats.trips += 1;
+        });
         self.record(Some(d), TraceKind::TakeOff { sector, packages });
         let at = self.world.warehouse();
         self.start_phase(d, Activity::TakingOff, takeoff_s, energy, 0.0, at);
@@ -202,7 +203,7 @@ impl Simulation {
                 let from = self.drones[d.index()].position_at(self.now);
                 let home = self.world.warehouse();
                 let distance_m = self.world.leg_length_m(&from, &home);
-                self.drones[d.index()].target = None;
+                self.update_drone(d, |drone| drone.target = None);
                 self.record(Some(d), TraceKind::ReturnHome { distance_m });
                 self.fly(d, Activity::Returning, distance_m, home);
             }
@@ -234,12 +235,13 @@ impl Simulation {
             cust.claimed_by = Some(d);
             if let Some(s) = cust.sector {
                 self.counts[s.index()].unclaimed -= 1;
+                self.claimable.set_live(c, false);
             }
         }
         let to = cust.position;
         let from = self.drones[d.index()].position_at(self.now);
         let distance_m = self.world.leg_length_m(&from, &to);
-        self.drones[d.index()].target = Some(c);
+        self.update_drone(d, |drone| drone.target = Some(c));
         self.record(
             Some(d),
             TraceKind::Depart {
@@ -256,13 +258,14 @@ impl Simulation {
             cust.claimed_by = None;
             if let (true, Some(s)) = (cust.is_waiting(), cust.sector) {
                 self.counts[s.index()].unclaimed += 1;
+                self.claimable.set_live(c, true);
             }
         }
     }
 
     fn wasted_visit(&mut self, d: DroneId, c: CustomerId, policy: &mut dyn Policy) {
         self.release_claim(d, c);
-        self.drones[d.index()].target = None;
+        self.update_drone(d, |drone| drone.target = None);
         self.next_stop(d, policy);
     }
 
@@ -284,7 +287,7 @@ impl Simulation {
     }
 
     fn complete_drop(&mut self, d: DroneId, c: CustomerId) {
-        self.drones[d.index()].target = None;
+        self.update_drone(d, |drone| drone.target = None);
         if self.customers[c.index()].is_served() {
             // Another drone finished its drop first while this one hovered.
             self.incidents.duplicate_visits += 1;
@@ -301,13 +304,16 @@ impl Simulation {
         if let Some(s) = cust.sector {
             let counts = &mut self.counts[s.index()];
             counts.waiting -= 1;
+            self.waiting_by_sector[s.index()].remove(&c);
             if cust.claimed_by.is_none() {
                 counts.unclaimed -= 1;
+                self.claimable.set_live(c, false);
             }
         }
-        let drone = &mut self.drones[d.index()];
-        drone.packages -= 1;
-        drone.stats.deliveries += 1;
+        self.update_drone(d, |drone| {
+            drone.packages -= 1;
+            drone.stats.deliveries += 1;
+        });
         self.served += 1;
         self.last_delivery = self.now;
         self.record(Some(d), TraceKind::Delivered { customer: c });
@@ -315,12 +321,13 @@ impl Simulation {
     }
 
     fn land(&mut self, d: DroneId) {
-        let home = self.world.warehouse();
-        let drone = &mut self.drones[d.index()];
-        drone.sector = None;
-        drone.target = None;
-        drone.packages = 0;
-        drone.phase = Phase::still(self.now, home);
+        let (home, now) = (self.world.warehouse(), self.now);
+        self.update_drone(d, |drone| {
+            drone.sector = None;
+            drone.target = None;
+            drone.packages = 0;
+            drone.phase = Phase::still(now, home);
+        });
         self.record(Some(d), TraceKind::Landed);
         self.request_charger(d);
     }
@@ -368,6 +375,34 @@ impl Simulation {
         }
     }
 
+    /// Adds (`sign` = 1) or removes (`sign` = -1) drone `d`'s share of its sector's load
+    /// counters ([`SectorCounts`](crate::observation::SectorCounts)): nothing unless it is in service on a sortie.
+    fn add_load(&mut self, d: DroneId, sign: i32) {
+        let drone = &self.drones[d.index()];
+        let (Some(s), false) = (drone.sector, drone.activity.out_of_service()) else {
+            return;
+        };
+        let (packages, target) = (drone.packages, u32::from(drone.target.is_some()));
+        let counts = &mut self.counts[s.index()];
+        if sign > 0 {
+            counts.drones += 1;
+            counts.packages += packages;
+            counts.targets += target;
+        } else {
+            counts.drones -= 1;
+            counts.packages -= packages;
+            counts.targets -= target;
+        }
+    }
+
+    /// Changes drone `d` with `f`, keeping its sector's load counters in step.
+    fn update_drone<R>(&mut self, d: DroneId, f: impl FnOnce(&mut Drone) -> R) -> R {
+        self.add_load(d, -1);
+        let out = f(&mut self.drones[d.index()]);
+        self.add_load(d, 1);
+        out
+    }
+
     fn become_ready(&mut self, d: DroneId) {
         self.hold_still(d, Activity::Ready);
         let handle = self.queue.schedule(self.now, class::DRONE, Event::Ready(d));
@@ -376,6 +411,8 @@ impl Simulation {
 
     pub(crate) fn on_depleted(&mut self, d: DroneId) {
         self.settle(d, self.now);
+        // Out of service from now on: the drone leaves its sector's load.
+        self.add_load(d, -1);
         let drone = &mut self.drones[d.index()];
         drone.pending = None;
         drone.stats.consumed_j += drone.battery_j;

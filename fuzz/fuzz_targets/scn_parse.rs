@@ -1,0 +1,4 @@
+//! Fuzz target `scn_parse`: see `safegpt::fuzzing::scn_parse` for what it feeds and checks.
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| safegpt::fuzzing::scn_parse(data));

@@ -1,0 +1,45 @@
+//! `safegpt merge DIR... --out DIR`: joins shard folders into one sweep folder.
+
+use miette::IntoDiagnostic;
+use safegpt::sweep::{merge, write_outputs};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Arguments of `safegpt merge`.
+#[derive(Debug, clap::Args)]
+pub struct MergeArgs {
+    /// Folders written by `safegpt sweep --shard K/N`.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// The merged folder (the same files one run of the whole sweep writes).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Runs the command.
+pub fn run(args: &MergeArgs) -> miette::Result<ExitCode> {
+    let (manifest, records) = merge(&args.dirs).into_diagnostic()?;
+    let runs = args.out.join("runs");
+    std::fs::create_dir_all(&runs).into_diagnostic()?;
+    for (rec, from) in &records {
+        for name in [
+            format!("{}.json", rec.id),
+            format!("{}.trace.jsonl", rec.id),
+        ] {
+            let src = from.join("runs").join(&name);
+            if src.exists() {
+                let bytes = std::fs::read(&src).into_diagnostic()?;
+                super::write_atomic(&runs.join(&name), &bytes)?;
+            }
+        }
+    }
+    let records: Vec<_> = records.into_iter().map(|(r, _)| r).collect();
+    write_outputs(&args.out, &manifest, &records).into_diagnostic()?;
+    eprintln!(
+        "merged {} run(s) from {} folder(s) into {}",
+        records.len(),
+        args.dirs.len(),
+        args.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}

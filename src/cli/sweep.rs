@@ -1,0 +1,148 @@
+//! `safegpt sweep SCENARIO`: every run of the sweep, in parallel, into a results folder.
+
+use indicatif::{ProgressBar, ProgressStyle};
+use miette::IntoDiagnostic;
+use safegpt::sweep::{Shard, SweepOptions, SweepPlan, run_sweep, write_outputs};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Arguments of `safegpt sweep`.
+#[derive(Debug, clap::Args)]
+pub struct SweepArgs {
+    /// A `.scn` scenario file with a `sweep` block (or axes given with `--sweep`).
+    pub scenario: PathBuf,
+    /// An axis, replacing the file's axis of the same path: `fleet.size=5,10,20`,
+    /// `seed=1..10`, `battery.capacity=[100 kWh, 150 kWh]` (repeatable).
+    #[arg(long = "sweep", value_name = "PATH=VALUES")]
+    pub axes: Vec<String>,
+    /// Seeds (`1..10` or `1,2,3`): the same as `--sweep seed=...`.
+    #[arg(long)]
+    pub seeds: Option<String>,
+    /// Policies (`greedy,safegpt`): the same as `--sweep policy=...`.
+    #[arg(long)]
+    pub policies: Option<String>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Results folder (default: the scenario's `outputs.dir`, else `runs/<scenario name>`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Run only the K-th of N deterministic slices (`--shard 2/8`); join them with `safegpt merge`.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<Shard>,
+    /// Continue an interrupted sweep in `--out`, running only the runs it has no record of.
+    #[arg(long)]
+    pub resume: bool,
+    /// Also write every run's trace as JSON lines.
+    #[arg(long)]
+    pub traces: bool,
+    /// Folder of per-run cassettes (`run-00012.jsonl`) to replay from or record into.
+    #[arg(long)]
+    pub cassettes: Option<PathBuf>,
+    /// A checkpoint for a learned policy, as `POLICY=FILE` (repeatable; default: built-in).
+    #[arg(long = "checkpoint", value_name = "POLICY=FILE")]
+    pub checkpoints: Vec<String>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Override a scenario value (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub sets: Vec<String>,
+    /// LLM options (backend, models; cassettes are per run, see `--cassettes`).
+    #[command(flatten)]
+    pub llm: super::LlmArgs,
+}
+
+/// Runs the command.
+pub fn run(args: &SweepArgs) -> miette::Result<ExitCode> {
+    let mut axes = args.axes.clone();
+    if let Some(s) = &args.seeds {
+        axes.push(format!("seed={s}"));
+    }
+    if let Some(p) = &args.policies {
+        axes.push(format!("policy={p}"));
+    }
+    let loaded = super::load_scenario_sweeping(&args.scenario, &args.sets, &axes)?;
+    if args.llm.cassette.is_some()
+        && args.cassettes.is_none()
+        && !matches!(
+            args.llm.record_mode,
+            None | Some(safegpt::llm::RecordMode::Replay)
+        )
+    {
+        miette::bail!(
+            "a sweep records one cassette per run: give a folder with --cassettes DIR \
+             (it also writes them merged as DIR/sweep.jsonl)"
+        );
+    }
+    let ctx = args.llm.context(Some(&args.scenario))?;
+    let plan = SweepPlan::new(&loaded, &args.scenario).map_err(|d| {
+        eprint!("{}", d.render_human());
+        miette::miette!("the sweep of {} has problems", args.scenario.display())
+    })?;
+    let mut checkpoints = BTreeMap::new();
+    for c in &args.checkpoints {
+        let Some((policy, file)) = c.split_once('=') else {
+            miette::bail!("--checkpoint takes POLICY=FILE, found `{c}`");
+        };
+        checkpoints.insert(policy.to_string(), PathBuf::from(file));
+    }
+    let out = args.out.clone().unwrap_or_else(|| {
+        loaded
+            .outputs
+            .dir
+            .clone()
+            .map(PathBuf::from)
+            .unwrap_or_else(|| PathBuf::from("runs").join(&plan.scenario))
+    });
+    let opts = SweepOptions {
+        shard: args.shard,
+        traces: args.traces,
+        resume: args.resume,
+        checkpoints,
+        cassettes: args.cassettes.clone(),
+    };
+    let todo = plan.slice(args.shard).count() as u64;
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(todo)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} runs  {per_sec}  eta {eta}")
+            .into_diagnostic()?,
+    );
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs.unwrap_or(0))
+        .build()
+        .into_diagnostic()?;
+    let records = pool
+        .install(|| run_sweep(&plan, &ctx, &opts, &out, |n| bar.set_position(n as u64)))
+        .into_diagnostic()?;
+    bar.finish_and_clear();
+    let manifest = plan.manifest(args.shard, &ctx, args.cassettes.as_deref());
+    write_outputs(&out, &manifest, &records).into_diagnostic()?;
+    if let Some(dir) = &args.cassettes {
+        if ctx.llm.mode != safegpt::llm::RecordMode::Replay {
+            let n = safegpt::llm::cassette::merge_files(dir, &dir.join("sweep.jsonl"))
+                .into_diagnostic()?;
+            eprintln!(
+                "cassettes: {n} interactions merged into {}",
+                dir.join("sweep.jsonl").display()
+            );
+        }
+    }
+    eprintln!(
+        "{} run(s) of {} ({}{}) in {}: runs.csv, summary.csv, manifest.json; safegpt {}",
+        records.len(),
+        plan.runs.len(),
+        plan.scenario,
+        args.shard
+            .map(|s| format!(", shard {s}"))
+            .unwrap_or_default(),
+        out.display(),
+        env!("CARGO_PKG_VERSION")
+    );
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,119 @@
+//! `safegpt view TRACE [TRACE2] --scenario SCN --out FILE`: an HTML page that animates one
+//! episode, or two side by side on a shared clock.
+
+use miette::{IntoDiagnostic, WrapErr, miette};
+use safegpt::view::{self, EpisodeView};
+use safegpt_engine::report::EpisodeReport;
+use safegpt_engine::scenario::Scenario;
+use safegpt_engine::trace::TraceRecord;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Arguments of `safegpt view`.
+#[derive(Debug, clap::Args)]
+pub struct ViewArgs {
+    /// One or two traces: a `trace.jsonl`, or a `run --out` folder holding one. A
+    /// `report.json` beside it supplies the policy name and the seed.
+    #[arg(required = true, num_args = 1..=2)]
+    pub traces: Vec<PathBuf>,
+    /// The scenario the episodes ran (default: the built-in paper scenario).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// The `--set` overrides the episodes ran with (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub sets: Vec<String>,
+    /// The seed the episodes ran with (default: from `report.json`, else the scenario's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Where to write the page (default: `view.html` beside the first trace).
+    #[arg(long, short)]
+    pub out: Option<PathBuf>,
+}
+
+/// Runs the command.
+pub fn run(args: &ViewArgs) -> miette::Result<ExitCode> {
+    let scenario = match &args.scenario {
+        Some(path) => super::load_scenario(path, &args.sets)?.scenario,
+        None if args.sets.is_empty() => Scenario::paper(),
+        None => return Err(miette!("--set needs --scenario")),
+    };
+    let mut episodes = Vec::new();
+    for path in &args.traces {
+        episodes.push(load_episode(path, &scenario, args.seed)?);
+    }
+    let html = view::render_html(&episodes).into_diagnostic()?;
+    let out = match &args.out {
+        Some(p) => p.clone(),
+        None => trace_file(&args.traces[0])
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join("view.html"),
+    };
+    super::write_atomic(&out, html.as_bytes())?;
+    println!("wrote {} ({} kB)", out.display(), html.len().div_ceil(1024));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Writes `view.html` for a finished run into `dir` (used by `safegpt run --view`).
+pub(crate) fn write_for_run(
+    dir: &Path,
+    scenario: &Scenario,
+    trace: &[TraceRecord],
+    policy: &str,
+) -> miette::Result<()> {
+    let episode = view::episode_view(scenario, trace, policy).into_diagnostic()?;
+    let html = view::render_html(&[episode]).into_diagnostic()?;
+    super::write_atomic(&dir.join("view.html"), html.as_bytes())
+}
+
+fn trace_file(path: &Path) -> PathBuf {
+    if path.is_dir() {
+        path.join("trace.jsonl")
+    } else {
+        path.to_path_buf()
+    }
+}
+
+fn load_episode(
+    path: &Path,
+    scenario: &Scenario,
+    seed: Option<u64>,
+) -> miette::Result<EpisodeView> {
+    let file = trace_file(path);
+    let text = std::fs::read_to_string(&file)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("cannot read {}", file.display()))?;
+    let trace = view::parse_trace(&text)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("in {}", file.display()))?;
+    let report_path = file.with_file_name("report.json");
+    let report: Option<EpisodeReport> = match std::fs::read_to_string(&report_path) {
+        Ok(text) => Some(
+            serde_json::from_str(&text)
+                .into_diagnostic()
+                .wrap_err_with(|| format!("cannot read {}", report_path.display()))?,
+        ),
+        Err(_) => None,
+    };
+    let mut scenario = scenario.clone();
+    if let Some(r) = &report {
+        if r.scenario != scenario.name {
+            return Err(miette!(
+                "{} was recorded with scenario `{}`, not `{}`; pass it with --scenario",
+                file.display(),
+                r.scenario,
+                scenario.name
+            ));
+        }
+        scenario.seed = r.seed;
+    }
+    if let Some(s) = seed {
+        scenario.seed = s;
+    }
+    let policy = report
+        .as_ref()
+        .map_or(scenario.policy.name.clone(), |r| r.policy.clone());
+    view::episode_view(&scenario, &trace, &policy)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("cannot show {}", file.display()))
+}

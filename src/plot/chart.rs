@@ -1,0 +1,261 @@
+//! What a figure shows, as plain data: line charts with confidence bands and grouped bar
+//! charts with error bars. The builders (`comparison`, `training`, `sweep`) produce these;
+//! `render` draws them.
+
+/// An sRGB colour.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Rgb(pub u8, pub u8, pub u8);
+
+/// Okabe-Ito colours (distinguishable with the common colour-vision deficiencies), then a few
+/// more for long lists.
+const PALETTE: [Rgb; 10] = [
+    Rgb(0, 114, 178),   // blue
+    Rgb(213, 94, 0),    // vermilion
+    Rgb(0, 158, 115),   // bluish green
+    Rgb(204, 121, 167), // reddish purple
+    Rgb(230, 159, 0),   // orange
+    Rgb(86, 180, 233),  // sky blue
+    Rgb(0, 0, 0),       // black
+    Rgb(160, 140, 0),   // dark yellow
+    Rgb(120, 120, 120), // grey
+    Rgb(140, 80, 40),   // brown
+];
+
+/// The `i`-th colour of the palette (it repeats after ten).
+pub fn colour(i: usize) -> Rgb {
+    PALETTE[i % PALETTE.len()]
+}
+
+/// The colour of a policy: fixed per known policy name, so that a policy looks the same in
+/// every figure; other names take colours after the known ones, by their position `i`.
+pub fn policy_colour(name: &str, i: usize) -> Rgb {
+    match name {
+        "safegpt" => PALETTE[0],
+        "gpt_only" => PALETTE[1],
+        "gpt_rules" => PALETTE[2],
+        "rl_only" => PALETTE[3],
+        "greedy" => PALETTE[4],
+        "classical" => PALETTE[5],
+        _ => colour(6 + i),
+    }
+}
+
+/// How the x axis maps values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum XScale {
+    /// Linear.
+    Linear,
+    /// Logarithmic (every x must be positive).
+    Log,
+}
+
+/// One point of a line, with the half-width of its band (none: no band there).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinePoint {
+    /// x value.
+    pub x: f64,
+    /// y value.
+    pub y: f64,
+    /// Half-width of the shaded band around `y` (the 95 % confidence half-width).
+    pub band: Option<f64>,
+}
+
+/// One line.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LineSeries {
+    /// Legend entry (`None`: not in the legend).
+    pub label: Option<String>,
+    /// Colour.
+    pub colour: Rgb,
+    /// Stroke width, pixels.
+    pub width: u32,
+    /// Opacity of the line, 0 to 1 (bands are drawn at a fifth of it).
+    pub opacity: f64,
+    /// Draw a dot at each point.
+    pub markers: bool,
+    /// Points in x order.
+    pub points: Vec<LinePoint>,
+}
+
+/// A line chart.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LineChart {
+    /// Title above the plot.
+    pub title: String,
+    /// x axis label, with unit.
+    pub x_label: String,
+    /// y axis label, with unit.
+    pub y_label: String,
+    /// x scale.
+    pub x_scale: XScale,
+    /// Where the ticks of a logarithmic x axis go (`None`: chosen by plotters, which puts
+    /// them at powers of ten only). Linear axes choose their own.
+    pub log_ticks: Option<Vec<f64>>,
+    /// Lines, drawn in order (the last on top).
+    pub series: Vec<LineSeries>,
+}
+
+/// One bar: its height and the half-width of its error bar.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bar {
+    /// Height.
+    pub value: f64,
+    /// Half-width of the error bar (the 95 % confidence half-width).
+    pub ci: Option<f64>,
+}
+
+/// One series of bars, one value per group (`None`: no bar in that group, and no slot).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BarSeries {
+    /// Legend entry (`None`: not in the legend).
+    pub label: Option<String>,
+    /// Colour.
+    pub colour: Rgb,
+    /// Bars by group.
+    pub values: Vec<Option<Bar>>,
+}
+
+/// A grouped bar chart: the groups along x, within each group one bar per series that has a
+/// value there.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BarChart {
+    /// Title above the plot.
+    pub title: String,
+    /// x axis label.
+    pub x_label: String,
+    /// y axis label, with unit.
+    pub y_label: String,
+    /// Group names, in x order.
+    pub groups: Vec<String>,
+    /// Series, in slot order within a group.
+    pub series: Vec<BarSeries>,
+}
+
+/// Any chart.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Chart {
+    /// Lines (with bands).
+    Line(LineChart),
+    /// Bars (with error bars).
+    Bar(BarChart),
+}
+
+/// A named chart: the files are `<name>.svg` and `<name>.png`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Figure {
+    /// File stem (letters, digits, `.`, `_`, `-`, `=`).
+    pub name: String,
+    /// What it shows.
+    pub chart: Chart,
+}
+
+impl Figure {
+    /// A figure whose name is made safe for a file name.
+    pub fn new(name: &str, chart: Chart) -> Figure {
+        Figure {
+            name: file_stem(name),
+            chart,
+        }
+    }
+}
+
+/// Replaces every character that is not a letter, a digit, `.`, `_`, `-` or `=` by `_`.
+pub fn file_stem(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-' | '=') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// The unit of a metric, from its name: `_pct` → %, `_km` → km, `_s` → s, `kwh` → kWh.
+pub fn unit(metric: &str) -> Option<&'static str> {
+    if metric.contains("kwh") {
+        Some("kWh")
+    } else if metric.ends_with("_pct") {
+        Some("%")
+    } else if metric.ends_with("_km") {
+        Some("km")
+    } else if metric.ends_with("_m") {
+        Some("m")
+    } else if metric.ends_with("_s") {
+        Some("s")
+    } else {
+        None
+    }
+}
+
+/// A readable axis label for a metric, with its unit in brackets.
+pub fn metric_label(metric: &str) -> String {
+    let known = match metric {
+        "success_pct" => Some("delivery success [%]"),
+        "delivered" => Some("packages delivered"),
+        "distance_km" => Some("distance flown [km]"),
+        "battery_pct" => Some("battery used per drone [% of capacity]"),
+        "battery_std_pct" => Some("spread of battery use over drones [% of capacity]"),
+        "kwh_per_delivery" => Some("energy per delivered package [kWh]"),
+        "min_soc_pct" => Some("lowest state of charge [%]"),
+        "makespan_s" => Some("makespan [s]"),
+        "lost_drones" => Some("drones lost"),
+        "duplicate_visits" => Some("duplicate visits"),
+        "decisions" => Some("decisions"),
+        "hallucination_pct" => Some("hallucinations [% of decisions]"),
+        "override_pct" => Some("overrides [% of decisions]"),
+        "executed_safety_violations" => Some("executed safety violations"),
+        "episode_return" => Some("episode return"),
+        "episode_cost" => Some("episode soft cost"),
+        _ => None,
+    };
+    if let Some(k) = known {
+        return k.to_string();
+    }
+    if let Some(c) = metric
+        .strip_prefix("hallucination_")
+        .and_then(|m| m.strip_suffix("_pct"))
+    {
+        return format!("{} hallucinations [% of decisions]", c.replace('_', " "));
+    }
+    let stem = ["_pct", "_km", "_m", "_s"]
+        .iter()
+        .find_map(|s| metric.strip_suffix(s))
+        .unwrap_or(metric);
+    let words = stem.replace('_', " ");
+    match unit(metric) {
+        Some(u) => format!("{words} [{u}]"),
+        None => words,
+    }
+}
+
+/// A readable label for a sweep axis.
+pub fn axis_label(path: &str) -> String {
+    match path {
+        "fleet.size" => "fleet size [drones]".into(),
+        "customers.generate.count" | "customers.count" => "customers".into(),
+        "chargers.count" => "chargers".into(),
+        _ => path.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn units_and_labels_come_from_the_metric_name() {
+        assert_eq!(unit("success_pct"), Some("%"));
+        assert_eq!(unit("distance_km"), Some("km"));
+        assert_eq!(unit("makespan_s"), Some("s"));
+        assert_eq!(unit("kwh_per_delivery"), Some("kWh"));
+        assert_eq!(unit("delivered"), None);
+        assert_eq!(
+            metric_label("hallucination_duplicate_visit_pct"),
+            "duplicate visit hallucinations [% of decisions]"
+        );
+        assert_eq!(metric_label("mystery_time_s"), "mystery time [s]");
+        assert_eq!(file_stem("a b/c=1"), "a_b_c=1");
+    }
+}
