@@ -98,15 +98,20 @@ fn mixed_fleet_has_two_groups_and_polygon_sectors() {
 fn fleet_sweep_expands_in_order() {
     let l = load("scenarios/fleet_sweep.scn");
     let sweep = l.sweep.as_ref().unwrap();
-    assert_eq!(sweep.len(), 60);
+    // 6 fleet sizes x 10 seeds x 3 policies, the first axis varying slowest.
+    assert_eq!(sweep.len(), 180);
     let runs = l.expand_sweep().unwrap();
-    assert_eq!(runs.len(), 60);
+    assert_eq!(runs.len(), 180);
     assert_eq!(runs[0].scenario.fleet_size(), 5);
     assert_eq!(runs[0].scenario.seed, 1);
-    assert_eq!(runs[9].scenario.seed, 10);
-    assert_eq!(runs[10].scenario.fleet_size(), 10);
-    assert_eq!(runs[59].scenario.fleet_size(), 200);
-    assert_eq!(runs[59].labels["fleet.size"], "200");
-    assert_eq!(runs[59].labels["policy"], "greedy");
-    assert_eq!(runs[59].labels["seed"], "10");
+    assert_eq!(runs[0].labels["policy"], "greedy");
+    assert_eq!(runs[1].labels["policy"], "gpt_only");
+    assert_eq!(runs[2].labels["policy"], "safegpt");
+    assert_eq!(runs[3].scenario.seed, 2);
+    assert_eq!(runs[27].scenario.seed, 10);
+    assert_eq!(runs[30].scenario.fleet_size(), 10);
+    assert_eq!(runs[179].scenario.fleet_size(), 200);
+    assert_eq!(runs[179].labels["fleet.size"], "200");
+    assert_eq!(runs[179].labels["policy"], "safegpt");
+    assert_eq!(runs[179].labels["seed"], "10");
 }
