@@ -165,3 +165,30 @@ impl LlmArgs {
         })
     }
 }
+
+/// `--checkpoint POLICY=FILE` options of the commands that run learned policies.
+#[derive(Debug, Clone, clap::Args)]
+pub(crate) struct CheckpointArgs {
+    /// A checkpoint for a learned policy, as `POLICY=FILE` (repeatable; default: built-in).
+    #[arg(long = "checkpoint", value_name = "POLICY=FILE", value_parser = parse_checkpoint)]
+    pub checkpoints: Vec<(String, std::path::PathBuf)>,
+}
+
+impl CheckpointArgs {
+    /// The checkpoint file of each policy named; a later option for a policy wins.
+    pub fn by_policy(&self) -> std::collections::BTreeMap<String, std::path::PathBuf> {
+        self.checkpoints.iter().cloned().collect()
+    }
+}
+
+/// Parses one `POLICY=FILE`.
+fn parse_checkpoint(text: &str) -> Result<(String, std::path::PathBuf), String> {
+    match text.split_once('=') {
+        Some((policy, file)) if !policy.is_empty() && !file.is_empty() => {
+            Ok((policy.to_string(), file.into()))
+        }
+        _ => Err(format!(
+            "expected POLICY=FILE (for example safegpt=checkpoints/mine.json), found `{text}`"
+        )),
+    }
+}

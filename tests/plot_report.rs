@@ -456,3 +456,89 @@ fn a_folder_without_results_is_a_clear_error() {
         assert!(err.contains("holds no results"), "{err}");
     }
 }
+
+/// From writing the sweep to the figures: a real `safegpt sweep` (three fleet sizes, two
+/// seeds, greedy and a noisy SafeGPT), then `plot` and `report` on its folder. The figures
+/// carry both policies and the fleet-size axis; the report's success table holds the means
+/// of `summary.csv`.
+#[test]
+fn a_real_sweep_goes_straight_to_figures_and_tables() {
+    let dir = temp_dir("real-sweep");
+    ok(&safegpt(&[
+        "sweep",
+        "scenarios/fleet_sweep.scn",
+        "--sweep",
+        "fleet.size=2,4,8",
+        "--seeds",
+        "1..2",
+        "--policies",
+        "greedy,safegpt",
+        "--set",
+        "customers.generate.count=20",
+        "--set",
+        "horizon=40 steps of 10 s",
+        "--set",
+        "policy.hallucination.duplicate_visit=0.3",
+        "--quiet",
+        "--out",
+        s(&dir),
+    ]));
+    let listed = ok(&safegpt(&["plot", s(&dir)]));
+    let plots = dir.join("plots");
+    for (name, label) in [
+        ("success_pct", "delivery success [%]"),
+        ("battery_pct", "battery used per drone [% of capacity]"),
+        ("hallucination_pct", "hallucinations [% of decisions]"),
+    ] {
+        assert!(listed.contains(&format!("{name}.png")), "{listed}");
+        let svg = check_both(
+            &plots,
+            name,
+            &[label, "fleet size [drones]", "greedy", "safegpt"],
+        );
+        assert!(!svg.contains("log scale"), "2 to 8 drones is a linear axis");
+    }
+    let md = ok(&safegpt(&["report", s(&dir)]));
+    let summary = std::fs::read_to_string(dir.join("summary.csv")).unwrap();
+    let mut checked = 0;
+    for line in summary.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        if f[2] != "success_pct" {
+            continue;
+        }
+        let mean: f64 = f[4].parse().unwrap();
+        let row = format!("| {} | {} | {} | {mean:.1} ± ", f[0], f[1], f[3]);
+        assert!(md.contains(&row), "no `{row}` in\n{md}");
+        checked += 1;
+    }
+    assert_eq!(checked, 6, "3 fleet sizes x 2 policies");
+    // The noisy GPT hallucinates and the shield overrides: the hallucination column is not
+    // all zero for safegpt.
+    let table: Vec<&str> = md
+        .lines()
+        .skip_while(|l| !l.starts_with("**Hallucinations per constraint"))
+        .skip(4)
+        .take_while(|l| l.starts_with('|'))
+        .collect();
+    assert_eq!(table.len(), 6, "{md}");
+    let nonzero = |l: &&str| {
+        l.split('|')
+            .skip(4)
+            .filter_map(|v| v.trim().parse::<f64>().ok())
+            .any(|v| v > 0.0)
+    };
+    assert!(
+        table
+            .iter()
+            .filter(|l| l.contains("| safegpt |"))
+            .any(nonzero),
+        "{md}"
+    );
+    assert!(
+        !table
+            .iter()
+            .filter(|l| l.contains("| greedy |"))
+            .any(nonzero),
+        "greedy has no GPT: {md}"
+    );
+}

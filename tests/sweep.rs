@@ -1,10 +1,14 @@
 //! `safegpt sweep` and `safegpt merge`: results independent of `--jobs`, shards that merge
 //! into the folder one run writes, resuming without redoing runs, the tables' contents, and
-//! per-run cassettes that replay.
+//! per-run cassettes that replay, and a live sweep that keeps within the server's limits.
 
+mod common;
+
+use common::fake_llm::{ConcurrentFakeLlm, plausible_answer};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::time::Duration;
 
 fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_safegpt"));
@@ -369,4 +373,135 @@ fn bad_sweep_arguments_are_explained() {
         .unwrap();
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("K/N"));
+}
+
+/// A sweep against a live server: four episodes at once (`--jobs 4`), each allowed four
+/// requests in flight, but `[llm] concurrency = 2` for the whole process. The server sees at
+/// most two requests at a time, every run records its own cassette, and `--resume` after a
+/// lost run asks the server only for that run's calls.
+#[test]
+fn a_live_sweep_stays_within_the_gate_records_per_run_and_resumes() {
+    let server = ConcurrentFakeLlm::start(plausible_answer, |_| Duration::from_millis(15));
+    let work = tmp("live");
+    std::fs::create_dir_all(&work).unwrap();
+    let config = work.join("safegpt.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[llm]\nbackend = \"openai\"\nconcurrency = 2\nrequests_per_minute = 100000\n\n\
+             [llm.server]\nbase_url = \"{}\"\napi_key_env = \"SAFEGPT_TEST_NO_SUCH_KEY\"\n\
+             concurrency = 4\nmax_retries = 0\ntimeout_s = 10.0\n",
+            server.base_url
+        ),
+    )
+    .unwrap();
+    let cassettes = work.join("cassettes");
+    let out = work.join("out");
+    let live = |extra: &[&str]| {
+        bin()
+            .args([
+                "sweep",
+                "scenarios/fleet_sweep.scn",
+                "--sweep",
+                "fleet.size=4,6",
+                "--seeds",
+                "1..2",
+                "--policies",
+                "gpt_only",
+                "--set",
+                "customers.generate.count=12",
+                "--set",
+                "horizon=6 steps of 10 s",
+                "--jobs",
+                "4",
+                "--quiet",
+                "--record-mode",
+                "record",
+            ])
+            .arg("--config")
+            .arg(&config)
+            .arg("--cassettes")
+            .arg(&cassettes)
+            .arg("--out")
+            .arg(&out)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    ok(live(&[]));
+    let seen = server.flights.lock().unwrap().clone();
+    assert!(seen.max_in_flight <= 2, "{} in flight", seen.max_in_flight);
+    assert_eq!(seen.max_in_flight, 2, "runs overlap up to the gate");
+    let interactions = |file: &Path| std::fs::read_to_string(file).unwrap().lines().count() - 1;
+    let per_run: usize = (0..4)
+        .map(|i| interactions(&cassettes.join(format!("run-{i:05}.jsonl"))))
+        .sum();
+    assert_eq!(
+        per_run,
+        seen.arrivals.len(),
+        "every call is in a run's cassette"
+    );
+    let merged = std::fs::read(cassettes.join("sweep.jsonl")).unwrap();
+    let finished = files(&out);
+
+    // Lose run 2 (its record and cassette), as an interrupted sweep would, and resume.
+    let lost = interactions(&cassettes.join("run-00002.jsonl"));
+    std::fs::remove_file(out.join("runs/run-00002.json")).unwrap();
+    std::fs::remove_file(cassettes.join("run-00002.jsonl")).unwrap();
+    ok(live(&["--resume"]));
+    let asked = server.flights.lock().unwrap().arrivals.len() - seen.arrivals.len();
+    assert_eq!(
+        asked, lost,
+        "only the lost run's calls go to the server again"
+    );
+    assert_same_folders(&finished_dir(&work, &finished), &out);
+    assert_eq!(
+        std::fs::read(cassettes.join("sweep.jsonl")).unwrap(),
+        merged
+    );
+
+    // Offline, from the merged cassette: the same results without the server.
+    drop(server);
+    let replayed = work.join("replayed");
+    ok(bin()
+        .args([
+            "sweep",
+            "scenarios/fleet_sweep.scn",
+            "--sweep",
+            "fleet.size=4,6",
+            "--seeds",
+            "1..2",
+            "--policies",
+            "gpt_only",
+            "--set",
+            "customers.generate.count=12",
+            "--set",
+            "horizon=6 steps of 10 s",
+            "--quiet",
+            "--record-mode",
+            "replay",
+        ])
+        .arg("--config")
+        .arg(&config)
+        .arg("--cassette")
+        .arg(cassettes.join("sweep.jsonl"))
+        .arg("--out")
+        .arg(&replayed)
+        .output()
+        .unwrap());
+    assert_eq!(
+        std::fs::read(out.join("runs.csv")).unwrap(),
+        std::fs::read(replayed.join("runs.csv")).unwrap()
+    );
+}
+
+/// Writes `files` (relative path to bytes) under `work/finished` and returns that folder.
+fn finished_dir(work: &Path, files: &BTreeMap<String, Vec<u8>>) -> PathBuf {
+    let dir = work.join("finished");
+    for (name, bytes) in files {
+        let path = dir.join(name);
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(path, bytes).unwrap();
+    }
+    dir
 }

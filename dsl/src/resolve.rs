@@ -471,11 +471,27 @@ pub(crate) fn apply_override(tree: &mut Vec<Stmt>, o: &Override) {
         let pos = match pos {
             Some(p) => p,
             None => {
+                // A file without a `policy` block flies `greedy`; an override inside the
+                // absent block edits that default rather than asking for a name.
+                let body = if i == 0 && kind == "policy" && segs[1] != "name" {
+                    vec![Stmt {
+                        kind: StmtKind::Assignment {
+                            key: ident("name"),
+                            value: Value {
+                                kind: ValueKind::Ident("greedy".into()),
+                                span,
+                            },
+                        },
+                        span,
+                    }]
+                } else {
+                    Vec::new()
+                };
                 level.push(Stmt {
                     kind: StmtKind::Block {
                         kind: ident(kind),
                         label: None,
-                        body: Vec::new(),
+                        body,
                     },
                     span,
                 });

@@ -90,3 +90,25 @@ fn set_overrides_are_checked() {
     );
     assert!(bad.render_human().contains("<--set 2>"));
 }
+
+/// A file without a `policy` block flies `greedy`; `--set policy.KEY=...` edits that default
+/// block instead of asking for a name, so a sweep over policies can take policy parameters
+/// from the command line. A block written in the file still needs its name.
+#[test]
+fn set_inside_an_absent_policy_block_keeps_the_default_name() {
+    let src = "world { bounds = square(1 km) }\nfleet { size = 2\naircraft = small_quadrotor }\nchargers { power = 1 kW }\ncustomers { generate { count = 3 } }\nhorizon = 10 min\n";
+    let sets = ["policy.temperature=0.3".to_string()];
+    let ok = load_str("t.scn", src, &sets).unwrap();
+    assert_eq!(ok.scenario.policy.name, "greedy");
+    assert_eq!(ok.scenario.policy.params["temperature"], 0.3);
+    let then_named = load_str(
+        "t.scn",
+        src,
+        &["policy.temperature=0.3".into(), "policy=safegpt".into()],
+    )
+    .unwrap();
+    assert_eq!(then_named.scenario.policy.name, "safegpt");
+    let written = format!("{src}policy {{ temperature = 0.3 }}\n");
+    let bad = load_str("t.scn", &written, &[]).unwrap_err();
+    assert_eq!(bad.codes(), vec!["scn::missing"], "{}", bad.render_human());
+}

@@ -2,7 +2,6 @@
 
 use miette::IntoDiagnostic;
 use safegpt::compare::{CompareOptions, compare};
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -29,9 +28,9 @@ pub struct CompareArgs {
     /// Policies, in table order.
     #[arg(long, value_delimiter = ',', default_values_t = safegpt::policy::POLICY_NAMES.map(String::from))]
     pub policies: Vec<String>,
-    /// A checkpoint for a learned policy, as `POLICY=FILE` (repeatable; default: built-in).
-    #[arg(long = "checkpoint", value_name = "POLICY=FILE")]
-    pub checkpoints: Vec<String>,
+    /// Checkpoints of learned policies.
+    #[command(flatten)]
+    pub checkpoints: super::CheckpointArgs,
     /// Also write `comparison.json` and `comparison.md` into this folder.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -53,13 +52,7 @@ pub struct CompareArgs {
 pub fn run(args: &CompareArgs) -> miette::Result<ExitCode> {
     let loaded = super::load_scenario(&args.scenario, &args.sets)?;
     let ctx = args.llm.context(Some(&args.scenario))?;
-    let mut checkpoints = BTreeMap::new();
-    for c in &args.checkpoints {
-        let Some((policy, file)) = c.split_once('=') else {
-            miette::bail!("--checkpoint takes POLICY=FILE, found `{c}`");
-        };
-        checkpoints.insert(policy.to_string(), PathBuf::from(file));
-    }
+    let checkpoints = args.checkpoints.by_policy();
     for p in &args.policies {
         if !safegpt::policy::POLICY_NAMES.contains(&p.as_str()) {
             miette::bail!(

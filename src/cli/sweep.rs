@@ -3,7 +3,6 @@
 use indicatif::{ProgressBar, ProgressStyle};
 use miette::IntoDiagnostic;
 use safegpt::sweep::{Shard, SweepOptions, SweepPlan, run_sweep, write_outputs};
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -40,9 +39,9 @@ pub struct SweepArgs {
     /// Folder of per-run cassettes (`run-00012.jsonl`) to replay from or record into.
     #[arg(long)]
     pub cassettes: Option<PathBuf>,
-    /// A checkpoint for a learned policy, as `POLICY=FILE` (repeatable; default: built-in).
-    #[arg(long = "checkpoint", value_name = "POLICY=FILE")]
-    pub checkpoints: Vec<String>,
+    /// Checkpoints of learned policies.
+    #[command(flatten)]
+    pub checkpoints: super::CheckpointArgs,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -81,13 +80,7 @@ pub fn run(args: &SweepArgs) -> miette::Result<ExitCode> {
         eprint!("{}", d.render_human());
         miette::miette!("the sweep of {} has problems", args.scenario.display())
     })?;
-    let mut checkpoints = BTreeMap::new();
-    for c in &args.checkpoints {
-        let Some((policy, file)) = c.split_once('=') else {
-            miette::bail!("--checkpoint takes POLICY=FILE, found `{c}`");
-        };
-        checkpoints.insert(policy.to_string(), PathBuf::from(file));
-    }
+    let checkpoints = args.checkpoints.by_policy();
     let out = args.out.clone().unwrap_or_else(|| {
         loaded
             .outputs

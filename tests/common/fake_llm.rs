@@ -236,3 +236,56 @@ impl Drop for ConcurrentFakeLlm {
         }
     }
 }
+
+/// The fake model: a pure function of the prompt that depends on the drone, so a reply paired
+/// with another request shows. Global: of the sectors with unclaimed orders, most first, the
+/// one at the drone's id (modulo their number); idle if none. On-Device: of the unclaimed
+/// customers listed, the one at the drone's id, while packages are left; else home.
+pub fn plausible_answer(prompt: &str) -> String {
+    let number_after = |marker: &str| -> Option<usize> {
+        let rest = &prompt[prompt.find(marker)? + marker.len()..];
+        let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
+        digits.parse().ok()
+    };
+    let drone = number_after("You fly delivery drone ")
+        .or_else(|| number_after("Drone "))
+        .unwrap_or(0);
+    let pick = |n: usize| (n > 0).then(|| drone % n);
+    if prompt.contains("Action Plan:") {
+        let packages = prompt
+            .split(" packages left")
+            .next()
+            .and_then(|head| head.rsplit(' ').next())
+            .and_then(|n| n.parse::<u32>().ok())
+            .unwrap_or(0);
+        let free: Vec<u32> = prompt
+            .lines()
+            .skip_while(|l| !l.starts_with("Customers waiting"))
+            .skip(1)
+            .take_while(|l| l.starts_with("- "))
+            .filter(|l| !l.contains("claimed by another drone"))
+            .filter_map(|l| l[2..].split(':').next()?.trim().parse().ok())
+            .collect();
+        match pick(free.len()) {
+            Some(i) if packages > 0 => format!("Action Plan: move_to_customer({})", free[i]),
+            _ => "Action Plan: return_to_base()".into(),
+        }
+    } else {
+        let mut open: Vec<(u32, String)> = prompt
+            .lines()
+            .skip_while(|l| !l.starts_with("Orders per sector"))
+            .skip(1)
+            .take_while(|l| l.starts_with("- "))
+            .filter_map(|l| {
+                let (name, counts) = l[2..].split_once(": ")?;
+                let unclaimed = counts.split(" / ").nth(1)?.trim().parse::<u32>().ok()?;
+                (unclaimed > 0).then(|| (unclaimed, name.to_string()))
+            })
+            .collect();
+        open.sort_by_key(|(unclaimed, _)| std::cmp::Reverse(*unclaimed));
+        match pick(open.len()) {
+            Some(i) => format!("Decision: go_to_sector_{}", open[i].1),
+            None => "Decision: idle".into(),
+        }
+    }
+}
