@@ -20,11 +20,21 @@ if ! curl -sf "http://127.0.0.1:$PORT/v1/models" >/dev/null 2>&1; then
   started=1
 fi
 cargo build --release --quiet
+# MODE=auto continues an interrupted recording: the calls already in the cassette are
+# replayed and only the rest go to the server.
+MODE="${MODE:-record}"
 for p in "${policies[@]}"; do
   out="tests/cassettes/paper_${p}_smollm2.jsonl"
-  echo "recording $out" >&2
-  ./target/release/safegpt run scenarios/paper.scn --set "policy=$p" \
-    --config configs/smollm2.toml --cassette "$out" --record-mode record --format json \
+  pin=()
+  if [ "$p" = safegpt ]; then
+    # The learned layer's choices shape later prompts: pin the checkpoint next to the cassette.
+    ckpt="tests/cassettes/paper_${p}_smollm2.checkpoint.json"
+    [ "$MODE" = auto ] || cp checkpoints/paper_safegpt.json "$ckpt"
+    pin=(--set "policy.checkpoint=\"../$ckpt\"")
+  fi
+  echo "recording $out ($MODE)" >&2
+  ./target/release/safegpt run scenarios/paper.scn --set "policy=$p" "${pin[@]}" \
+    --config configs/smollm2.toml --cassette "$out" --record-mode "$MODE" --format json \
     > "tests/cassettes/paper_${p}_smollm2.report.json"
 done
 if [ "${started:-0}" = 1 ] && [ -f "$VENV/server.pid" ]; then

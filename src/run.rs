@@ -4,6 +4,7 @@ use crate::policy::{self, PolicyContext, PolicyError};
 use safegpt_engine::report::EpisodeReport;
 use safegpt_engine::scenario::{Scenario, ScenarioError};
 use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
+use safegpt_engine::time::SimTime;
 use std::fmt::Write as _;
 use thiserror::Error;
 
@@ -32,9 +33,25 @@ pub fn run_episode(
     options: SimOptions,
     ctx: &PolicyContext,
 ) -> Result<EpisodeOutcome, RunError> {
+    run_episode_until(scenario, options, ctx, None)
+}
+
+/// [`run_episode`], ended early at `stop_at` (simulated time) when given: the episode is the
+/// same up to then, because the scenario's horizon, which the learned layer reads, is kept
+/// (see [`Simulation::stop_at`]). This replays a cassette that covers only the start of an
+/// episode.
+pub fn run_episode_until(
+    scenario: &Scenario,
+    options: SimOptions,
+    ctx: &PolicyContext,
+    stop_at: Option<SimTime>,
+) -> Result<EpisodeOutcome, RunError> {
     let mut policy = policy::build(scenario, ctx)?;
     let sim = Simulation::new(scenario, options).map_err(RunError::Scenario)?;
-    let outcome = sim.run_to_end(policy.as_mut());
+    let outcome = match stop_at {
+        Some(until) => sim.stop_at(until, policy.as_mut()),
+        None => sim.run_to_end(policy.as_mut()),
+    };
     match policy.failure() {
         Some(message) => Err(RunError::Failed {
             at_s: outcome.report.end_s,

@@ -91,3 +91,47 @@ fn unknown_policy_is_a_clear_error() {
     assert!(err.contains("unknown policy `grredy`"), "{err}");
     assert!(err.contains("greedy"), "{err}");
 }
+
+#[test]
+fn stop_at_ends_the_episode_early_and_bad_times_are_refused() {
+    let out = safegpt(&[
+        "run",
+        "scenarios/paper.scn",
+        "--stop-at",
+        "120",
+        "--format",
+        "json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["end_reason"], "stopped");
+    assert_eq!(r["end_s"], 120.0);
+    let dir = temp_dir("stop-at");
+    let out = safegpt(&[
+        "run",
+        "scenarios/paper.scn",
+        "--stop-at",
+        "120s",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(m["stop_at_s"], 120.0, "the manifest says the run was cut");
+    for bad in ["-3", "soon", "NaN"] {
+        let arg = format!("--stop-at={bad}");
+        let out = safegpt(&["run", "scenarios/paper.scn", &arg]);
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("simulated time in seconds"), "{bad}: {err}");
+    }
+}

@@ -307,3 +307,38 @@ fn legs_detour_around_no_fly_zones() {
     );
     assert!(leg < 420.0, "the detour {leg} m is far longer than needed");
 }
+
+/// `stop_at` ends an episode early without changing anything before the stop: its trace is
+/// the full run's trace up to that time, then the end record; the report says `stopped`,
+/// ends at the stop and has the invariants of any episode. A stop after the natural end
+/// changes nothing.
+#[test]
+fn stopping_early_gives_a_prefix_of_the_full_episode() {
+    use safegpt_engine::time::{SimDuration, SimTime};
+    let at = |secs: f64| SimTime::ZERO + SimDuration::from_secs_f64(secs);
+    let s = Scenario::paper();
+    let full = run(&s, &mut Greedy);
+    for stop_s in [0.0, 95.5, 400.0] {
+        let until = at(stop_s);
+        let cut = Simulation::new(&s, SimOptions { trace: true })
+            .unwrap()
+            .stop_at(until, &mut Greedy);
+        check_invariants(&cut.report, &cut.trace);
+        assert_eq!(cut.report.end_reason, "stopped");
+        assert_eq!(cut.report.end_s, stop_s);
+        let (last, head) = cut.trace.split_last().unwrap();
+        assert!(matches!(&last.kind, TraceKind::EpisodeEnd { reason } if reason == "stopped"));
+        let before: Vec<_> = full.trace.iter().filter(|r| r.t_us <= until.0).collect();
+        assert_eq!(head.len(), before.len(), "stop at {stop_s} s");
+        assert!(
+            head.iter().zip(before).all(|(a, b)| a == b),
+            "stop at {stop_s} s"
+        );
+        assert!(cut.report.delivered <= full.report.delivered);
+    }
+    let late = Simulation::new(&s, SimOptions { trace: true })
+        .unwrap()
+        .stop_at(at(1e6), &mut Greedy);
+    assert_eq!(late.report, full.report);
+    assert_eq!(trace_hash(&late.trace), trace_hash(&full.trace));
+}

@@ -4,8 +4,10 @@
 
 use safegpt::llm::{BackendKind, LlmConfig, RecordMode};
 use safegpt::policy::PolicyContext;
-use safegpt::run::episode_snapshot;
+use safegpt::run::{episode_snapshot, run_episode_until, snapshot_text};
 use safegpt_engine::scenario::Scenario;
+use safegpt_engine::sim::SimOptions;
+use safegpt_engine::time::{SimDuration, SimTime};
 use std::path::PathBuf;
 
 fn root() -> PathBuf {
@@ -179,10 +181,11 @@ fn paper_classical() {
     check("paper_classical", &s, &PolicyContext::default());
 }
 
-/// How much of the paper episode the real-model SafeGPT cassette covers (SmolLM2 took 30-60 s
-/// per call while this machine was busy, so the recording stopped earlier than the GPT-only
-/// one; see docs/llm.md).
-const SAFEGPT_SMOLLM2_HORIZON: &str = "horizon=4 steps of 10 s";
+/// How much of the paper episode the real-model SafeGPT cassette covers, simulated seconds.
+/// SmolLM2 took 20-45 s per call on this machine, so the recording was stopped before the
+/// episode's end (see docs/llm.md). The replay keeps the full horizon, which the learned layer
+/// reads, and stops there (`Simulation::stop_at`), so it asks exactly the recorded calls.
+const SAFEGPT_SMOLLM2_STOP_S: f64 = 1570.0;
 
 #[test]
 fn paper_safegpt_replayed_from_real_smollm2() {
@@ -194,10 +197,7 @@ fn paper_safegpt_replayed_from_real_smollm2() {
             .join("tests/cassettes/paper_safegpt_smollm2.checkpoint.json")
             .display()
     );
-    let s = scn(
-        "paper.scn",
-        &["policy=safegpt", SAFEGPT_SMOLLM2_HORIZON, &checkpoint],
-    );
+    let s = scn("paper.scn", &["policy=safegpt", &checkpoint]);
     let mut llm = safegpt::llm::RunConfig::load(&root().join("configs/smollm2.toml"))
         .unwrap()
         .llm;
@@ -207,5 +207,20 @@ fn paper_safegpt_replayed_from_real_smollm2() {
         llm,
         scenario_dir: root().join("scenarios"),
     };
-    check("paper_safegpt_smollm2", &s, &ctx);
+    let stop = SimTime::ZERO + SimDuration::from_secs_f64(SAFEGPT_SMOLLM2_STOP_S);
+    let outcome = run_episode_until(&s, SimOptions { trace: true }, &ctx, Some(stop))
+        .unwrap_or_else(|e| panic!("paper_safegpt_smollm2: {e}"));
+    assert_eq!(outcome.report.end_reason, "stopped");
+    let shield = &outcome.report.policy_stats["shield"];
+    assert!(
+        shield["overrides"].as_u64().unwrap() > 0 && shield["executed_violations"] == 0,
+        "the shield catches the real model's hallucinations: {shield}"
+    );
+    insta::with_settings!({
+        snapshot_path => root().join("golden/episodes"),
+        prepend_module_to_snapshot => false,
+        omit_expression => true,
+    }, {
+        insta::assert_snapshot!("paper_safegpt_smollm2", snapshot_text(&outcome));
+    });
 }

@@ -112,8 +112,8 @@ const CASES: &[(&str, &str, &[&str])] = &[
         &[
             "--set",
             "policy=safegpt",
-            "--set",
-            "horizon=4 steps of 10 s",
+            "--stop-at",
+            "1570",
             "--set",
             "policy.checkpoint=\"../tests/cassettes/paper_safegpt_smollm2.checkpoint.json\"",
             "--config",

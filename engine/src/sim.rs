@@ -429,6 +429,30 @@ impl Simulation {
         outcome
     }
 
+    /// Runs the episode up to `until` and ends it there with the reason `"stopped"`, as if
+    /// it were interrupted: drones in the middle of a leg are settled at `until`, as at the
+    /// horizon. Nothing before `until` differs from [`Simulation::run_to_end`], because the
+    /// horizon (which policies may read) stays the scenario's. An episode that ends earlier
+    /// ends as it would anyway.
+    ///
+    /// Used to replay a cassette that covers only the start of an episode.
+    pub fn stop_at(mut self, until: SimTime, policy: &mut dyn Policy) -> EpisodeOutcome {
+        while self.finished.is_none()
+            && policy.failure().is_none()
+            && self.peek_time().is_some_and(|t| t <= until)
+        {
+            self.step(policy);
+        }
+        if policy.failure().is_none() && self.finished.is_none() {
+            self.finish(until.max(self.now), "stopped");
+        }
+        policy.episode_end();
+        let stats = policy.episode_stats();
+        let mut outcome = self.outcome(policy.name());
+        outcome.report.policy_stats = stats;
+        outcome
+    }
+
     pub(crate) fn record(&mut self, drone: Option<DroneId>, kind: TraceKind) {
         if let Some(trace) = &mut self.trace {
             let battery_j = drone.map(|d| self.drones[d.index()].battery_at(self.now));

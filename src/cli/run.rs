@@ -2,9 +2,10 @@
 
 use miette::{IntoDiagnostic, WrapErr};
 use safegpt::llm::request::sha256_hex;
-use safegpt::run::{render_table, run_episode};
+use safegpt::run::{render_table, run_episode_until};
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::SimOptions;
+use safegpt_engine::time::{SimDuration, SimTime};
 use safegpt_engine::trace;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -45,6 +46,11 @@ pub struct RunArgs {
     /// `--trace`).
     #[arg(long, requires = "out")]
     pub view: bool,
+    /// End the episode at this simulated time, seconds, as if interrupted. Everything up to
+    /// then is as in the full episode (the horizon still counts for every decision), so a
+    /// cassette that covers only the start of an episode replays with it.
+    #[arg(long, value_name = "SECONDS", value_parser = parse_stop_at)]
+    pub stop_at: Option<f64>,
     /// Terminal output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
@@ -75,7 +81,11 @@ pub fn run(args: &RunArgs) -> miette::Result<ExitCode> {
     let started = Instant::now();
     let ctx = args.llm.context(args.scenario.as_deref())?;
     let trace = args.trace || wants_trace || args.view;
-    let outcome = run_episode(&scenario, SimOptions { trace }, &ctx).into_diagnostic()?;
+    let stop_at = args
+        .stop_at
+        .map(|secs| SimTime::ZERO + SimDuration::from_secs_f64(secs));
+    let outcome =
+        run_episode_until(&scenario, SimOptions { trace }, &ctx, stop_at).into_diagnostic()?;
     let wall = started.elapsed().as_secs_f64();
     let report_json = serde_json::to_string_pretty(&outcome.report).into_diagnostic()? + "\n";
     if let Some(dir) = &args.out {
@@ -140,7 +150,7 @@ fn manifest(
             "sha256": std::fs::read(path).ok().map(|b| sha256_hex(&b)),
         })
     });
-    serde_json::json!({
+    let mut manifest = serde_json::json!({
         "safegpt_version": env!("CARGO_PKG_VERSION"),
         "engine_version": engine_version,
         "scenario": scenario.name,
@@ -158,5 +168,19 @@ fn manifest(
         "llm_on_error": llm.on_error,
         "cassette": cassette,
         "files": files,
-    })
+    });
+    if let Some(secs) = args.stop_at {
+        manifest["stop_at_s"] = secs.into();
+    }
+    manifest
+}
+
+/// A `--stop-at` time: finite, not negative.
+fn parse_stop_at(text: &str) -> Result<f64, String> {
+    match text.trim_end_matches('s').trim().parse::<f64>() {
+        Ok(secs) if secs.is_finite() && secs >= 0.0 => Ok(secs),
+        _ => Err(format!(
+            "expected a simulated time in seconds, such as 450 or 450s; found `{text}`"
+        )),
+    }
 }
