@@ -8,9 +8,9 @@
 //! end as soon as every customer is served). An episode's time includes building it
 //! (drawing the customers, building the indexes) and running it to the end.
 //!
-//! Times are the thread's CPU time (`/proc/thread-self/schedstat`), which other processes on
-//! a shared machine do not inflate, with the wall time beside it; ratios and the n log n
-//! column use CPU time (wall time where schedstat is missing).
+//! Times are the thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`), which other processes on a
+//! shared machine do not inflate, with the wall time beside it; ratios and the n log n column
+//! use CPU time (wall time where the clock is missing).
 //!
 //! The peak memory (VmHWM) of the 100,000-customer episode is measured in a child process
 //! that runs only that episode, so nothing else in this process counts towards it.
@@ -47,7 +47,7 @@ fn scenario(customers: u32, drones: u32) -> Scenario {
 
 /// What one episode produced, for the table.
 struct Run {
-    /// CPU time of this thread (wall time without schedstat), seconds.
+    /// CPU time of this thread (wall time without a thread CPU clock), seconds.
     seconds: f64,
     wall_s: f64,
     delivered: u32,
@@ -88,10 +88,17 @@ fn best_of(s: &Scenario, reps: u32) -> Run {
     best
 }
 
-/// CPU time of the calling thread so far, nanoseconds (Linux schedstat).
+/// CPU time of the calling thread so far, nanoseconds (`CLOCK_THREAD_CPUTIME_ID`, exact to
+/// the nanosecond; `/proc/thread-self/schedstat` lags by up to a scheduler tick, which read
+/// 0 ms for a 3 ms episode on a quiet machine).
 fn cpu_ns() -> Option<u64> {
-    let stat = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    stat.split_whitespace().next()?.parse().ok()
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec for the duration of the call.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    (rc == 0).then(|| ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64)
 }
 
 /// Peak resident memory of this process (VmHWM), bytes.
