@@ -375,6 +375,22 @@ fn bad_sweep_arguments_are_explained() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("K/N"));
 }
 
+/// The small sweep of the live-server test: 2 fleet sizes x 2 seeds of `gpt_only`.
+const LIVE_SWEEP: [&str; 12] = [
+    "sweep",
+    "scenarios/fleet_sweep.scn",
+    "--sweep",
+    "fleet.size=4,6",
+    "--seeds",
+    "1..2",
+    "--policies",
+    "gpt_only",
+    "--set",
+    "customers.generate.count=12",
+    "--set",
+    "horizon=6 steps of 10 s",
+];
+
 /// A sweep against a live server: four episodes at once (`--jobs 4`), each allowed four
 /// requests in flight, but `[llm] concurrency = 2` for the whole process. The server sees at
 /// most two requests at a time, every run records its own cassette, and `--resume` after a
@@ -399,25 +415,8 @@ fn a_live_sweep_stays_within_the_gate_records_per_run_and_resumes() {
     let out = work.join("out");
     let live = |extra: &[&str]| {
         bin()
-            .args([
-                "sweep",
-                "scenarios/fleet_sweep.scn",
-                "--sweep",
-                "fleet.size=4,6",
-                "--seeds",
-                "1..2",
-                "--policies",
-                "gpt_only",
-                "--set",
-                "customers.generate.count=12",
-                "--set",
-                "horizon=6 steps of 10 s",
-                "--jobs",
-                "4",
-                "--quiet",
-                "--record-mode",
-                "record",
-            ])
+            .args(LIVE_SWEEP)
+            .args(["--jobs", "4", "--quiet", "--record-mode", "record"])
             .arg("--config")
             .arg(&config)
             .arg("--cassettes")
@@ -454,7 +453,7 @@ fn a_live_sweep_stays_within_the_gate_records_per_run_and_resumes() {
         asked, lost,
         "only the lost run's calls go to the server again"
     );
-    assert_same_folders(&finished_dir(&work, &finished), &out);
+    assert!(files(&out) == finished, "the resumed folder differs");
     assert_eq!(
         std::fs::read(cassettes.join("sweep.jsonl")).unwrap(),
         merged
@@ -464,23 +463,8 @@ fn a_live_sweep_stays_within_the_gate_records_per_run_and_resumes() {
     drop(server);
     let replayed = work.join("replayed");
     ok(bin()
-        .args([
-            "sweep",
-            "scenarios/fleet_sweep.scn",
-            "--sweep",
-            "fleet.size=4,6",
-            "--seeds",
-            "1..2",
-            "--policies",
-            "gpt_only",
-            "--set",
-            "customers.generate.count=12",
-            "--set",
-            "horizon=6 steps of 10 s",
-            "--quiet",
-            "--record-mode",
-            "replay",
-        ])
+        .args(LIVE_SWEEP)
+        .args(["--quiet", "--record-mode", "replay"])
         .arg("--config")
         .arg(&config)
         .arg("--cassette")
@@ -493,15 +477,4 @@ fn a_live_sweep_stays_within_the_gate_records_per_run_and_resumes() {
         std::fs::read(out.join("runs.csv")).unwrap(),
         std::fs::read(replayed.join("runs.csv")).unwrap()
     );
-}
-
-/// Writes `files` (relative path to bytes) under `work/finished` and returns that folder.
-fn finished_dir(work: &Path, files: &BTreeMap<String, Vec<u8>>) -> PathBuf {
-    let dir = work.join("finished");
-    for (name, bytes) in files {
-        let path = dir.join(name);
-        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-        std::fs::write(path, bytes).unwrap();
-    }
-    dir
 }

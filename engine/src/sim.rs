@@ -422,11 +422,7 @@ impl Simulation {
                 break;
             }
         }
-        policy.episode_end();
-        let stats = policy.episode_stats();
-        let mut outcome = self.outcome(policy.name());
-        outcome.report.policy_stats = stats;
-        outcome
+        self.conclude(policy)
     }
 
     /// Runs the episode up to `until` and ends it there with the reason `"stopped"`, as if
@@ -446,6 +442,11 @@ impl Simulation {
         if policy.failure().is_none() && self.finished.is_none() {
             self.finish(until.max(self.now), "stopped");
         }
+        self.conclude(policy)
+    }
+
+    /// Tells the policy the episode is over and builds the outcome with its statistics.
+    fn conclude(self, policy: &mut dyn Policy) -> EpisodeOutcome {
         policy.episode_end();
         let stats = policy.episode_stats();
         let mut outcome = self.outcome(policy.name());
