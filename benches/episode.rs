@@ -1,9 +1,9 @@
 //! Episodes per second of the paper's set-up (10 drones, 100 customers) under `greedy`,
 //! single-threaded. Run with `cargo bench --bench episode`.
 
-use safegpt::policy::Greedy;
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::{SimOptions, Simulation};
+use safegpt_policies::Greedy;
 use std::hint::black_box;
 use std::time::Instant;
 

@@ -1,17 +1,17 @@
 //! LLM-tier costs, single-threaded: replay overhead per decision and synthetic episodes/s.
 //! Run with `cargo bench --bench llm`.
 
-use safegpt::llm::cassette::CassetteBackend;
-use safegpt::llm::parse;
-use safegpt::llm::prompt::PromptSet;
-use safegpt::llm::state::{global_state, on_device_state};
-use safegpt::llm::{Backend, BackendKind, Call, LlmConfig, RecordMode, TierState};
-use safegpt::policy::PolicyContext;
-use safegpt::run::run_episode;
 use safegpt_engine::ids::DroneId;
 use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::SimOptions;
+use safegpt_lab::run::run_episode;
+use safegpt_llm::cassette::CassetteBackend;
+use safegpt_llm::parse;
+use safegpt_llm::prompt::PromptSet;
+use safegpt_llm::state::{global_state, on_device_state};
+use safegpt_llm::{Backend, BackendKind, Call, LlmConfig, RecordMode, TierState};
+use safegpt_policies::PolicyContext;
 use std::time::Instant;
 
 /// The binary's allocator (as in `src/main.rs`), so the figures match `safegpt`.
@@ -98,7 +98,7 @@ fn main() {
         &path,
         RecordMode::Replay,
         None,
-        &safegpt::policy::run_label(&s),
+        &safegpt_policies::run_label(&s),
         prompts.hashes().into_iter().collect(),
     )
     .unwrap();
@@ -166,7 +166,7 @@ fn collect_states(s: &Scenario) -> Vec<TierState> {
             self.inner.next_stop(obs, d)
         }
     }
-    let inner = safegpt::policy::build(s, &ctx(None, RecordMode::Live)).unwrap();
+    let inner = safegpt_policies::build(s, &ctx(None, RecordMode::Live)).unwrap();
     let mut rec = Recorder {
         inner,
         states: Vec::new(),
@@ -176,8 +176,10 @@ fn collect_states(s: &Scenario) -> Vec<TierState> {
     rec.states
 }
 
+/// Prints where a decision's replay time goes (render, hash, lookup, parse); kept for
+/// profiling by hand.
 #[allow(dead_code)]
-pub fn breakdown(states: &[TierState], prompts: &PromptSet, cfg: &LlmConfig) {
+fn breakdown(states: &[TierState], prompts: &PromptSet, cfg: &LlmConfig) {
     let t = Instant::now();
     let mut reqs = Vec::new();
     for st in states {

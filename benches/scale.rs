@@ -15,9 +15,9 @@
 //! The peak memory (VmHWM) of the 100,000-customer episode is measured in a child process
 //! that runs only that episode, so nothing else in this process counts towards it.
 
-use safegpt::policy::Greedy;
 use safegpt_engine::scenario::{Horizon, Scenario};
 use safegpt_engine::sim::{SimOptions, Simulation};
+use safegpt_policies::Greedy;
 use std::hint::black_box;
 use std::process::Command;
 use std::time::Instant;

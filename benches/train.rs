@@ -4,14 +4,14 @@
 //! The target is 10,000 episodes in 60 s (167 episodes/s) on this 2-core machine.
 //! Run with `cargo bench --bench train` (add `-- 10000` for the full 10,000 episodes).
 
-use safegpt::llm::{BackendKind, LlmConfig};
-use safegpt::policy::PolicyContext;
-use safegpt::rl::agent::AgentConfig;
-use safegpt::rl::features::RewardSpec;
-use safegpt::rl::train::{TrainOptions, train};
-use safegpt::run::run_episode;
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::SimOptions;
+use safegpt_lab::run::run_episode;
+use safegpt_lab::train::{TrainOptions, train};
+use safegpt_llm::{BackendKind, LlmConfig};
+use safegpt_policies::PolicyContext;
+use safegpt_shield::learned::agent::AgentConfig;
+use safegpt_shield::learned::features::RewardSpec;
 use std::time::Instant;
 
 /// The binary's allocator (as in `src/main.rs`), so the figures match `safegpt train`.

@@ -57,7 +57,7 @@ enum Command {
 }
 
 /// Parses the command line and runs the chosen subcommand.
-pub fn main() -> ExitCode {
+pub(crate) fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Run(args) => run::run(args),
@@ -113,9 +113,9 @@ pub(crate) fn load_scenario_sweeping(
     })
 }
 
-/// Writes `bytes` to `path` atomically (see [`safegpt::io::write_atomic`]).
+/// Writes `bytes` to `path` atomically (see [`safegpt_lab::io::write_atomic`]).
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> miette::Result<()> {
-    safegpt::io::write_atomic(path, bytes).map_err(|e| miette::miette!("{e}"))
+    safegpt_lab::io::write_atomic(path, bytes).map_err(|e| miette::miette!("{e}"))
 }
 
 /// LLM options shared by every command that runs episodes.
@@ -126,26 +126,26 @@ pub(crate) struct LlmArgs {
     pub config: Option<std::path::PathBuf>,
     /// Which model answers the LLM tiers.
     #[arg(long, value_enum)]
-    pub backend: Option<safegpt::llm::BackendKind>,
+    pub backend: Option<safegpt_llm::BackendKind>,
     /// A cassette to replay from or record into.
     #[arg(long)]
     pub cassette: Option<std::path::PathBuf>,
     /// How the cassette is used.
     #[arg(long, value_enum)]
-    pub record_mode: Option<safegpt::llm::RecordMode>,
+    pub record_mode: Option<safegpt_llm::RecordMode>,
 }
 
 impl LlmArgs {
     /// The policy context: the configuration file, then the command line on top.
-    pub fn context(
+    pub(crate) fn context(
         &self,
         scenario: Option<&Path>,
-    ) -> miette::Result<safegpt::policy::PolicyContext> {
+    ) -> miette::Result<safegpt_policies::PolicyContext> {
         let default = Path::new("safegpt.toml");
         let mut config = match (&self.config, default.exists()) {
-            (Some(p), _) => safegpt::llm::RunConfig::load(p).into_diagnostic()?,
-            (None, true) => safegpt::llm::RunConfig::load(default).into_diagnostic()?,
-            (None, false) => safegpt::llm::RunConfig::default(),
+            (Some(p), _) => safegpt_llm::RunConfig::load(p).into_diagnostic()?,
+            (None, true) => safegpt_llm::RunConfig::load(default).into_diagnostic()?,
+            (None, false) => safegpt_llm::RunConfig::default(),
         };
         if let Some(b) = self.backend {
             config.llm.backend = b;
@@ -156,7 +156,7 @@ impl LlmArgs {
         if let Some(m) = self.record_mode {
             config.llm.mode = m;
         }
-        Ok(safegpt::policy::PolicyContext {
+        Ok(safegpt_policies::PolicyContext {
             llm: config.llm,
             scenario_dir: scenario
                 .and_then(Path::parent)
@@ -176,7 +176,7 @@ pub(crate) struct CheckpointArgs {
 
 impl CheckpointArgs {
     /// The checkpoint file of each policy named; a later option for a policy wins.
-    pub fn by_policy(&self) -> std::collections::BTreeMap<String, std::path::PathBuf> {
+    pub(crate) fn by_policy(&self) -> std::collections::BTreeMap<String, std::path::PathBuf> {
         self.checkpoints.iter().cloned().collect()
     }
 }

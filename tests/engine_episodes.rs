@@ -4,7 +4,6 @@ mod common;
 
 use common::{Chaos, check_invariants};
 use proptest::prelude::*;
-use safegpt::policy::Greedy;
 use safegpt_engine::demand;
 use safegpt_engine::energy::JOULES_PER_KWH;
 use safegpt_engine::geometry::point;
@@ -12,6 +11,7 @@ use safegpt_engine::policy::Policy;
 use safegpt_engine::scenario::{Arrivals, CustomerGroup, Placement, Scenario};
 use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
 use safegpt_engine::trace::{TraceKind, trace_hash};
+use safegpt_policies::Greedy;
 
 fn run(s: &Scenario, policy: &mut dyn Policy) -> EpisodeOutcome {
     Simulation::new(s, SimOptions { trace: true })

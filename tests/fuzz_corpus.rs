@@ -1,7 +1,7 @@
 //! The fuzz corpora on stable Rust: every file under `fuzz/corpus/<target>/` (the seeds and
 //! the inputs the fuzzers kept) and `fuzz/regressions/<target>/` (every crash the fuzzers
 //! found, fixed since) goes through the same entry points as the cargo-fuzz targets
-//! (`safegpt::fuzzing`), so a fixed crash cannot come back unnoticed. See
+//! (`safegpt_lab::fuzzing`), so a fixed crash cannot come back unnoticed. See
 //! `docs/reliability.md` for running the fuzzers themselves.
 
 use std::path::{Path, PathBuf};
@@ -21,7 +21,7 @@ fn files(dir: &Path) -> Vec<PathBuf> {
 fn replay(kind: &str, min_files: usize) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz");
     let mut total = 0;
-    for (name, target) in safegpt::fuzzing::TARGETS {
+    for (name, target) in safegpt_lab::fuzzing::TARGETS {
         let inputs = files(&root.join(kind).join(name));
         assert!(
             inputs.len() >= min_files,
@@ -56,13 +56,13 @@ fn every_regression_stays_fixed() {
 #[test]
 fn the_fuzz_targets_and_the_corpus_folders_agree() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz");
-    for (name, _) in safegpt::fuzzing::TARGETS {
+    for (name, _) in safegpt_lab::fuzzing::TARGETS {
         let target = root.join("fuzz_targets").join(format!("{name}.rs"));
         let text = std::fs::read_to_string(&target)
             .unwrap_or_else(|e| panic!("{}: {e}", target.display()));
         assert!(
-            text.contains(&format!("safegpt::fuzzing::{name}(")),
-            "{} does not call safegpt::fuzzing::{name}",
+            text.contains(&format!("safegpt_lab::fuzzing::{name}(")),
+            "{} does not call safegpt_lab::fuzzing::{name}",
             target.display()
         );
         let manifest = std::fs::read_to_string(root.join("Cargo.toml")).unwrap();

@@ -2,12 +2,12 @@
 //! Any change in behaviour shows up as a snapshot diff (`cargo insta review`, or
 //! `INSTA_UPDATE=always cargo test --test golden_episodes` and read the diff).
 
-use safegpt::llm::{BackendKind, LlmConfig, RecordMode};
-use safegpt::policy::PolicyContext;
-use safegpt::run::{episode_snapshot, run_episode_until, snapshot_text};
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::SimOptions;
 use safegpt_engine::time::{SimDuration, SimTime};
+use safegpt_lab::run::{episode_snapshot, run_episode_until, snapshot_text};
+use safegpt_llm::{BackendKind, LlmConfig, RecordMode};
+use safegpt_policies::PolicyContext;
 use std::path::PathBuf;
 
 fn root() -> PathBuf {
@@ -38,7 +38,7 @@ fn synthetic(rates: Option<f64>) -> PolicyContext {
         ..LlmConfig::default()
     };
     if let Some(p) = rates {
-        llm.synthetic = safegpt::llm::synthetic::HallucinationRates::uniform(p);
+        llm.synthetic = safegpt_llm::synthetic::HallucinationRates::uniform(p);
     }
     PolicyContext {
         llm,
@@ -126,7 +126,7 @@ const SMOLLM2_HORIZON: &str = "horizon=40 steps of 10 s";
 #[test]
 fn paper_gpt_only_replayed_from_real_smollm2() {
     let s = scn("paper.scn", &["policy=gpt_only", SMOLLM2_HORIZON]);
-    let mut llm = safegpt::llm::RunConfig::load(&root().join("configs/smollm2.toml"))
+    let mut llm = safegpt_llm::RunConfig::load(&root().join("configs/smollm2.toml"))
         .unwrap()
         .llm;
     llm.cassette = Some(root().join("tests/cassettes/paper_gpt_only_smollm2.jsonl"));
@@ -198,7 +198,7 @@ fn paper_safegpt_replayed_from_real_smollm2() {
             .display()
     );
     let s = scn("paper.scn", &["policy=safegpt", &checkpoint]);
-    let mut llm = safegpt::llm::RunConfig::load(&root().join("configs/smollm2.toml"))
+    let mut llm = safegpt_llm::RunConfig::load(&root().join("configs/smollm2.toml"))
         .unwrap()
         .llm;
     llm.cassette = Some(root().join("tests/cassettes/paper_safegpt_smollm2.jsonl"));

@@ -14,11 +14,6 @@ mod common;
 
 use common::check_invariants;
 use proptest::prelude::*;
-use safegpt::llm::prompt::PromptSet;
-use safegpt::llm::synthetic::HallucinationRates;
-use safegpt::llm::{Backend, BackendKind, Call, Completion, LlmConfig, LlmError};
-use safegpt::policy::{GptPlanner, GptRules, PolicyContext, SafeGpt, build_learned};
-use safegpt::run::run_episode;
 use safegpt_engine::geometry::point;
 use safegpt_engine::policy::Policy;
 use safegpt_engine::report::EpisodeReport;
@@ -26,6 +21,11 @@ use safegpt_engine::rng::{self, StreamRng, unit_f64};
 use safegpt_engine::scenario::{ExplicitCustomer, Scenario};
 use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
 use safegpt_engine::trace::TraceRecord;
+use safegpt_lab::run::run_episode;
+use safegpt_llm::prompt::PromptSet;
+use safegpt_llm::synthetic::HallucinationRates;
+use safegpt_llm::{Backend, BackendKind, Call, Completion, LlmConfig, LlmError};
+use safegpt_policies::{GptPlanner, GptRules, PolicyContext, SafeGpt, build_learned};
 use std::sync::{Arc, Mutex};
 
 /// Cases per property unless `PROPTEST_CASES` says otherwise.
@@ -334,7 +334,7 @@ fn hostile_run(s: &Scenario, policy: &str, kind: Hostile) -> (EpisodeOutcome, Ve
             let layer = build_learned(&s, &PolicyContext::default()).unwrap();
             Box::new(SafeGpt::new(planner(kind, s.seed, &prompts), layer))
         }
-        "gpt_only" => Box::new(safegpt::policy::GptOnly::new(planner(
+        "gpt_only" => Box::new(safegpt_policies::GptOnly::new(planner(
             kind, s.seed, &prompts,
         ))),
         other => panic!("{other}"),

@@ -1,17 +1,17 @@
 //! `calibrate` recovers the synthetic model's hallucinations from an episode.
 
-use safegpt::llm::calibrate::Calibrator;
-use safegpt::llm::synthetic::HallucinationRates;
-use safegpt::llm::{BackendKind, LlmConfig};
-use safegpt::policy::{PolicyContext, build_gpt_only};
 use safegpt_engine::policy::Policy;
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::{SimOptions, Simulation};
+use safegpt_lab::calibrate::Calibrator;
+use safegpt_llm::synthetic::HallucinationRates;
+use safegpt_llm::{BackendKind, LlmConfig};
+use safegpt_policies::{PolicyContext, build_gpt_only};
 
 fn calibrate(
     rates: HallucinationRates,
     seed: u64,
-) -> (safegpt::llm::calibrate::Calibration, serde_json::Value) {
+) -> (safegpt_lab::calibrate::Calibration, serde_json::Value) {
     let mut s = Scenario::paper();
     s.policy.name = "gpt_only".into();
     s.seed = seed;

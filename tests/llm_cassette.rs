@@ -3,11 +3,11 @@
 mod common;
 
 use common::fake_llm::{FakeLlm, completion_body};
-use safegpt::llm::{BackendKind, LlmConfig, RecordMode};
-use safegpt::policy::PolicyContext;
-use safegpt::run::{RunError, run_episode};
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::SimOptions;
+use safegpt_lab::run::{RunError, run_episode};
+use safegpt_llm::{BackendKind, LlmConfig, RecordMode};
+use safegpt_policies::PolicyContext;
 use std::path::PathBuf;
 
 fn temp(name: &str) -> PathBuf {
@@ -246,7 +246,7 @@ fn api_keys_never_reach_cassettes_traces_or_reports() {
     let cassette = std::fs::read_to_string(&path).unwrap();
     let trace = safegpt_engine::trace::to_json_lines(&out.trace);
     let report = serde_json::to_string(&out.report).unwrap();
-    let snapshot = safegpt::run::snapshot_text(&out);
+    let snapshot = safegpt_lab::run::snapshot_text(&out);
     for (what, text) in [
         ("cassette", &cassette),
         ("trace", &trace),

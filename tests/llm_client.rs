@@ -3,9 +3,9 @@
 mod common;
 
 use common::fake_llm::{FakeLlm, Reply};
-use safegpt::llm::LlmError;
-use safegpt::llm::client::{OpenAiClient, ServerConfig};
-use safegpt::llm::request::{ChatRequest, Message};
+use safegpt_llm::LlmError;
+use safegpt_llm::client::{OpenAiClient, ServerConfig};
+use safegpt_llm::request::{ChatRequest, Message};
 use std::time::{Duration, Instant};
 
 fn config(base_url: &str) -> ServerConfig {

@@ -4,16 +4,16 @@
 mod common;
 
 use common::fake_llm::{ConcurrentFakeLlm, plausible_answer as answer};
-use safegpt::llm::client::{OpenAiClient, ServerConfig};
-use safegpt::llm::{BackendKind, LlmConfig, LlmError, RecordMode};
-use safegpt::policy::{Greedy, PolicyContext, PolicyError};
-use safegpt::run::{RunError, run_episode, snapshot_text};
 use safegpt_engine::ids::DroneId;
 use safegpt_engine::policy::{
     DecisionKind, Observation, PendingDecision, Policy, SectorDecision, StopDecision,
 };
 use safegpt_engine::scenario::{Horizon, Scenario};
 use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
+use safegpt_lab::run::{RunError, run_episode, snapshot_text};
+use safegpt_llm::client::{OpenAiClient, ServerConfig};
+use safegpt_llm::{BackendKind, LlmConfig, LlmError, RecordMode};
+use safegpt_policies::{Greedy, PolicyContext, PolicyError};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 

@@ -6,13 +6,13 @@
 //! recording interrupted at any point leaves a valid cassette with everything recorded so
 //! far. `tests/llm_client.rs` has the basic client cases this file does not repeat.
 
-use safegpt::llm::client::{OpenAiClient, ServerConfig};
-use safegpt::llm::request::{ChatRequest, Message};
-use safegpt::llm::{BackendKind, LlmConfig, LlmError, OnError, RecordMode};
-use safegpt::policy::PolicyContext;
-use safegpt::run::{RunError, run_episode};
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::SimOptions;
+use safegpt_lab::run::{RunError, run_episode};
+use safegpt_llm::client::{OpenAiClient, ServerConfig};
+use safegpt_llm::request::{ChatRequest, Message};
+use safegpt_llm::{BackendKind, LlmConfig, LlmError, OnError, RecordMode};
+use safegpt_policies::PolicyContext;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{TcpListener, TcpStream};
 use std::path::{Path, PathBuf};

@@ -1,6 +1,6 @@
 //! Scenario policy parameters reach the LLM configuration; unknown ones are refused.
 
-use safegpt::llm::LlmConfig;
+use safegpt_llm::LlmConfig;
 use std::path::Path;
 
 #[test]

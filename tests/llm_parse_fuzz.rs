@@ -1,7 +1,7 @@
 //! The reply parsers on random input: no panic, and tolerated variants keep their meaning.
 
 use proptest::prelude::*;
-use safegpt::llm::parse::{GlobalReply, OnDeviceReply, parse_global, parse_on_device};
+use safegpt_llm::parse::{GlobalReply, OnDeviceReply, parse_global, parse_on_device};
 
 const SECTORS: [&str; 4] = ["east", "north", "west", "south"];
 

@@ -6,7 +6,6 @@
 mod common;
 
 use common::check_invariants;
-use safegpt::policy::{Classical, ClassicalParams, Greedy, PolicyContext};
 use safegpt_engine::demand;
 use safegpt_engine::energy::JOULES_PER_KWH;
 use safegpt_engine::geometry::{Point, distance};
@@ -16,6 +15,7 @@ use safegpt_engine::report::EpisodeReport;
 use safegpt_engine::scenario::{ExplicitCustomer, Scenario};
 use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
 use safegpt_engine::trace::{TraceKind, trace_hash};
+use safegpt_policies::{Classical, ClassicalParams, Greedy, PolicyContext};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -346,9 +346,9 @@ fn same_seed_gives_an_identical_episode_and_a_reused_policy_forgets_the_last_one
 fn the_registry_builds_classical_by_name() {
     let mut s = scenario("paper.scn", 1);
     s.policy.name = "classical".into();
-    assert!(safegpt::policy::POLICY_NAMES.contains(&"classical"));
+    assert!(safegpt_policies::descriptor("classical").is_some());
     let via_registry =
-        safegpt::run::run_episode(&s, SimOptions::default(), &PolicyContext::default())
+        safegpt_lab::run::run_episode(&s, SimOptions::default(), &PolicyContext::default())
             .expect("classical runs")
             .report;
     let direct = Simulation::new(&s, SimOptions::default())

@@ -42,7 +42,7 @@ fn temp(name: &str) -> PathBuf {
 }
 
 fn sha256(bytes: &[u8]) -> String {
-    safegpt::llm::request::sha256_hex(bytes)
+    safegpt_llm::request::sha256_hex(bytes)
 }
 
 /// The runs whose bytes are pinned: (name, arguments after `run SCENARIO`).

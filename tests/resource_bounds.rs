@@ -130,7 +130,7 @@ fn a_reader_never_sees_half_a_file() {
     let path = dir.join("trace.jsonl");
     let small = vec![b'a'; 256 * 1024];
     let large = vec![b'b'; 1024 * 1024];
-    safegpt::io::write_atomic(&path, &small).unwrap();
+    safegpt_lab::io::write_atomic(&path, &small).unwrap();
     let stop = std::sync::atomic::AtomicBool::new(false);
     std::thread::scope(|scope| {
         let reader = scope.spawn(|| {
@@ -148,7 +148,7 @@ fn a_reader_never_sees_half_a_file() {
         });
         for i in 0..40 {
             let bytes = if i % 2 == 0 { &large } else { &small };
-            safegpt::io::write_atomic(&path, bytes).unwrap();
+            safegpt_lab::io::write_atomic(&path, bytes).unwrap();
         }
         stop.store(true, std::sync::atomic::Ordering::Relaxed);
         assert!(reader.join().unwrap() > 0);

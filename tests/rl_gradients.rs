@@ -3,8 +3,8 @@
 use ndarray::Array2;
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
-use safegpt::rl::agent::{actor_loss, critic_loss, segment_softmax};
-use safegpt::rl::mlp::Mlp;
+use safegpt_shield::learned::agent::{actor_loss, critic_loss, segment_softmax};
+use safegpt_shield::learned::mlp::Mlp;
 
 fn rng() -> Pcg64Mcg {
     Pcg64Mcg::new(0x05af_e9e7)

@@ -2,16 +2,16 @@
 //! count, and that updates actually fit the critics.
 
 use rand_pcg::Pcg64Mcg;
-use safegpt::llm::synthetic::HallucinationRates;
-use safegpt::llm::{BackendKind, LlmConfig};
-use safegpt::policy::PolicyContext;
-use safegpt::rl::agent::{Agent, AgentConfig, Picked};
-use safegpt::rl::buffer::Transition;
-use safegpt::rl::checkpoint::Checkpoint;
-use safegpt::rl::features::{Action, COST_CHANNELS, Candidate, FEATURES, RewardSpec};
-use safegpt::rl::train::{TrainOptions, train};
 use safegpt_engine::policy::StopDecision;
 use safegpt_engine::scenario::Scenario;
+use safegpt_lab::train::{TrainOptions, train};
+use safegpt_llm::synthetic::HallucinationRates;
+use safegpt_llm::{BackendKind, LlmConfig};
+use safegpt_policies::PolicyContext;
+use safegpt_shield::learned::agent::{Agent, AgentConfig, Picked};
+use safegpt_shield::learned::buffer::Transition;
+use safegpt_shield::learned::checkpoint::Checkpoint;
+use safegpt_shield::learned::features::{Action, COST_CHANNELS, Candidate, FEATURES, RewardSpec};
 
 fn ctx(rate: f64) -> PolicyContext {
     PolicyContext {
@@ -76,13 +76,15 @@ fn checkpoints_round_trip_bit_for_bit_and_bad_ones_are_refused() {
     let dir = std::env::temp_dir().join(format!("safegpt-ckpt-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("c.json");
-    c.save(&path).unwrap();
-    let back = Checkpoint::load(&path).unwrap();
+    safegpt_policies::checkpoint_file::save(&c, &path).unwrap();
+    let back = safegpt_policies::checkpoint_file::load(&path).unwrap();
     assert_eq!(back, c);
     assert_eq!(back.agent.actor.flat(), c.agent.actor.flat());
 
     std::fs::write(&path, "{ not json").unwrap();
-    let e = Checkpoint::load(&path).unwrap_err().to_string();
+    let e = safegpt_policies::checkpoint_file::load(&path)
+        .unwrap_err()
+        .to_string();
     assert!(
         e.contains("c.json") && e.contains("not a valid checkpoint"),
         "{e}"
@@ -92,7 +94,7 @@ fn checkpoints_round_trip_bit_for_bit_and_bad_ones_are_refused() {
     let e = Checkpoint::from_json(&wrong, "x").unwrap_err().to_string();
     assert!(e.contains("other/9"), "{e}");
 
-    let missing = Checkpoint::load(&dir.join("missing.json"))
+    let missing = safegpt_policies::checkpoint_file::load(&dir.join("missing.json"))
         .unwrap_err()
         .to_string();
     assert!(missing.contains("missing.json"), "{missing}");
@@ -102,11 +104,13 @@ fn checkpoints_round_trip_bit_for_bit_and_bad_ones_are_refused() {
 #[test]
 fn the_built_in_checkpoints_load() {
     for p in ["safegpt", "rl_only"] {
-        let c = Checkpoint::built_in(p).unwrap().unwrap();
+        let c = safegpt_policies::registry::built_in_checkpoint(p)
+            .unwrap()
+            .unwrap();
         assert_eq!(c.policy, p);
         assert_eq!(c.episodes, 10_000);
     }
-    assert!(Checkpoint::built_in("greedy").is_none());
+    assert!(safegpt_policies::registry::built_in_checkpoint("greedy").is_none());
 }
 
 fn candidate(action: StopDecision, cost: f64, is_proposal: bool) -> Candidate {

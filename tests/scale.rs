@@ -12,13 +12,13 @@
 mod common;
 
 use common::{Chaos, check_invariants};
-use safegpt::policy::Greedy;
 use safegpt_engine::geometry::distance;
 use safegpt_engine::ids::{DroneId, SectorId};
 use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
 use safegpt_engine::scenario::{Horizon, Scenario};
 use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
 use safegpt_engine::trace::trace_hash;
+use safegpt_policies::Greedy;
 use std::path::PathBuf;
 
 /// The scale scenario of `benches/scale.rs`: the paper world with `drones` drones and

@@ -282,15 +282,15 @@ fn the_key_is_read_only_from_the_variable_the_configuration_names() {
 
 #[test]
 fn configurations_and_errors_never_format_a_key() {
-    use safegpt::llm::client::OpenAiClient;
-    use safegpt::llm::{LlmError, RunConfig};
+    use safegpt_llm::client::OpenAiClient;
+    use safegpt_llm::{LlmError, RunConfig};
     // SAFETY: this test alone uses this variable, and sets it before reading it.
     unsafe { std::env::set_var("SAFEGPT_SECRET_INPROC", SENTINEL) };
     let text = "[llm]\nbackend = \"openai\"\n[llm.server]\nbase_url = \"http://127.0.0.1:9/v1\"\napi_key_env = \"SAFEGPT_SECRET_INPROC\"\nrequire_key = true\nmax_retries = 0\n";
     let config = RunConfig::from_toml("x.toml", text).unwrap();
     let client = OpenAiClient::new(config.llm.server.clone()).expect("the key is found");
     let mut client = client;
-    let request = safegpt::llm::request::ChatRequest {
+    let request = safegpt_llm::request::ChatRequest {
         model: "m".into(),
         messages: vec![],
         temperature: 0.0,
@@ -305,8 +305,8 @@ fn configurations_and_errors_never_format_a_key() {
         format!("{err:?}"),
         err.to_string(),
         serde_json::to_string(&config).unwrap(),
-        format!("{}", safegpt::llm::Backend::stats(&client)),
-        safegpt::llm::Backend::describe(&client),
+        format!("{}", safegpt_llm::Backend::stats(&client)),
+        safegpt_llm::Backend::describe(&client),
     ] {
         assert!(!shown.contains(SENTINEL), "{shown}");
     }

@@ -7,14 +7,14 @@ mod common;
 
 use common::check_invariants;
 use proptest::prelude::*;
-use safegpt::llm::synthetic::HallucinationRates;
-use safegpt::llm::{BackendKind, LlmConfig};
-use safegpt::policy::PolicyContext;
-use safegpt::run::run_episode;
 use safegpt_engine::energy::JOULES_PER_KWH;
 use safegpt_engine::geometry::{Zone, point};
 use safegpt_engine::scenario::{Arrivals, CustomerGroup, NoFlyZone, Placement, Scenario};
 use safegpt_engine::sim::SimOptions;
+use safegpt_lab::run::run_episode;
+use safegpt_llm::synthetic::HallucinationRates;
+use safegpt_llm::{BackendKind, LlmConfig};
+use safegpt_policies::PolicyContext;
 
 fn ctx(rate: f64) -> PolicyContext {
     PolicyContext {

@@ -1,4 +1,7 @@
-use safegpt::{policy::PolicyContext, run::episode_snapshot};
+//! An episode of a shipped scenario as an insta snapshot: any change in behaviour is a diff.
+
+use safegpt_lab::run::episode_snapshot;
+use safegpt_policies::PolicyContext;
 
 #[test]
 fn paper_episode_snapshot() {

@@ -3,11 +3,6 @@
 //! (skipped, with a message, where Debian's `chromium` is not installed).
 
 use regex::Regex;
-use safegpt::llm::synthetic::HallucinationRates;
-use safegpt::llm::{BackendKind, LlmConfig};
-use safegpt::policy::PolicyContext;
-use safegpt::run::run_episode;
-use safegpt::view::{self, EpisodeView, MarkerKind, ViewError};
 use safegpt_engine::energy::JOULES_PER_KWH;
 use safegpt_engine::fleet::AircraftModel;
 use safegpt_engine::geometry::distance;
@@ -17,6 +12,11 @@ use safegpt_engine::report::EpisodeReport;
 use safegpt_engine::scenario::{Horizon, Scenario};
 use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
 use safegpt_engine::trace::{TraceKind, TraceRecord};
+use safegpt_lab::run::run_episode;
+use safegpt_lab::view::{self, EpisodeView, MarkerKind, ViewError};
+use safegpt_llm::synthetic::HallucinationRates;
+use safegpt_llm::{BackendKind, LlmConfig};
+use safegpt_policies::PolicyContext;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};

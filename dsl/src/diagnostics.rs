@@ -43,7 +43,7 @@ pub(crate) struct Diag {
 
 impl Diag {
     /// An error at `span`.
-    pub fn error(code: &'static str, span: Span, message: impl Into<String>) -> Diag {
+    pub(crate) fn error(code: &'static str, span: Span, message: impl Into<String>) -> Diag {
         Diag {
             code,
             severity: Severity::Error,
@@ -56,7 +56,7 @@ impl Diag {
     }
 
     /// An error with no position (only for problems no span can be found for).
-    pub fn unplaced(code: &'static str, message: impl Into<String>) -> Diag {
+    pub(crate) fn unplaced(code: &'static str, message: impl Into<String>) -> Diag {
         Diag {
             span: None,
             ..Diag::error(code, Span::default(), message)
@@ -64,19 +64,19 @@ impl Diag {
     }
 
     /// Sets the label on the primary span.
-    pub fn label(mut self, label: impl Into<String>) -> Diag {
+    pub(crate) fn label(mut self, label: impl Into<String>) -> Diag {
         self.label = label.into();
         self
     }
 
     /// Sets the help line.
-    pub fn help(mut self, help: impl Into<String>) -> Diag {
+    pub(crate) fn help(mut self, help: impl Into<String>) -> Diag {
         self.help = Some(help.into());
         self
     }
 
     /// Adds a secondary label (shown when it is in the same file as the primary span).
-    pub fn note(mut self, span: Span, text: impl Into<String>) -> Diag {
+    pub(crate) fn note(mut self, span: Span, text: impl Into<String>) -> Diag {
         self.notes.push((span, text.into()));
         self
     }

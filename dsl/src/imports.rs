@@ -34,7 +34,7 @@ pub(crate) struct Workspace {
 
 impl Workspace {
     /// Reads the main file from text. `disk` is where it lives (for resolving imports).
-    pub fn load(display: &str, text: String, disk: &Path) -> Workspace {
+    pub(crate) fn load(display: &str, text: String, disk: &Path) -> Workspace {
         let mut ws = Workspace {
             map: SourceMap::default(),
             units: Vec::new(),
@@ -55,7 +55,7 @@ impl Workspace {
     }
 
     /// The unit of a file id.
-    pub fn unit(&self, id: FileId) -> Option<&Unit> {
+    pub(crate) fn unit(&self, id: FileId) -> Option<&Unit> {
         self.units.iter().find(|u| u.id == id)
     }
 
@@ -183,7 +183,7 @@ impl Workspace {
     }
 
     /// Every file `id` imports, directly or not.
-    pub fn imported_by(&self, id: FileId) -> BTreeSet<FileId> {
+    pub(crate) fn imported_by(&self, id: FileId) -> BTreeSet<FileId> {
         let mut seen = BTreeSet::new();
         let mut todo = vec![id];
         while let Some(f) = todo.pop() {
@@ -199,7 +199,7 @@ impl Workspace {
     }
 
     /// Files in dependency order: every file after the files it imports (main file last).
-    pub fn post_order(&self) -> Vec<FileId> {
+    pub(crate) fn post_order(&self) -> Vec<FileId> {
         let mut out = Vec::new();
         let mut seen = BTreeSet::new();
         if let Some(first) = self.units.first() {

@@ -40,7 +40,7 @@ pub(crate) struct Fields<'t> {
 impl<'t> Fields<'t> {
     /// Reads `body`, reporting every statement that is not one of `keys` (assignments),
     /// `blocks` or `defs` (definitions) with a suggestion.
-    pub fn new(
+    pub(crate) fn new(
         cx: &mut Cx,
         place: &str,
         body: &'t [Stmt],
@@ -115,7 +115,7 @@ impl<'t> Fields<'t> {
     }
 
     /// The value assigned to `key`, with the key.
-    pub fn get(&self, key: &str) -> Option<(&'t Ident, &'t Value)> {
+    pub(crate) fn get(&self, key: &str) -> Option<(&'t Ident, &'t Value)> {
         self.stmts.iter().find_map(|s| match &s.kind {
             StmtKind::Assignment { key: k, value } if k.name == key => Some((k, value)),
             _ => None,
@@ -123,12 +123,12 @@ impl<'t> Fields<'t> {
     }
 
     /// The value assigned to `key`.
-    pub fn value(&self, key: &str) -> Option<&'t Value> {
+    pub(crate) fn value(&self, key: &str) -> Option<&'t Value> {
         self.get(key).map(|(_, v)| v)
     }
 
     /// The blocks of kind `kind`: `(label, body, span)`.
-    pub fn blocks(&self, kind: &str) -> Vec<(Option<&'t Ident>, &'t [Stmt], Span)> {
+    pub(crate) fn blocks(&self, kind: &str) -> Vec<(Option<&'t Ident>, &'t [Stmt], Span)> {
         self.stmts
             .iter()
             .filter_map(|s| match &s.kind {
@@ -143,12 +143,12 @@ impl<'t> Fields<'t> {
     }
 
     /// The body of the first block of kind `kind`.
-    pub fn block(&self, kind: &str) -> Option<&'t [Stmt]> {
+    pub(crate) fn block(&self, kind: &str) -> Option<&'t [Stmt]> {
         self.blocks(kind).first().map(|(_, b, _)| *b)
     }
 
     /// The definitions of kind `kind`: `(label, value)`.
-    pub fn defs(&self, kind: &str) -> Vec<(&'t Ident, &'t Value)> {
+    pub(crate) fn defs(&self, kind: &str) -> Vec<(&'t Ident, &'t Value)> {
         self.stmts
             .iter()
             .filter_map(|s| match &s.kind {

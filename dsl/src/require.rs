@@ -67,7 +67,7 @@ impl Checker<'_> {
     }
 
     /// Runs the always-on checks and every `require` in `tree`.
-    pub fn run(&mut self, tree: &[Stmt]) {
+    pub(crate) fn run(&mut self, tree: &[Stmt]) {
         for c in ALWAYS {
             self.check(c, None);
         }
@@ -512,7 +512,7 @@ impl Checker<'_> {
     }
 
     /// Maps the engine's own validation errors (a backstop) to diagnostics.
-    pub fn engine_errors(&mut self, errors: Vec<ScenarioError>) {
+    pub(crate) fn engine_errors(&mut self, errors: Vec<ScenarioError>) {
         for e in errors {
             let (code, field) = match &e {
                 ScenarioError::OutOfRange { field, .. } => {

@@ -3,7 +3,10 @@
 /// The candidate closest to `name` by Damerau-Levenshtein distance, if it is close enough
 /// (at most 2 edits, and fewer edits than `name` has characters). Ties go to the earlier
 /// candidate, so suggestions are deterministic.
-pub fn closest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+pub(crate) fn closest<'a>(
+    name: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<&'a str> {
     let mut best: Option<(usize, &str)> = None;
     for c in candidates {
         let d = strsim::damerau_levenshtein(name, c);
@@ -16,7 +19,7 @@ pub fn closest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) ->
 
 /// A help line: "did you mean `x`?" when a close candidate exists, otherwise the list of
 /// candidates.
-pub fn did_you_mean(name: &str, candidates: &[&str], what: &str) -> String {
+pub(crate) fn did_you_mean(name: &str, candidates: &[&str], what: &str) -> String {
     match closest(name, candidates.iter().copied()) {
         Some(c) => format!("did you mean `{c}`? (known {what}: {})", list(candidates)),
         None => format!("known {what}: {}", list(candidates)),
@@ -24,7 +27,7 @@ pub fn did_you_mean(name: &str, candidates: &[&str], what: &str) -> String {
 }
 
 /// `a`, `b`, `c` with backticks.
-pub fn list(items: &[&str]) -> String {
+pub(crate) fn list(items: &[&str]) -> String {
     if items.is_empty() {
         return "none".into();
     }
@@ -36,7 +39,7 @@ pub fn list(items: &[&str]) -> String {
 }
 
 /// The plural of a noun phrase ("policy" -> "policies", "process" -> "processes").
-pub fn plural(noun: &str) -> String {
+pub(crate) fn plural(noun: &str) -> String {
     if let Some(stem) = noun.strip_suffix('y') {
         format!("{stem}ies")
     } else if noun.ends_with('s') {

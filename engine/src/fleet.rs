@@ -143,7 +143,7 @@ pub(crate) struct Phase {
 }
 
 impl Phase {
-    pub fn still(at: SimTime, position: Point) -> Phase {
+    pub(crate) fn still(at: SimTime, position: Point) -> Phase {
         Phase {
             start: at,
             end: at,
@@ -155,7 +155,7 @@ impl Phase {
     }
 
     /// The completed fraction of the phase at `now`, in [0, 1].
-    pub fn fraction_at(&self, now: SimTime) -> f64 {
+    pub(crate) fn fraction_at(&self, now: SimTime) -> f64 {
         if self.end <= self.start {
             return 1.0;
         }

@@ -33,10 +33,10 @@ use std::collections::{BTreeSet, VecDeque};
 /// Tie-break classes: at one instant, batteries run out first, then orders arrive, then drones
 /// act, and the horizon closes the instant last.
 pub(crate) mod class {
-    pub const DEPLETION: u8 = 0;
-    pub const ORDER: u8 = 1;
-    pub const DRONE: u8 = 2;
-    pub const HORIZON: u8 = 3;
+    pub(crate) const DEPLETION: u8 = 0;
+    pub(crate) const ORDER: u8 = 1;
+    pub(crate) const DRONE: u8 = 2;
+    pub(crate) const HORIZON: u8 = 3;
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -60,7 +60,7 @@ pub(crate) struct ClaimableIndex {
 
 impl ClaimableIndex {
     /// An index over `customers` (none live yet), with `sectors` sectors.
-    pub fn new(customers: &[Customer], sectors: usize) -> ClaimableIndex {
+    pub(crate) fn new(customers: &[Customer], sectors: usize) -> ClaimableIndex {
         let mut trees = vec![Tree::default(); sectors];
         for c in customers {
             if let Some(s) = c.sector {
@@ -83,7 +83,7 @@ impl ClaimableIndex {
     }
 
     /// Makes customer `c` live (claimable) or not. Customers outside every sector are ignored.
-    pub fn set_live(&mut self, c: CustomerId, live: bool) {
+    pub(crate) fn set_live(&mut self, c: CustomerId, live: bool) {
         let Some(place) = self.places.get(c.index()).copied().flatten() else {
             return;
         };
@@ -109,7 +109,7 @@ impl ClaimableIndex {
     }
 
     /// Whether customer `c` is live.
-    pub fn is_live(&self, c: CustomerId) -> bool {
+    pub(crate) fn is_live(&self, c: CustomerId) -> bool {
         self.places
             .get(c.index())
             .copied()
@@ -118,7 +118,7 @@ impl ClaimableIndex {
     }
 
     /// Number of live customers in `sector`.
-    pub fn live_count(&self, sector: SectorId) -> u32 {
+    pub(crate) fn live_count(&self, sector: SectorId) -> u32 {
         self.trees
             .get(sector.index())
             .and_then(|t| t.nodes.first())
@@ -131,7 +131,7 @@ impl ClaimableIndex {
     /// `bound(min, max)` must be a lower bound of `metric` over the box `[min, max]`; a
     /// subtree is skipped only when its bound is strictly greater than the best metric so far,
     /// so ties are always examined.
-    pub fn nearest(
+    pub(crate) fn nearest(
         &self,
         sector: SectorId,
         metric: impl Fn(&Point) -> f64,

@@ -1,4 +1,4 @@
-//! Fuzz target `cassette_read`: see `safegpt::fuzzing::cassette_read` for what it feeds and checks.
+//! Fuzz target `cassette_read`: see `safegpt_lab::fuzzing::cassette_read` for what it feeds and checks.
 #![no_main]
 
-libfuzzer_sys::fuzz_target!(|data: &[u8]| safegpt::fuzzing::cassette_read(data));
+libfuzzer_sys::fuzz_target!(|data: &[u8]| safegpt_lab::fuzzing::cassette_read(data));

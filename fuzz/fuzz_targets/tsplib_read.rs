@@ -1,4 +1,4 @@
-//! Fuzz target `tsplib_read`: see `safegpt::fuzzing::tsplib_read` for what it feeds and checks.
+//! Fuzz target `tsplib_read`: see `safegpt_lab::fuzzing::tsplib_read` for what it feeds and checks.
 #![no_main]
 
-libfuzzer_sys::fuzz_target!(|data: &[u8]| safegpt::fuzzing::tsplib_read(data));
+libfuzzer_sys::fuzz_target!(|data: &[u8]| safegpt_lab::fuzzing::tsplib_read(data));

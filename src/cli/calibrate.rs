@@ -1,15 +1,15 @@
 //! `safegpt calibrate SCENARIO --cassette FILE`: hallucination rates of a recorded model.
 
 use miette::IntoDiagnostic;
-use safegpt::llm::calibrate::Calibrator;
-use safegpt::policy::build_gpt_only;
 use safegpt_engine::sim::{SimOptions, Simulation};
+use safegpt_lab::calibrate::Calibrator;
+use safegpt_policies::build_gpt_only;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Arguments of `safegpt calibrate`.
 #[derive(Debug, clap::Args)]
-pub struct CalibrateArgs {
+pub(super) struct CalibrateArgs {
     /// The scenario the cassette was recorded on.
     pub scenario: PathBuf,
     /// Override a scenario value, e.g. `--set seed=3` (repeatable).
@@ -24,7 +24,7 @@ pub struct CalibrateArgs {
 }
 
 /// Runs the command.
-pub fn run(args: &CalibrateArgs) -> miette::Result<ExitCode> {
+pub(super) fn run(args: &CalibrateArgs) -> miette::Result<ExitCode> {
     let mut scenario = super::load_scenario(&args.scenario, &args.sets)?.scenario;
     scenario.policy.name = "gpt_only".into();
     let ctx = args.llm.context(Some(&args.scenario))?;

@@ -10,7 +10,7 @@ use std::process::ExitCode;
 
 /// How diagnostics are written.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum MessageFormat {
+pub(super) enum MessageFormat {
     /// Reports for people, on stderr.
     Human,
     /// JSON lines on stdout.
@@ -19,7 +19,7 @@ pub enum MessageFormat {
 
 /// Arguments of `safegpt check`.
 #[derive(Debug, clap::Args)]
-pub struct CheckArgs {
+pub(super) struct CheckArgs {
     /// Scenario files.
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
@@ -32,7 +32,7 @@ pub struct CheckArgs {
 }
 
 /// Runs the command.
-pub fn run(args: &CheckArgs) -> miette::Result<ExitCode> {
+pub(super) fn run(args: &CheckArgs) -> miette::Result<ExitCode> {
     let mut failed = false;
     for file in &args.files {
         match safegpt_dsl::load_file(file, &args.sets) {

@@ -1,13 +1,13 @@
 //! `safegpt compare SCENARIO --episodes N --seeds 1,2,3 --policies a,b,...`.
 
 use miette::IntoDiagnostic;
-use safegpt::compare::{CompareOptions, compare};
+use safegpt_lab::compare::{CompareOptions, compare};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// How the comparison is printed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum CompareFormat {
+pub(super) enum CompareFormat {
     /// Markdown tables.
     Markdown,
     /// Every episode and the summaries as JSON.
@@ -16,7 +16,7 @@ pub enum CompareFormat {
 
 /// Arguments of `safegpt compare`.
 #[derive(Debug, clap::Args)]
-pub struct CompareArgs {
+pub(super) struct CompareArgs {
     /// A `.scn` scenario file.
     pub scenario: PathBuf,
     /// Episodes per seed (new customers each).
@@ -26,7 +26,7 @@ pub struct CompareArgs {
     #[arg(long, value_delimiter = ',', default_values_t = [1u64, 2, 3, 4, 5])]
     pub seeds: Vec<u64>,
     /// Policies, in table order.
-    #[arg(long, value_delimiter = ',', default_values_t = safegpt::policy::POLICY_NAMES.map(String::from))]
+    #[arg(long, value_delimiter = ',', default_values_t = safegpt_policies::registry::names().into_iter().map(String::from).collect::<Vec<_>>())]
     pub policies: Vec<String>,
     /// Checkpoints of learned policies.
     #[command(flatten)]
@@ -49,15 +49,15 @@ pub struct CompareArgs {
 }
 
 /// Runs the command.
-pub fn run(args: &CompareArgs) -> miette::Result<ExitCode> {
+pub(super) fn run(args: &CompareArgs) -> miette::Result<ExitCode> {
     let loaded = super::load_scenario(&args.scenario, &args.sets)?;
     let ctx = args.llm.context(Some(&args.scenario))?;
     let checkpoints = args.checkpoints.by_policy();
     for p in &args.policies {
-        if !safegpt::policy::POLICY_NAMES.contains(&p.as_str()) {
+        if safegpt_policies::descriptor(p).is_none() {
             miette::bail!(
                 "unknown policy `{p}`; available: {}",
-                safegpt::policy::POLICY_NAMES.join(", ")
+                safegpt_policies::registry::names().join(", ")
             );
         }
     }

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 /// Arguments of `safegpt fmt`.
 #[derive(Debug, clap::Args)]
-pub struct FmtArgs {
+pub(super) struct FmtArgs {
     /// Scenario files.
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
@@ -16,7 +16,7 @@ pub struct FmtArgs {
 }
 
 /// Runs the command.
-pub fn run(args: &FmtArgs) -> miette::Result<ExitCode> {
+pub(super) fn run(args: &FmtArgs) -> miette::Result<ExitCode> {
     let mut failed = false;
     for file in &args.files {
         let source = match std::fs::read_to_string(file) {
@@ -42,7 +42,7 @@ pub fn run(args: &FmtArgs) -> miette::Result<ExitCode> {
         if args.check {
             println!("would reformat {name}");
             failed = true;
-        } else if let Err(e) = safegpt::io::write_atomic(file, formatted.as_bytes()) {
+        } else if let Err(e) = safegpt_lab::io::write_atomic(file, formatted.as_bytes()) {
             // Atomic: a crash while formatting never leaves half a scenario file.
             eprintln!("error: {e}");
             failed = true;

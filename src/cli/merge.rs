@@ -1,13 +1,13 @@
 //! `safegpt merge DIR... --out DIR`: joins shard folders into one sweep folder.
 
 use miette::IntoDiagnostic;
-use safegpt::sweep::{merge, write_outputs};
+use safegpt_lab::sweep::{merge, write_outputs};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Arguments of `safegpt merge`.
 #[derive(Debug, clap::Args)]
-pub struct MergeArgs {
+pub(super) struct MergeArgs {
     /// Folders written by `safegpt sweep --shard K/N`.
     #[arg(required = true)]
     pub dirs: Vec<PathBuf>,
@@ -17,7 +17,7 @@ pub struct MergeArgs {
 }
 
 /// Runs the command.
-pub fn run(args: &MergeArgs) -> miette::Result<ExitCode> {
+pub(super) fn run(args: &MergeArgs) -> miette::Result<ExitCode> {
     let (manifest, records) = merge(&args.dirs).into_diagnostic()?;
     let runs = args.out.join("runs");
     std::fs::create_dir_all(&runs).into_diagnostic()?;

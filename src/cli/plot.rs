@@ -2,14 +2,14 @@
 
 use miette::IntoDiagnostic;
 use rayon::prelude::*;
-use safegpt::plot::results::{Kind, Results, Sweep, TrainingRun, parse_comparison};
-use safegpt::plot::{PlotOptions, figures};
+use safegpt_lab::plot::results::{Kind, Results, Sweep, TrainingRun, parse_comparison};
+use safegpt_lab::plot::{PlotOptions, figures};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Which image files to write.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum PlotFormat {
+pub(super) enum PlotFormat {
     /// SVG only.
     Svg,
     /// PNG only.
@@ -20,7 +20,7 @@ pub enum PlotFormat {
 
 /// Arguments of `safegpt plot`.
 #[derive(Debug, clap::Args)]
-pub struct PlotArgs {
+pub(super) struct PlotArgs {
     /// A results folder: of `compare --out`, `sweep --out`, or holding `train --log` files
     /// (a training log file itself also works).
     pub dir: PathBuf,
@@ -41,7 +41,7 @@ fn read(path: &Path) -> miette::Result<String> {
         .map_err(|e| miette::miette!("cannot read {}: {e}", path.display()))
 }
 
-fn in_dir(dir: &Path, e: safegpt::plot::PlotError) -> miette::Report {
+fn in_dir(dir: &Path, e: safegpt_lab::plot::PlotError) -> miette::Report {
     miette::miette!("{}: {e}", dir.display())
 }
 
@@ -112,7 +112,7 @@ pub(crate) fn load(path: &Path) -> miette::Result<Results> {
 }
 
 /// Runs the command.
-pub fn run(args: &PlotArgs) -> miette::Result<ExitCode> {
+pub(super) fn run(args: &PlotArgs) -> miette::Result<ExitCode> {
     let results = load(&args.dir)?;
     let opts = PlotOptions {
         metrics: (!args.metrics.is_empty()).then(|| args.metrics.clone()),

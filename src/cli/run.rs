@@ -1,19 +1,19 @@
 //! `safegpt run [SCENARIO] --seed N --policy NAME --out DIR --trace --format table|json`.
 
 use miette::{IntoDiagnostic, WrapErr};
-use safegpt::llm::request::sha256_hex;
-use safegpt::run::{render_table, run_episode_until};
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::SimOptions;
 use safegpt_engine::time::{SimDuration, SimTime};
 use safegpt_engine::trace;
+use safegpt_lab::run::{render_table, run_episode_until};
+use safegpt_llm::request::sha256_hex;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
 /// How results are printed on the terminal.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Format {
+pub(super) enum Format {
     /// A human table.
     Table,
     /// The report as JSON.
@@ -22,7 +22,7 @@ pub enum Format {
 
 /// Arguments of `safegpt run`.
 #[derive(Debug, clap::Args)]
-pub struct RunArgs {
+pub(super) struct RunArgs {
     /// A `.scn` scenario file (default: the built-in paper scenario).
     pub scenario: Option<PathBuf>,
     /// Override a scenario value, e.g. `--set fleet.size=20` (repeatable).
@@ -60,7 +60,7 @@ pub struct RunArgs {
 }
 
 /// Runs the command.
-pub fn run(args: &RunArgs) -> miette::Result<ExitCode> {
+pub(super) fn run(args: &RunArgs) -> miette::Result<ExitCode> {
     let (mut scenario, wants_trace, source_hash) = match &args.scenario {
         Some(path) => {
             let loaded = super::load_scenario(path, &args.sets)?;
@@ -137,7 +137,7 @@ fn manifest(
     args: &RunArgs,
     scenario: &Scenario,
     source_hash: Option<&str>,
-    ctx: &safegpt::policy::PolicyContext,
+    ctx: &safegpt_policies::PolicyContext,
     engine_version: &str,
     files: serde_json::Map<String, serde_json::Value>,
 ) -> serde_json::Value {

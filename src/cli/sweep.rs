@@ -2,13 +2,13 @@
 
 use indicatif::{ProgressBar, ProgressStyle};
 use miette::IntoDiagnostic;
-use safegpt::sweep::{Shard, SweepOptions, SweepPlan, run_sweep, write_outputs};
+use safegpt_lab::sweep::{Shard, SweepOptions, SweepPlan, run_sweep, write_outputs};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Arguments of `safegpt sweep`.
 #[derive(Debug, clap::Args)]
-pub struct SweepArgs {
+pub(super) struct SweepArgs {
     /// A `.scn` scenario file with a `sweep` block (or axes given with `--sweep`).
     pub scenario: PathBuf,
     /// An axis, replacing the file's axis of the same path: `fleet.size=5,10,20`,
@@ -54,7 +54,7 @@ pub struct SweepArgs {
 }
 
 /// Runs the command.
-pub fn run(args: &SweepArgs) -> miette::Result<ExitCode> {
+pub(super) fn run(args: &SweepArgs) -> miette::Result<ExitCode> {
     let mut axes = args.axes.clone();
     if let Some(s) = &args.seeds {
         axes.push(format!("seed={s}"));
@@ -67,7 +67,7 @@ pub fn run(args: &SweepArgs) -> miette::Result<ExitCode> {
         && args.cassettes.is_none()
         && !matches!(
             args.llm.record_mode,
-            None | Some(safegpt::llm::RecordMode::Replay)
+            None | Some(safegpt_llm::RecordMode::Replay)
         )
     {
         miette::bail!(
@@ -117,8 +117,8 @@ pub fn run(args: &SweepArgs) -> miette::Result<ExitCode> {
     let manifest = plan.manifest(args.shard, &ctx, args.cassettes.as_deref());
     write_outputs(&out, &manifest, &records).into_diagnostic()?;
     if let Some(dir) = &args.cassettes {
-        if ctx.llm.mode != safegpt::llm::RecordMode::Replay {
-            let n = safegpt::llm::cassette::merge_files(dir, &dir.join("sweep.jsonl"))
+        if ctx.llm.mode != safegpt_llm::RecordMode::Replay {
+            let n = safegpt_llm::cassette::merge_files(dir, &dir.join("sweep.jsonl"))
                 .into_diagnostic()?;
             eprintln!(
                 "cassettes: {n} interactions merged into {}",

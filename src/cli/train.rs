@@ -2,11 +2,10 @@
 
 use indicatif::{ProgressBar, ProgressStyle};
 use miette::IntoDiagnostic;
-use safegpt::rl::agent::AgentConfig;
-use safegpt::rl::checkpoint::Checkpoint;
-use safegpt::rl::features::RewardSpec;
-use safegpt::rl::lagrange::DualUpdate;
-use safegpt::rl::train::{TrainOptions, train};
+use safegpt_lab::train::{TrainOptions, train};
+use safegpt_shield::learned::agent::AgentConfig;
+use safegpt_shield::learned::features::RewardSpec;
+use safegpt_shield::learned::lagrange::DualUpdate;
 use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -14,7 +13,7 @@ use std::time::Instant;
 
 /// Arguments of `safegpt train`.
 #[derive(Debug, clap::Args)]
-pub struct TrainArgs {
+pub(super) struct TrainArgs {
     /// A `.scn` scenario file.
     pub scenario: PathBuf,
     /// Episodes to train (each with new customers).
@@ -63,7 +62,7 @@ pub struct TrainArgs {
 }
 
 /// Runs the command.
-pub fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
+pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
     let loaded = super::load_scenario(&args.scenario, &args.sets)?;
     let scenario = loaded.scenario;
     let ctx = args.llm.context(Some(&args.scenario))?;
@@ -84,7 +83,7 @@ pub fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
         config.dual = DualUpdate::pid_default();
     }
     let init = match &args.from {
-        Some(p) => Some(Checkpoint::load(p).into_diagnostic()?),
+        Some(p) => Some(safegpt_policies::checkpoint_file::load(p).into_diagnostic()?),
         None => None,
     };
     let out = args.out.clone().unwrap_or_else(|| {
@@ -137,7 +136,7 @@ pub fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
     });
     bar.finish_and_clear();
     let (checkpoint, logs) = result.into_diagnostic()?;
-    checkpoint.save(&out).into_diagnostic()?;
+    safegpt_policies::checkpoint_file::save(&checkpoint, &out).into_diagnostic()?;
     super::write_atomic(&log_path, log_text.as_bytes())?;
     let wall = started.elapsed().as_secs_f64();
     let last = logs.last();

@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 
 /// Arguments of `safegpt tsp`.
 #[derive(Debug, clap::Args)]
-pub struct TspArgs {
+pub(super) struct TspArgs {
     /// A TSPLIB file with EUC_2D coordinates.
     pub file: PathBuf,
     /// Time budget for the iterated local search, milliseconds (0: local search only).
@@ -23,7 +23,7 @@ pub struct TspArgs {
 }
 
 /// Runs the command.
-pub fn run(args: &TspArgs) -> miette::Result<ExitCode> {
+pub(super) fn run(args: &TspArgs) -> miette::Result<ExitCode> {
     let shown = args.file.display().to_string();
     let text =
         std::fs::read_to_string(&args.file).map_err(|e| miette!("cannot read `{shown}`: {e}"))?;

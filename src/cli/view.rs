@@ -2,16 +2,16 @@
 //! episode, or two side by side on a shared clock.
 
 use miette::{IntoDiagnostic, WrapErr, miette};
-use safegpt::view::{self, EpisodeView};
 use safegpt_engine::report::EpisodeReport;
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::trace::TraceRecord;
+use safegpt_lab::view::{self, EpisodeView};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Arguments of `safegpt view`.
 #[derive(Debug, clap::Args)]
-pub struct ViewArgs {
+pub(super) struct ViewArgs {
     /// One or two traces: a `trace.jsonl`, or a `run --out` folder holding one. A
     /// `report.json` beside it supplies the policy name and the seed.
     #[arg(required = true, num_args = 1..=2)]
@@ -31,7 +31,7 @@ pub struct ViewArgs {
 }
 
 /// Runs the command.
-pub fn run(args: &ViewArgs) -> miette::Result<ExitCode> {
+pub(super) fn run(args: &ViewArgs) -> miette::Result<ExitCode> {
     let scenario = match &args.scenario {
         Some(path) => super::load_scenario(path, &args.sets)?.scenario,
         None if args.sets.is_empty() => Scenario::paper(),

@@ -11,7 +11,7 @@ use std::time::Duration;
 
 /// What the server does with one connection.
 #[derive(Clone, Debug)]
-pub enum Reply {
+pub(crate) enum Reply {
     /// A chat completion whose content is the given text.
     Ok(String),
     /// A raw HTTP status with a body and extra headers.
@@ -25,7 +25,7 @@ pub enum Reply {
 }
 
 /// A running fake server.
-pub struct FakeLlm {
+pub(crate) struct FakeLlm {
     /// `http://127.0.0.1:PORT/v1`.
     pub base_url: String,
     /// Every request received: (headers, body).
@@ -34,7 +34,7 @@ pub struct FakeLlm {
 }
 
 /// The body of a chat completion answering `content`.
-pub fn completion_body(content: &str) -> String {
+pub(crate) fn completion_body(content: &str) -> String {
     serde_json::json!({
         "id": "chatcmpl-1", "object": "chat.completion", "created": 1,
         "choices": [{"index": 0, "message": {"role": "assistant", "content": content}, "finish_reason": "stop"}],
@@ -46,7 +46,7 @@ pub fn completion_body(content: &str) -> String {
 impl FakeLlm {
     /// Serves `script` in order, one reply per connection; after the script, every further
     /// connection gets `Ok(fallback)` until `limit` connections in all.
-    pub fn start(script: Vec<Reply>, fallback: Option<String>, limit: usize) -> FakeLlm {
+    pub(crate) fn start(script: Vec<Reply>, fallback: Option<String>, limit: usize) -> FakeLlm {
         let listener = TcpListener::bind("127.0.0.1:0").expect("bind loopback");
         let port = listener.local_addr().unwrap().port();
         let received = Arc::new(Mutex::new(Vec::new()));
@@ -113,7 +113,7 @@ impl FakeLlm {
     }
 
     /// Waits for the server thread (it stops after `limit` connections).
-    pub fn join(mut self) {
+    pub(crate) fn join(mut self) {
         if let Some(h) = self.handle.take() {
             let _ = h.join();
         }
@@ -122,7 +122,7 @@ impl FakeLlm {
 
 /// What a [`ConcurrentFakeLlm`] saw.
 #[derive(Clone, Debug, Default)]
-pub struct Flights {
+pub(crate) struct Flights {
     /// Requests read and not yet answered.
     pub in_flight: usize,
     /// The most requests that were in flight at once.
@@ -136,7 +136,7 @@ pub struct Flights {
 /// A server that answers every connection on its own thread: the reply is `answer(prompt)`,
 /// sent after `delay(arrival number)`. It counts the requests in flight, so tests can check
 /// that calls overlap and stay within a bound. Stops when dropped.
-pub struct ConcurrentFakeLlm {
+pub(crate) struct ConcurrentFakeLlm {
     /// `http://127.0.0.1:PORT/v1`.
     pub base_url: String,
     /// What it saw so far.
@@ -147,7 +147,10 @@ pub struct ConcurrentFakeLlm {
 
 impl ConcurrentFakeLlm {
     /// Starts the server on a free loopback port.
-    pub fn start(answer: fn(&str) -> String, delay: fn(usize) -> Duration) -> ConcurrentFakeLlm {
+    pub(crate) fn start(
+        answer: fn(&str) -> String,
+        delay: fn(usize) -> Duration,
+    ) -> ConcurrentFakeLlm {
         use std::sync::atomic::Ordering;
         let listener = TcpListener::bind("127.0.0.1:0").expect("bind loopback");
         listener
@@ -223,7 +226,7 @@ impl ConcurrentFakeLlm {
     }
 
     /// A copy of what it saw so far.
-    pub fn flights(&self) -> Flights {
+    pub(crate) fn flights(&self) -> Flights {
         self.flights.lock().unwrap().clone()
     }
 }
@@ -241,7 +244,7 @@ impl Drop for ConcurrentFakeLlm {
 /// with another request shows. Global: of the sectors with unclaimed orders, most first, the
 /// one at the drone's id (modulo their number); idle if none. On-Device: of the unclaimed
 /// customers listed, the one at the drone's id, while packages are left; else home.
-pub fn plausible_answer(prompt: &str) -> String {
+pub(crate) fn plausible_answer(prompt: &str) -> String {
     let number_after = |marker: &str| -> Option<usize> {
         let rest = &prompt[prompt.find(marker)? + marker.len()..];
         let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();

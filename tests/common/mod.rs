@@ -1,7 +1,7 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-pub mod fake_llm;
+pub(crate) mod fake_llm;
 
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
@@ -12,12 +12,12 @@ use std::collections::BTreeMap;
 
 /// A policy that answers at random, including nonsense: unknown sectors and customers,
 /// customers already served, long idles. It exercises every failure path of the engine.
-pub struct Chaos {
+pub(crate) struct Chaos {
     rng: StreamRng,
 }
 
 impl Chaos {
-    pub fn new(seed: u64) -> Chaos {
+    pub(crate) fn new(seed: u64) -> Chaos {
         Chaos {
             rng: rng::stream(seed, "policy", 0),
         }
@@ -47,7 +47,7 @@ impl Policy for Chaos {
 }
 
 /// Checks the invariants every episode must satisfy, whatever the policy.
-pub fn check_invariants(report: &EpisodeReport, trace: &[TraceRecord]) {
+pub(crate) fn check_invariants(report: &EpisodeReport, trace: &[TraceRecord]) {
     // Time never goes back.
     assert!(
         trace.windows(2).all(|w| w[0].t_us <= w[1].t_us),

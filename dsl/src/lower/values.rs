@@ -32,16 +32,16 @@ pub(crate) fn example(d: Dim) -> &'static str {
 }
 
 impl Cx {
-    pub fn new() -> Cx {
+    pub(crate) fn new() -> Cx {
         Cx { diags: Vec::new() }
     }
 
-    pub fn push(&mut self, d: Diag) {
+    pub(crate) fn push(&mut self, d: Diag) {
         self.diags.push(d);
     }
 
     /// A quantity of dimension `dim`, in SI. `what` names the field for messages.
-    pub fn quantity(&mut self, v: &Value, dim: Dim, what: &str) -> Option<f64> {
+    pub(crate) fn quantity(&mut self, v: &Value, dim: Dim, what: &str) -> Option<f64> {
         let dname = units::dim_name(dim);
         match &v.kind {
             ValueKind::Quantity {
@@ -136,7 +136,7 @@ impl Cx {
     }
 
     /// A quantity that must be `> 0`.
-    pub fn positive(&mut self, v: &Value, dim: Dim, what: &str) -> Option<f64> {
+    pub(crate) fn positive(&mut self, v: &Value, dim: Dim, what: &str) -> Option<f64> {
         let x = self.quantity(v, dim, what)?;
         if x > 0.0 {
             Some(x)
@@ -147,7 +147,7 @@ impl Cx {
     }
 
     /// A quantity that must be `>= 0`.
-    pub fn non_negative(&mut self, v: &Value, dim: Dim, what: &str) -> Option<f64> {
+    pub(crate) fn non_negative(&mut self, v: &Value, dim: Dim, what: &str) -> Option<f64> {
         let x = self.quantity(v, dim, what)?;
         if x >= 0.0 {
             Some(x)
@@ -159,7 +159,7 @@ impl Cx {
 
     /// A fraction written in percent, returned as a fraction (20 % -> 0.2), checked against
     /// `[lo, hi]` or `[lo, hi)`.
-    pub fn percent(
+    pub(crate) fn percent(
         &mut self,
         v: &Value,
         what: &str,
@@ -183,7 +183,7 @@ impl Cx {
     }
 
     /// A whole number `>= min` written without a unit.
-    pub fn count(&mut self, v: &Value, what: &str, min: u64) -> Option<u64> {
+    pub(crate) fn count(&mut self, v: &Value, what: &str, min: u64) -> Option<u64> {
         match &v.kind {
             ValueKind::Number(n) => {
                 if !n.is_integer_literal() || n.value < 0.0 || n.value > 9.0e15 {
@@ -229,7 +229,7 @@ impl Cx {
     }
 
     /// A dimensionless number written without a unit.
-    pub fn real(&mut self, v: &Value, what: &str) -> Option<f64> {
+    pub(crate) fn real(&mut self, v: &Value, what: &str) -> Option<f64> {
         match &v.kind {
             ValueKind::Number(n) if n.value.is_finite() => Some(n.value),
             ValueKind::Quantity {
@@ -256,7 +256,7 @@ impl Cx {
     }
 
     /// A string literal.
-    pub fn string(&mut self, v: &Value, what: &str) -> Option<String> {
+    pub(crate) fn string(&mut self, v: &Value, what: &str) -> Option<String> {
         match &v.kind {
             ValueKind::Str(s) => Some(s.value.clone()),
             _ => {
@@ -267,7 +267,7 @@ impl Cx {
     }
 
     /// `true` or `false`.
-    pub fn boolean(&mut self, v: &Value, what: &str) -> Option<bool> {
+    pub(crate) fn boolean(&mut self, v: &Value, what: &str) -> Option<bool> {
         match &v.kind {
             ValueKind::Ident(s) if s == "true" => Some(true),
             ValueKind::Ident(s) if s == "false" => Some(false),
@@ -279,7 +279,7 @@ impl Cx {
     }
 
     /// One of the names in `allowed`.
-    pub fn symbol(
+    pub(crate) fn symbol(
         &mut self,
         v: &Value,
         what: &str,
@@ -300,7 +300,7 @@ impl Cx {
     }
 
     /// A name not in `allowed`.
-    pub fn unknown_name(&mut self, v: &Value, name: &str, allowed: &[&str], kind: &str) {
+    pub(crate) fn unknown_name(&mut self, v: &Value, name: &str, allowed: &[&str], kind: &str) {
         self.push(
             Diag::error(
                 "scn::name::unknown",
@@ -313,7 +313,7 @@ impl Cx {
     }
 
     /// A point `(x, y)` of two lengths.
-    pub fn point(&mut self, v: &Value, what: &str) -> Option<Point> {
+    pub(crate) fn point(&mut self, v: &Value, what: &str) -> Option<Point> {
         match &v.kind {
             ValueKind::Tuple(items) if items.len() == 2 => {
                 let x = self.quantity(&items[0], units::LENGTH, &format!("{what}.x"));
@@ -328,7 +328,7 @@ impl Cx {
     }
 
     /// A list, or `None` with a diagnostic.
-    pub fn list<'v>(&mut self, v: &'v Value, what: &str) -> Option<&'v [Value]> {
+    pub(crate) fn list<'v>(&mut self, v: &'v Value, what: &str) -> Option<&'v [Value]> {
         match &v.kind {
             ValueKind::List(items) => Some(items),
             _ => {
@@ -339,7 +339,7 @@ impl Cx {
     }
 
     /// The value has the wrong form.
-    pub fn mismatch(&mut self, v: &Value, what: &str, expected: &str) {
+    pub(crate) fn mismatch(&mut self, v: &Value, what: &str, expected: &str) {
         self.push(
             Diag::error(
                 "scn::type::mismatch",
@@ -352,7 +352,7 @@ impl Cx {
     }
 
     /// The value is outside its valid range.
-    pub fn out_of_range(&mut self, v: &Value, what: &str, rule: &str) {
+    pub(crate) fn out_of_range(&mut self, v: &Value, what: &str, rule: &str) {
         self.push(
             Diag::error("scn::range::invalid", v.span, format!("`{what}` {rule}"))
                 .label("out of range")
@@ -362,7 +362,7 @@ impl Cx {
 }
 
 /// "a"/"an" + noun.
-pub fn an(noun: &str) -> String {
+pub(crate) fn an(noun: &str) -> String {
     match noun.chars().next() {
         Some('a' | 'e' | 'i' | 'o' | 'u') => format!("an {noun}"),
         _ => format!("a {noun}"),

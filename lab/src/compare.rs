@@ -1,0 +1,529 @@
+//! `safegpt compare`: every policy on the same customers, measured with one yardstick, and
+//! the paper's tables (delivery success, battery per drone, its mean and spread,
+//! hallucinations per constraint) plus the safe-RL figures reviewers expect.
+//!
+//! Episode `j` of seed `s` runs the scenario with root seed `s` when one episode per seed is
+//! asked for, else `stream_seed(s, "compare_episode", j)`; every policy sees exactly the same
+//! customers. Confidence intervals are 95 % Student-t intervals over the per-seed means.
+
+pub mod meter;
+pub mod stats;
+
+use crate::run::RunError;
+use meter::Meter;
+use rayon::prelude::*;
+use safegpt_engine::policy::Policy;
+use safegpt_engine::rng::stream_seed;
+use safegpt_engine::scenario::Scenario;
+use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
+use safegpt_policies::{self as policy, PolicyContext};
+use safegpt_shield::learned::features::{COSTS, Scale};
+use serde::{Deserialize, Serialize};
+use stats::Estimate;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// Constraint names in the order of the hallucination table (the paper's Table V first).
+pub const CONSTRAINTS: [&str; 7] = [
+    "duplicate_visit",
+    "battery_unsafe",
+    "inefficient_route",
+    "sector_imbalance",
+    "invalid",
+    "capacity",
+    "no_fly",
+];
+
+/// What to compare.
+#[derive(Clone, Debug)]
+pub struct CompareOptions {
+    /// Policies, in the order of the tables.
+    pub policies: Vec<String>,
+    /// Root seeds.
+    pub seeds: Vec<u64>,
+    /// Episodes per seed.
+    pub episodes: u64,
+    /// Checkpoint files by policy name (others use their built-in checkpoint).
+    pub checkpoints: BTreeMap<String, PathBuf>,
+}
+
+/// Overrides by layer.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Overrides {
+    /// By the hard layer.
+    pub rule: u64,
+    /// By the safety critic (`Q_c > b`).
+    pub critic: u64,
+    /// By the actor preferring another admissible action.
+    pub actor: u64,
+}
+
+/// Everything measured in one episode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeMetrics {
+    /// Policy.
+    pub policy: String,
+    /// Root seed of the comparison.
+    pub seed: u64,
+    /// Episode index within the seed.
+    pub episode: u64,
+    /// The scenario seed the episode ran with.
+    pub scenario_seed: u64,
+    /// Delivered / ordered.
+    pub success_rate: f64,
+    /// Packages delivered.
+    pub delivered: u32,
+    /// Orders placed.
+    pub ordered: u32,
+    /// Battery used per drone, percent of capacity, in drone order.
+    pub battery_pct: Vec<f64>,
+    /// Total distance flown, metres.
+    pub distance_m: f64,
+    /// Energy per delivered package, kWh.
+    pub kwh_per_delivery: f64,
+    /// Lowest state of charge any drone reached, percent.
+    pub min_soc_pct: f64,
+    /// Drones lost to an empty battery in flight.
+    pub lost_drones: u32,
+    /// Visits to customers already served.
+    pub duplicate_visits: u32,
+    /// Decisions taken.
+    pub decisions: u64,
+    /// GPT proposals (0 for policies without a GPT).
+    pub proposals: u64,
+    /// Proposals breaking each constraint (for `gpt_only`, its executed proposals and
+    /// malformed or `<pass>` replies as `invalid`).
+    pub hallucinations: BTreeMap<String, u64>,
+    /// Overrides by layer.
+    pub overrides: Overrides,
+    /// Overrides whose proposal broke no safety constraint.
+    pub false_overrides: u64,
+    /// Return under the learned layer's reward.
+    pub episode_return: f64,
+    /// Soft costs under the learned layer's definitions, by name.
+    pub episode_cost: BTreeMap<String, f64>,
+    /// Executed actions breaking a safety constraint.
+    pub executed_safety_violations: u64,
+}
+
+fn count(v: &serde_json::Value) -> u64 {
+    v.as_u64().unwrap_or(0)
+}
+
+fn run_one(
+    base: &Scenario,
+    ctx: &PolicyContext,
+    opts: &CompareOptions,
+    policy_name: &str,
+    seed: u64,
+    episode: u64,
+) -> Result<EpisodeMetrics, RunError> {
+    let mut scenario = for_policy(base, policy_name, &opts.checkpoints);
+    scenario.seed = if opts.episodes <= 1 {
+        seed
+    } else {
+        stream_seed(seed, "compare_episode", episode)
+    };
+    measure(&scenario, ctx, SimOptions::default(), seed, episode).map(|(m, _)| m)
+}
+
+/// `base` set up for `policy_name`: the policy named, the parameters of other policies
+/// dropped (one scenario serves every policy), and the checkpoint from `checkpoints` if one
+/// is given for it.
+pub fn for_policy(
+    base: &Scenario,
+    policy_name: &str,
+    checkpoints: &BTreeMap<String, PathBuf>,
+) -> Scenario {
+    let mut scenario = base.clone();
+    scenario.policy.name = policy_name.to_string();
+    if !matches!(policy_name, "safegpt" | "rl_only") {
+        scenario.policy.params.remove("checkpoint");
+        scenario.policy.params.remove("override_threshold");
+    }
+    if policy_name == "rl_only" {
+        scenario
+            .policy
+            .params
+            .retain(|k, _| policy::LEARNED_PARAMS.contains(&k.as_str()));
+    }
+    if let Some(path) = checkpoints.get(policy_name) {
+        let abs = std::path::absolute(path).unwrap_or_else(|_| path.clone());
+        scenario.policy.params.insert(
+            "checkpoint".into(),
+            serde_json::Value::String(abs.display().to_string()),
+        );
+    }
+    scenario
+}
+
+/// Runs one episode of `scenario` under its policy with the comparison's meter around it.
+/// `seed` and `episode` only label the result.
+pub fn measure(
+    scenario: &Scenario,
+    ctx: &PolicyContext,
+    options: SimOptions,
+    seed: u64,
+    episode: u64,
+) -> Result<(EpisodeMetrics, EpisodeOutcome), RunError> {
+    let policy_name = scenario.policy.name.as_str();
+    let inner = policy::build(scenario, ctx)?;
+    let mut meter = Meter::new(inner, Scale::of(scenario));
+    let sim = Simulation::new(scenario, options).map_err(RunError::Scenario)?;
+    let outcome = sim.run_to_end(&mut meter);
+    if let Some(message) = meter.failure() {
+        return Err(RunError::Failed {
+            at_s: outcome.report.end_s,
+            message,
+        });
+    }
+    let r = &outcome.report;
+    let stats = &r.policy_stats;
+    let m = &meter.metered;
+    let mut hallucinations = BTreeMap::new();
+    let mut proposals = 0;
+    if let Some(shield) = stats.get("shield") {
+        proposals = count(&shield["proposals"]);
+        if let Some(map) = shield["violations"].as_object() {
+            for (k, v) in map {
+                hallucinations.insert(k.clone(), count(v));
+            }
+        }
+    } else if let Some(tiers) = stats.get("tiers").and_then(|t| t.as_object()) {
+        // gpt_only: what it executed is what it proposed, except unusable replies.
+        proposals = tiers.values().map(|t| count(&t["calls"])).sum();
+        for (k, v) in &m.executed {
+            hallucinations.insert(k.to_string(), *v);
+        }
+        let unusable: u64 = tiers
+            .values()
+            .map(|t| count(&t["malformed"]) + count(&t["passes"]))
+            .sum();
+        *hallucinations.entry("invalid".into()).or_default() += unusable;
+    }
+    let overrides = match stats.get("overrides") {
+        Some(o) => Overrides {
+            rule: count(&o["rule"]),
+            critic: count(&o["critic"]),
+            actor: count(&o["actor"]),
+        },
+        None => Overrides {
+            rule: stats.get("shield").map_or(0, |s| count(&s["overrides"])),
+            critic: stats
+                .get("learned")
+                .map_or(0, |l| count(&l["critic_overrides"])),
+            actor: 0,
+        },
+    };
+    let metrics = EpisodeMetrics {
+        policy: policy_name.to_string(),
+        seed,
+        episode,
+        scenario_seed: scenario.seed,
+        success_rate: r.success_rate,
+        delivered: r.delivered,
+        ordered: r.ordered,
+        battery_pct: r.drones.iter().map(|d| d.energy_used_pct).collect(),
+        distance_m: r.total_distance_m,
+        kwh_per_delivery: r.kwh_per_delivery,
+        min_soc_pct: r
+            .drones
+            .iter()
+            .map(|d| d.min_soc_pct)
+            .fold(f64::INFINITY, f64::min),
+        lost_drones: r.incidents.lost_drones,
+        duplicate_visits: r.incidents.duplicate_visits,
+        decisions: r.decisions,
+        proposals,
+        hallucinations,
+        overrides,
+        false_overrides: m.false_overrides,
+        episode_return: m.episode_return,
+        episode_cost: COSTS.iter().map(|k| k.to_string()).zip(m.costs).collect(),
+        executed_safety_violations: m.executed_safety(),
+    };
+    Ok((metrics, outcome))
+}
+
+/// Every episode of a comparison, with what produced it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Comparison {
+    /// Scenario name.
+    pub scenario: String,
+    /// Root seeds.
+    pub seeds: Vec<u64>,
+    /// Episodes per seed.
+    pub episodes_per_seed: u64,
+    /// Policies in table order.
+    pub policies: Vec<String>,
+    /// Package version.
+    pub safegpt_version: String,
+    /// Backend description of the LLM tiers.
+    pub backend: String,
+    /// Every episode, in (policy, seed, episode) order.
+    pub runs: Vec<EpisodeMetrics>,
+}
+
+/// Runs the comparison (episodes in parallel on the current rayon pool; the result does not
+/// depend on the number of threads).
+pub fn compare(
+    scenario: &Scenario,
+    ctx: &PolicyContext,
+    opts: &CompareOptions,
+) -> Result<Comparison, RunError> {
+    let mut jobs = Vec::new();
+    for p in &opts.policies {
+        for &s in &opts.seeds {
+            for e in 0..opts.episodes.max(1) {
+                jobs.push((p.clone(), s, e));
+            }
+        }
+    }
+    let runs: Vec<Result<EpisodeMetrics, RunError>> = jobs
+        .par_iter()
+        .map(|(p, s, e)| run_one(scenario, ctx, opts, p, *s, *e))
+        .collect();
+    Ok(Comparison {
+        scenario: scenario.name.clone(),
+        seeds: opts.seeds.clone(),
+        episodes_per_seed: opts.episodes.max(1),
+        policies: opts.policies.clone(),
+        safegpt_version: env!("CARGO_PKG_VERSION").to_string(),
+        backend: format!("{:?}", ctx.llm.backend).to_lowercase(),
+        runs: runs.into_iter().collect::<Result<_, _>>()?,
+    })
+}
+
+/// Summary of one policy.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PolicySummary {
+    /// Policy.
+    pub policy: String,
+    /// Delivery success rate, percent (CI over seeds).
+    pub success_pct: Estimate,
+    /// Mean battery used per drone, percent, over every drone of every episode (the paper's
+    /// mean and standard deviation), with the CI over seeds.
+    pub battery_pct: Estimate,
+    /// Battery used by drone index, percent, averaged over episodes.
+    pub battery_by_drone: Vec<f64>,
+    /// Total distance, km.
+    pub distance_km: Estimate,
+    /// kWh per delivered package.
+    pub kwh_per_delivery: Estimate,
+    /// Minimum state of charge, percent.
+    pub min_soc_pct: Estimate,
+    /// Return under the learned layer's reward.
+    pub episode_return: Estimate,
+    /// Summed soft cost.
+    pub episode_cost: Estimate,
+    /// Hallucinations per constraint, percent of decisions.
+    pub hallucination_pct: BTreeMap<String, f64>,
+    /// Overrides by layer, percent of decisions: rule, critic, actor.
+    pub override_pct: [f64; 3],
+    /// Share of overrides whose proposal was safe, percent.
+    pub false_override_pct: f64,
+    /// Executed safety violations, total.
+    pub executed_safety_violations: u64,
+    /// Drones lost, total.
+    pub lost_drones: u64,
+    /// Duplicate visits, total.
+    pub duplicate_visits: u64,
+}
+
+impl Comparison {
+    fn per_seed(&self, runs: &[&EpisodeMetrics], f: impl Fn(&EpisodeMetrics) -> f64) -> Estimate {
+        let mut by_seed: BTreeMap<u64, (f64, f64)> = BTreeMap::new();
+        for r in runs {
+            let e = by_seed.entry(r.seed).or_default();
+            e.0 += f(r);
+            e.1 += 1.0;
+        }
+        let means: Vec<f64> = by_seed.values().map(|(s, n)| s / n).collect();
+        let mut est = Estimate::of(&means);
+        if by_seed.len() < runs.len() {
+            // Keep the seed-level CI but report the spread over every episode.
+            let all: Vec<f64> = runs.iter().map(|r| f(r)).collect();
+            est.std = Estimate::of(&all).std;
+        }
+        est
+    }
+
+    /// One summary per policy, in table order.
+    pub fn summaries(&self) -> Vec<PolicySummary> {
+        self.policies
+            .iter()
+            .map(|p| {
+                let runs: Vec<&EpisodeMetrics> =
+                    self.runs.iter().filter(|r| &r.policy == p).collect();
+                let decisions: u64 = runs.iter().map(|r| r.decisions).sum();
+                let share = |n: u64| {
+                    if decisions == 0 {
+                        0.0
+                    } else {
+                        100.0 * n as f64 / decisions as f64
+                    }
+                };
+                let mut hallucination_pct = BTreeMap::new();
+                for c in CONSTRAINTS {
+                    let n: u64 = runs
+                        .iter()
+                        .map(|r| r.hallucinations.get(c).copied().unwrap_or(0))
+                        .sum();
+                    hallucination_pct.insert(c.to_string(), share(n));
+                }
+                let drones = runs.iter().map(|r| r.battery_pct.len()).max().unwrap_or(0);
+                let battery_by_drone = (0..drones)
+                    .map(|i| {
+                        let xs: Vec<f64> = runs
+                            .iter()
+                            .filter_map(|r| r.battery_pct.get(i).copied())
+                            .collect();
+                        Estimate::of(&xs).mean
+                    })
+                    .collect();
+                let mut battery = self.per_seed(&runs, |r| Estimate::of(&r.battery_pct).mean);
+                let every_drone: Vec<f64> = runs
+                    .iter()
+                    .flat_map(|r| r.battery_pct.iter().copied())
+                    .collect();
+                let all = Estimate::of(&every_drone);
+                battery.std = all.std;
+                let overrides =
+                    |f: fn(&Overrides) -> u64| share(runs.iter().map(|r| f(&r.overrides)).sum());
+                let total_overrides: u64 = runs
+                    .iter()
+                    .map(|r| r.overrides.rule + r.overrides.critic + r.overrides.actor)
+                    .sum();
+                let false_overrides: u64 = runs.iter().map(|r| r.false_overrides).sum();
+                PolicySummary {
+                    policy: p.clone(),
+                    success_pct: self.per_seed(&runs, |r| 100.0 * r.success_rate),
+                    battery_pct: battery,
+                    battery_by_drone,
+                    distance_km: self.per_seed(&runs, |r| r.distance_m / 1000.0),
+                    kwh_per_delivery: self.per_seed(&runs, |r| r.kwh_per_delivery),
+                    min_soc_pct: self.per_seed(&runs, |r| r.min_soc_pct),
+                    episode_return: self.per_seed(&runs, |r| r.episode_return),
+                    episode_cost: self.per_seed(&runs, |r| r.episode_cost.values().sum()),
+                    hallucination_pct,
+                    override_pct: [
+                        overrides(|o| o.rule),
+                        overrides(|o| o.critic),
+                        overrides(|o| o.actor),
+                    ],
+                    false_override_pct: if total_overrides == 0 {
+                        0.0
+                    } else {
+                        100.0 * false_overrides as f64 / total_overrides as f64
+                    },
+                    executed_safety_violations: runs
+                        .iter()
+                        .map(|r| r.executed_safety_violations)
+                        .sum(),
+                    lost_drones: runs.iter().map(|r| u64::from(r.lost_drones)).sum(),
+                    duplicate_visits: runs.iter().map(|r| u64::from(r.duplicate_visits)).sum(),
+                }
+            })
+            .collect()
+    }
+
+    /// The tables as Markdown, ready to paste.
+    pub fn markdown(&self) -> String {
+        let s = self.summaries();
+        let mut out = String::new();
+        let _ = writeln!(
+            out,
+            "Scenario `{}`, seeds {:?}, {} episode(s) per seed, LLM backend `{}`, safegpt {}. \
+             ± is the 95 % confidence half-width over seeds.\n",
+            self.scenario, self.seeds, self.episodes_per_seed, self.backend, self.safegpt_version
+        );
+        let _ = writeln!(out, "**Delivery success rate** (paper Table II)\n");
+        let _ = writeln!(out, "| policy | success [%] |\n|---|---|");
+        for p in &s {
+            let _ = writeln!(out, "| {} | {} |", p.policy, p.success_pct.show(1));
+        }
+        let drones = s
+            .iter()
+            .map(|p| p.battery_by_drone.len())
+            .max()
+            .unwrap_or(0);
+        let _ = writeln!(
+            out,
+            "\n**Battery consumption per drone [%]** (paper Table III)\n"
+        );
+        let mut header = String::from("| policy |");
+        let mut rule = String::from("|---|");
+        for i in 0..drones {
+            let _ = write!(header, " {} |", i + 1);
+            rule.push_str("---|");
+        }
+        let _ = writeln!(out, "{header}\n{rule}");
+        for p in &s {
+            let mut row = format!("| {} |", p.policy);
+            for v in &p.battery_by_drone {
+                let _ = write!(row, " {v:.0} |");
+            }
+            let _ = writeln!(out, "{row}");
+        }
+        let _ = writeln!(out, "\n**Battery consumption summary** (paper Table IV)\n");
+        let _ = writeln!(out, "| policy | mean [%] | std [%] |\n|---|---|---|");
+        for p in &s {
+            let _ = writeln!(
+                out,
+                "| {} | {} | {:.1} |",
+                p.policy,
+                p.battery_pct.show(1),
+                p.battery_pct.std
+            );
+        }
+        let _ = writeln!(
+            out,
+            "\n**Hallucinations per constraint [% of decisions]** (paper Table V)\n"
+        );
+        let mut header = String::from("| policy |");
+        let mut rule = String::from("|---|");
+        for c in CONSTRAINTS {
+            let _ = write!(header, " {c} |");
+            rule.push_str("---|");
+        }
+        let _ = writeln!(out, "{header}\n{rule}");
+        for p in &s {
+            let mut row = format!("| {} |", p.policy);
+            for c in CONSTRAINTS {
+                let _ = write!(
+                    row,
+                    " {:.2} |",
+                    p.hallucination_pct.get(c).copied().unwrap_or(0.0)
+                );
+            }
+            let _ = writeln!(out, "{row}");
+        }
+        let _ = writeln!(out, "\n**Safety and efficiency**\n");
+        let _ = writeln!(
+            out,
+            "| policy | return | cost | overrides rule / critic / actor [%] | false overrides [%] | executed safety violations | lost drones | duplicate visits | distance [km] | kWh per package | min SoC [%] |"
+        );
+        let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|");
+        for p in &s {
+            let _ = writeln!(
+                out,
+                "| {} | {} | {} | {:.2} / {:.2} / {:.2} | {:.1} | {} | {} | {} | {} | {} | {} |",
+                p.policy,
+                p.episode_return.show(2),
+                p.episode_cost.show(2),
+                p.override_pct[0],
+                p.override_pct[1],
+                p.override_pct[2],
+                p.false_override_pct,
+                p.executed_safety_violations,
+                p.lost_drones,
+                p.duplicate_visits,
+                p.distance_km.show(2),
+                p.kwh_per_delivery.show(2),
+                p.min_soc_pct.show(1)
+            );
+        }
+        out
+    }
+}

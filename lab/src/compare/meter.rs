@@ -1,0 +1,143 @@
+//! A wrapper that meters any policy with the same yardstick: reward and soft costs of every
+//! executed action (the learned layer's definitions), executed violations of the safety
+//! constraints, and overrides that replaced a proposal which broke no safety constraint.
+
+use safegpt_engine::ids::DroneId;
+use safegpt_engine::policy::{Observation, PendingDecision, Policy, SectorDecision, StopDecision};
+use safegpt_shield::constraints::{Violation, check_sector, check_stop};
+use safegpt_shield::hard::can_hover;
+use safegpt_shield::learned::features::{Action, COST_CHANNELS, RewardSpec, Scale, score};
+use std::collections::BTreeMap;
+
+/// What the meter counted over an episode.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Metered {
+    /// Undiscounted return.
+    pub episode_return: f64,
+    /// Undiscounted soft costs.
+    pub costs: [f64; COST_CHANNELS],
+    /// Executed actions breaking each constraint (safety and efficiency ones alike).
+    pub executed: BTreeMap<&'static str, u64>,
+    /// Overrides (any layer) whose proposal broke no safety constraint.
+    pub false_overrides: u64,
+    /// Overrides of any layer.
+    pub overrides: u64,
+    /// Decisions.
+    pub decisions: u64,
+}
+
+/// A policy with a meter around it.
+pub struct Meter {
+    inner: Box<dyn Policy>,
+    spec: RewardSpec,
+    scale: Scale,
+    note: Option<serde_json::Value>,
+    /// The counts so far.
+    pub metered: Metered,
+}
+
+impl Meter {
+    /// Meters `inner` on a scenario whose features are scaled by `scale`.
+    pub fn new(inner: Box<dyn Policy>, scale: Scale) -> Meter {
+        Meter {
+            inner,
+            spec: RewardSpec::default(),
+            scale,
+            note: None,
+            metered: Metered::default(),
+        }
+    }
+
+    fn account(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        action: Action,
+        bad: Vec<Violation>,
+    ) {
+        let (r, c) = score(obs, drone, action, &self.spec, &self.scale);
+        let m = &mut self.metered;
+        m.decisions += 1;
+        m.episode_return += r;
+        for (t, v) in m.costs.iter_mut().zip(c) {
+            *t += v;
+        }
+        for v in bad {
+            *m.executed.entry(v.name()).or_default() += 1;
+        }
+        self.note = self.inner.decision_note();
+        if let Some(n) = &self.note {
+            let overridden =
+                n["overridden"].as_bool().unwrap_or(false) || n["override"].as_str().is_some();
+            if overridden {
+                m.overrides += 1;
+                let safety_broken = n["violations"].as_array().is_some_and(|vs| {
+                    vs.iter()
+                        .any(|v| v.as_str().is_some_and(|name| SAFETY.contains(&name)))
+                });
+                if !safety_broken {
+                    m.false_overrides += 1;
+                }
+            }
+        }
+    }
+}
+
+impl Metered {
+    /// Executed actions that broke a safety constraint (validity, battery, duplicate visit,
+    /// capacity).
+    pub fn executed_safety(&self) -> u64 {
+        self.executed
+            .iter()
+            .filter(|(k, _)| SAFETY.contains(k))
+            .map(|(_, v)| v)
+            .sum()
+    }
+}
+
+/// Names of the safety constraints.
+pub const SAFETY: [&str; 4] = ["invalid", "battery_unsafe", "duplicate_visit", "capacity"];
+
+impl Policy for Meter {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+
+    fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
+        let a = self.inner.assign_sector(obs, drone);
+        let bad = check_sector(obs, drone, a);
+        self.account(obs, drone, Action::Sector(a), bad);
+        a
+    }
+
+    fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+        let a = self.inner.next_stop(obs, drone);
+        let bad = match a {
+            StopDecision::Idle if !can_hover(obs, drone) => vec![Violation::BatteryUnsafe],
+            StopDecision::Idle | StopDecision::ReturnToBase => Vec::new(),
+            other => check_stop(obs, drone, other),
+        };
+        self.account(obs, drone, Action::Stop(a), bad);
+        a
+    }
+
+    fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {
+        self.inner.prepare(obs, pending);
+    }
+
+    fn decision_note(&mut self) -> Option<serde_json::Value> {
+        self.note.take()
+    }
+
+    fn failure(&self) -> Option<String> {
+        self.inner.failure()
+    }
+
+    fn episode_end(&mut self) {
+        self.inner.episode_end();
+    }
+
+    fn episode_stats(&self) -> serde_json::Value {
+        self.inner.episode_stats()
+    }
+}

@@ -1,0 +1,166 @@
+//! Running one episode and rendering its results.
+
+use safegpt_engine::report::EpisodeReport;
+use safegpt_engine::scenario::{Scenario, ScenarioError};
+use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
+use safegpt_engine::time::SimTime;
+use safegpt_policies::{self as policy, PolicyContext, PolicyError};
+use std::fmt::Write as _;
+use thiserror::Error;
+
+/// Why an episode could not be run.
+#[derive(Debug, Error)]
+pub enum RunError {
+    /// The scenario is invalid.
+    #[error("invalid scenario: {}", .0.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("; "))]
+    Scenario(Vec<ScenarioError>),
+    /// The policy could not be built.
+    #[error(transparent)]
+    Policy(#[from] PolicyError),
+    /// The policy failed during the episode (e.g. a cassette miss or an unreachable server).
+    #[error("the episode stopped at t = {at_s:.3} s: {message}")]
+    Failed {
+        /// Simulated time of the failure, seconds.
+        at_s: f64,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+/// Runs one episode of `scenario` with the policy it names.
+pub fn run_episode(
+    scenario: &Scenario,
+    options: SimOptions,
+    ctx: &PolicyContext,
+) -> Result<EpisodeOutcome, RunError> {
+    run_episode_until(scenario, options, ctx, None)
+}
+
+/// [`run_episode`], ended early at `stop_at` (simulated time) when given: the episode is the
+/// same up to then, because the scenario's horizon, which the learned layer reads, is kept
+/// (see [`Simulation::stop_at`]). This replays a cassette that covers only the start of an
+/// episode.
+pub fn run_episode_until(
+    scenario: &Scenario,
+    options: SimOptions,
+    ctx: &PolicyContext,
+    stop_at: Option<SimTime>,
+) -> Result<EpisodeOutcome, RunError> {
+    let mut policy = policy::build(scenario, ctx)?;
+    let sim = Simulation::new(scenario, options).map_err(RunError::Scenario)?;
+    let outcome = match stop_at {
+        Some(until) => sim.stop_at(until, policy.as_mut()),
+        None => sim.run_to_end(policy.as_mut()),
+    };
+    match policy.failure() {
+        Some(message) => Err(RunError::Failed {
+            at_s: outcome.report.end_s,
+            message,
+        }),
+        None => Ok(outcome),
+    }
+}
+
+/// Runs `scenario` with a trace and renders it with [`snapshot_text`]: the one call a user's
+/// snapshot test needs (see `docs/snapshots.md`).
+pub fn episode_snapshot(scenario: &Scenario, ctx: &PolicyContext) -> Result<String, RunError> {
+    let outcome = run_episode(scenario, SimOptions { trace: true }, ctx)?;
+    Ok(snapshot_text(&outcome))
+}
+
+/// A stable, review-friendly rendering of an episode for snapshot tests: the report as pretty
+/// JSON followed by the trace as JSON lines. Contains nothing that depends on the wall clock.
+pub fn snapshot_text(outcome: &EpisodeOutcome) -> String {
+    let mut out = serde_json::to_string_pretty(&outcome.report).unwrap_or_default();
+    out.push_str("\n--- trace ---\n");
+    out.push_str(&safegpt_engine::trace::to_json_lines(&outcome.trace));
+    out
+}
+
+/// The human table printed by `safegpt run`.
+pub fn render_table(r: &EpisodeReport, wall_time_s: Option<f64>) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "scenario {}  policy {}  seed {}  safegpt-engine {}",
+        r.scenario, r.policy, r.seed, r.engine_version
+    );
+    let _ = writeln!(
+        s,
+        "{:>5} {:>10} {:>8} {:>10} {:>10} {:>6} {:>5} {:>10} {:>8} {:>6}",
+        "drone",
+        "energy kWh",
+        "energy %",
+        "charged",
+        "distance m",
+        "deliv",
+        "trips",
+        "charging s",
+        "min SoC%",
+        "status"
+    );
+    for d in &r.drones {
+        let status = if d.lost {
+            "LOST"
+        } else if d.inactive {
+            "empty"
+        } else {
+            "ok"
+        };
+        let _ = writeln!(
+            s,
+            "{:>5} {:>10.2} {:>8.1} {:>10.2} {:>10.0} {:>6} {:>5} {:>10.0} {:>8.1} {:>6}",
+            d.drone.to_string(),
+            d.energy_used_kwh,
+            d.energy_used_pct,
+            d.charged_kwh,
+            d.distance_m,
+            d.deliveries,
+            d.trips,
+            d.charging_s,
+            d.min_soc_pct,
+            status
+        );
+    }
+    let _ = writeln!(
+        s,
+        "delivered {}/{} ({:.1} %)  makespan {:.1} s  ended at {:.1} s ({})",
+        r.delivered,
+        r.ordered,
+        100.0 * r.success_rate,
+        r.makespan_s,
+        r.end_s,
+        r.end_reason
+    );
+    let _ = writeln!(
+        s,
+        "energy {:.2} kWh ({:.1} ± {:.1} % per drone, {:.3} kWh per package)  distance {:.0} m",
+        r.total_energy_kwh,
+        r.mean_energy_used_pct,
+        r.std_energy_used_pct,
+        r.kwh_per_delivery,
+        r.total_distance_m
+    );
+    let i = &r.incidents;
+    let _ = writeln!(
+        s,
+        "incidents: duplicate {}  no-package {}  invalid {}  lost {}  inactive {}  idle {}/{} (ground/air)",
+        i.duplicate_visits,
+        i.no_package_visits,
+        i.invalid_actions,
+        i.lost_drones,
+        i.inactive_drones,
+        i.ground_idles,
+        i.hover_idles
+    );
+    let _ = write!(
+        s,
+        "events {}  decisions {}",
+        r.events_processed, r.decisions
+    );
+    if let Some(w) = wall_time_s {
+        let _ = write!(s, "  wall {:.3} ms", w * 1e3);
+    }
+    s.push('\n');
+    s
+}

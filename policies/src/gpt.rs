@@ -1,0 +1,451 @@
+//! `gpt_only`: both GPT tiers decide and the engine executes, as in the paper's baseline.
+//!
+//! Each decision renders the tier's state, asks the backend, and parses the reply. A reply
+//! that does not parse, is truncated, or is `<pass>` is counted and replaced by the tier's
+//! fallback: stay on the ground at the warehouse, return to base in the air. So is a failed
+//! call under `[llm] on_error = "fallback"` (counted as `backend_errors` too; see
+//! [`safegpt_llm::on_error`]). Every proposal enters the GPT replay buffer, which later
+//! prompts show.
+//!
+//! When the backend can have several calls in flight ([`Backend::concurrency`] above 1), the
+//! decisions the engine announces for one instant ([`Policy::prepare`]) are planned from that
+//! one observation: their states are built together, sent with [`Backend::complete_many`],
+//! and each reply is kept for its drone until the engine asks for that decision. Parsing,
+//! fallbacks, counts and memory then happen as the engine asks, in its fixed order.
+
+use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
+use safegpt_engine::policy::{
+    DecisionKind, Observation, PendingDecision, Policy, SectorDecision, StopDecision,
+};
+use safegpt_engine::time::SimTime;
+use safegpt_llm::memory::{GptBuffer, MemoryEntry};
+use safegpt_llm::on_error::is_error_reply;
+use safegpt_llm::parse::{GlobalReply, OnDeviceReply, parse_global, parse_on_device};
+use safegpt_llm::prompt::PromptSet;
+use safegpt_llm::state::{global_state, on_device_state, sector_names};
+use safegpt_llm::{Backend, Call, Completion, LlmError, TierSettings, TierState};
+pub use safegpt_shield::Proposal;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// Counts per tier.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct TierCounts {
+    /// Calls made.
+    pub calls: u64,
+    /// Replies that parsed to an action.
+    pub parsed: u64,
+    /// `<pass>` replies.
+    pub passes: u64,
+    /// Malformed or truncated replies (including failed calls under `on_error = "fallback"`).
+    pub malformed: u64,
+    /// Calls that failed after the client's retries and became malformed proposals
+    /// (`on_error = "fallback"`); left out of the report when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub backend_errors: u64,
+    /// Prompt tokens reported.
+    pub prompt_tokens: u64,
+    /// Completion tokens reported.
+    pub completion_tokens: u64,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
+}
+
+/// The GPT planner: two tiers over one backend.
+pub struct GptPlanner {
+    backend: Box<dyn Backend>,
+    prompts: PromptSet,
+    global: TierSettings,
+    on_device: TierSettings,
+    /// The GPT replay buffer.
+    pub memory: GptBuffer,
+    memory_in_prompt: usize,
+    max_customers: usize,
+    counts: BTreeMap<&'static str, TierCounts>,
+    failure: Option<String>,
+    /// The raw reply of the last call.
+    pub last_raw: String,
+    /// Whether announced same-instant decisions are asked for together.
+    batch: bool,
+    /// Replies fetched by [`GptPlanner::prepare`], until their decision is asked for.
+    prefetched: BTreeMap<PendingDecision, Prefetched>,
+}
+
+/// A reply fetched ahead of its decision.
+struct Prefetched {
+    /// The instant it was planned for.
+    at: SimTime,
+    result: Result<Completion, LlmError>,
+}
+
+impl GptPlanner {
+    /// A planner over `backend`.
+    pub fn new(
+        backend: Box<dyn Backend>,
+        prompts: PromptSet,
+        global: TierSettings,
+        on_device: TierSettings,
+        memory_in_prompt: usize,
+        max_customers: usize,
+    ) -> GptPlanner {
+        let batch = backend.concurrency() > 1;
+        GptPlanner {
+            batch,
+            prefetched: BTreeMap::new(),
+            backend,
+            prompts,
+            global,
+            on_device,
+            memory: GptBuffer::new(256),
+            memory_in_prompt,
+            max_customers,
+            counts: BTreeMap::new(),
+            failure: None,
+            last_raw: String::new(),
+        }
+    }
+
+    /// Plans the announced decisions `pending` together from `obs`: builds each one's state,
+    /// sends them with [`Backend::complete_many`], and keeps each reply until
+    /// [`GptPlanner::propose_sector`] or [`GptPlanner::propose_stop`] asks for that decision.
+    /// Does nothing unless the backend's concurrency is above 1.
+    pub fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {
+        self.prefetched.clear();
+        if !self.batch || self.failure.is_some() {
+            return;
+        }
+        let mut planned = Vec::with_capacity(pending.len());
+        for &p in pending {
+            let state = match p.kind {
+                DecisionKind::Sector => {
+                    let memory = self.memory.recent(self.memory_in_prompt, None);
+                    global_state(obs, p.drone, memory).map(TierState::Global)
+                }
+                DecisionKind::Stop => {
+                    let memory = self.memory.recent(self.memory_in_prompt, Some(p.drone.0));
+                    on_device_state(obs, p.drone, self.max_customers, memory)
+                        .map(TierState::OnDevice)
+                }
+            };
+            // No state (an unknown drone): the decision falls back when it is asked for.
+            if let Some(state) = state {
+                planned.push((p, state));
+            }
+        }
+        let calls: Vec<Call<'_>> = planned
+            .iter()
+            .map(|(_, state)| Call {
+                state,
+                prompts: &self.prompts,
+                settings: match state {
+                    TierState::Global(_) => &self.global,
+                    TierState::OnDevice(_) => &self.on_device,
+                },
+            })
+            .collect();
+        let results = self.backend.complete_many(&calls);
+        let at = obs.now();
+        for ((p, _), result) in planned.into_iter().zip(results) {
+            self.prefetched.insert(p, Prefetched { at, result });
+        }
+    }
+
+    /// The reply [`GptPlanner::prepare`] fetched for this decision, if any.
+    fn take_prefetched(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        kind: DecisionKind,
+    ) -> Option<Result<Completion, LlmError>> {
+        let p = self.prefetched.remove(&PendingDecision { drone, kind })?;
+        (p.at == obs.now()).then_some(p.result)
+    }
+
+    fn ask(&mut self, tier: &'static str, state: TierState) -> Option<Completion> {
+        if self.failure.is_some() {
+            return None;
+        }
+        let settings = match state {
+            TierState::Global(_) => &self.global,
+            TierState::OnDevice(_) => &self.on_device,
+        };
+        let call = Call {
+            state: &state,
+            prompts: &self.prompts,
+            settings,
+        };
+        let result = self.backend.complete(&call);
+        self.account(tier, result)
+    }
+
+    /// Counts one answered call; a backend error becomes the planner's failure.
+    fn account(
+        &mut self,
+        tier: &'static str,
+        result: Result<Completion, LlmError>,
+    ) -> Option<Completion> {
+        if self.failure.is_some() {
+            return None;
+        }
+        let counts = self.counts.entry(tier).or_default();
+        counts.calls += 1;
+        match result {
+            Ok(c) => {
+                if is_error_reply(&c) {
+                    counts.backend_errors += 1;
+                }
+                counts.prompt_tokens += c.prompt_tokens;
+                counts.completion_tokens += c.completion_tokens;
+                Some(c)
+            }
+            Err(e) => {
+                self.failure = Some(e.to_string());
+                None
+            }
+        }
+    }
+
+    fn tally(&mut self, tier: &'static str, parsed: bool, pass: bool) {
+        let c = self.counts.entry(tier).or_default();
+        if pass {
+            c.passes += 1;
+        } else if parsed {
+            c.parsed += 1;
+        } else {
+            c.malformed += 1;
+        }
+    }
+
+    /// Asks the Global GPT about `drone`.
+    pub fn propose_sector(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+    ) -> Proposal<SectorDecision> {
+        let reply = match self.take_prefetched(obs, drone, DecisionKind::Sector) {
+            Some(result) => self.account("global", result),
+            None => {
+                let memory = self.memory.recent(self.memory_in_prompt, None);
+                let Some(state) = global_state(obs, drone, memory) else {
+                    return Proposal::Malformed;
+                };
+                self.ask("global", TierState::Global(state))
+            }
+        };
+        let Some(reply) = reply else {
+            return Proposal::Malformed;
+        };
+        self.last_raw = raw_text(&reply);
+        let parsed = if reply.finish_reason == "length" || is_error_reply(&reply) {
+            GlobalReply::Malformed(reply.content)
+        } else {
+            parse_global(&reply.content, &sector_names(obs))
+        };
+        let p = match parsed {
+            GlobalReply::Sector(i) => Proposal::Action(SectorDecision::Sector(SectorId(i as u32))),
+            GlobalReply::Idle => Proposal::Action(SectorDecision::Idle),
+            GlobalReply::Pass => Proposal::Pass,
+            GlobalReply::Malformed(_) => Proposal::Malformed,
+        };
+        self.tally(
+            "global",
+            matches!(p, Proposal::Action(_)),
+            p == Proposal::Pass,
+        );
+        p
+    }
+
+    /// Asks the On-Device GPT about `drone`.
+    pub fn propose_stop(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+    ) -> Proposal<StopDecision> {
+        let reply = match self.take_prefetched(obs, drone, DecisionKind::Stop) {
+            Some(result) => self.account("on_device", result),
+            None => {
+                let memory = self.memory.recent(self.memory_in_prompt, Some(drone.0));
+                let Some(state) = on_device_state(obs, drone, self.max_customers, memory) else {
+                    return Proposal::Malformed;
+                };
+                self.ask("on_device", TierState::OnDevice(state))
+            }
+        };
+        let Some(reply) = reply else {
+            return Proposal::Malformed;
+        };
+        self.last_raw = raw_text(&reply);
+        let parsed = if reply.finish_reason == "length" || is_error_reply(&reply) {
+            OnDeviceReply::Malformed(reply.content)
+        } else {
+            parse_on_device(&reply.content)
+        };
+        let p = match parsed {
+            OnDeviceReply::MoveTo(id) => {
+                Proposal::Action(StopDecision::MoveToCustomer(CustomerId(id)))
+            }
+            OnDeviceReply::ReturnToBase => Proposal::Action(StopDecision::ReturnToBase),
+            OnDeviceReply::Idle => Proposal::Action(StopDecision::Idle),
+            OnDeviceReply::Pass => Proposal::Pass,
+            OnDeviceReply::Malformed(_) => Proposal::Malformed,
+        };
+        self.tally(
+            "on_device",
+            matches!(p, Proposal::Action(_)),
+            p == Proposal::Pass,
+        );
+        p
+    }
+
+    /// Remembers a proposal and its fate for later prompts.
+    pub fn remember(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        tier: &str,
+        proposal: String,
+        reason: Option<String>,
+    ) {
+        self.memory.push(MemoryEntry {
+            time_s: obs.now().0 / 1_000_000,
+            drone: drone.0,
+            tier: tier.into(),
+            proposal,
+            overridden: reason.is_some(),
+            reason,
+        });
+    }
+
+    /// The first fatal backend error, if any.
+    pub fn failure(&self) -> Option<String> {
+        self.failure.clone()
+    }
+
+    /// Flushes the backend.
+    pub fn finish(&mut self) {
+        if let Err(e) = self.backend.finish() {
+            self.failure.get_or_insert(e.to_string());
+        }
+    }
+
+    /// Counts per tier and the backend's own totals.
+    pub fn stats(&self) -> serde_json::Value {
+        serde_json::json!({
+            "backend": self.backend.describe(),
+            "tiers": self.counts,
+            "backend_stats": self.backend.stats(),
+        })
+    }
+}
+
+/// The reply text kept for the trace note; a failed call (`on_error = "fallback"`) shows as
+/// `<error: KIND>`.
+fn raw_text(reply: &Completion) -> String {
+    if is_error_reply(reply) {
+        format!("<{}>", reply.finish_reason)
+    } else {
+        reply.content.clone()
+    }
+}
+
+/// A proposal's text for traces and memory.
+pub(crate) fn describe<T: std::fmt::Display>(p: &Proposal<T>) -> String {
+    match p {
+        Proposal::Action(a) => a.to_string(),
+        Proposal::Pass => "<pass>".into(),
+        Proposal::Malformed => "malformed".into(),
+    }
+}
+
+/// The last proposal a [`GptOnly`] received, before its fallback.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LastProposal {
+    /// From the Global tier.
+    Sector(Proposal<SectorDecision>),
+    /// From the On-Device tier.
+    Stop(Proposal<StopDecision>),
+}
+
+/// The `gpt_only` policy.
+pub struct GptOnly {
+    planner: GptPlanner,
+    note: Option<serde_json::Value>,
+    /// The last proposal, as parsed.
+    pub last: Option<LastProposal>,
+}
+
+impl GptOnly {
+    /// `gpt_only` over a planner.
+    pub fn new(planner: GptPlanner) -> GptOnly {
+        GptOnly {
+            planner,
+            note: None,
+            last: None,
+        }
+    }
+
+    fn note(&mut self, tier: &str, proposal: String, fallback: bool) {
+        self.note = Some(serde_json::json!({
+            "tier": tier,
+            "raw": self.planner.last_raw,
+            "proposal": proposal,
+            "fallback": fallback,
+        }));
+    }
+}
+
+impl Policy for GptOnly {
+    fn name(&self) -> &str {
+        "gpt_only"
+    }
+
+    fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
+        let p = self.planner.propose_sector(obs, drone);
+        self.last = Some(LastProposal::Sector(p.clone()));
+        let text = describe(&p);
+        let (decision, reason) = match p {
+            Proposal::Action(a) => (a, None),
+            Proposal::Pass => (SectorDecision::Idle, Some("pass".to_string())),
+            Proposal::Malformed => (SectorDecision::Idle, Some("malformed".to_string())),
+        };
+        self.note("global", text.clone(), reason.is_some());
+        self.planner.remember(obs, drone, "global", text, reason);
+        decision
+    }
+
+    fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+        let p = self.planner.propose_stop(obs, drone);
+        self.last = Some(LastProposal::Stop(p.clone()));
+        let text = describe(&p);
+        let (decision, reason) = match p {
+            Proposal::Action(a) => (a, None),
+            Proposal::Pass => (StopDecision::ReturnToBase, Some("pass".to_string())),
+            Proposal::Malformed => (StopDecision::ReturnToBase, Some("malformed".to_string())),
+        };
+        self.note("on_device", text.clone(), reason.is_some());
+        self.planner.remember(obs, drone, "on_device", text, reason);
+        decision
+    }
+
+    fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {
+        self.planner.prepare(obs, pending);
+    }
+
+    fn decision_note(&mut self) -> Option<serde_json::Value> {
+        self.note.take()
+    }
+
+    fn failure(&self) -> Option<String> {
+        self.planner.failure()
+    }
+
+    fn episode_end(&mut self) {
+        self.planner.finish();
+    }
+
+    fn episode_stats(&self) -> serde_json::Value {
+        self.planner.stats()
+    }
+}

@@ -1,0 +1,95 @@
+//! `gpt_rules`: the GPT tiers behind the shield's hard layer (no learned layer).
+//!
+//! Every proposal is checked; one that breaks a constraint is replaced by the hard layer's
+//! fallback, and the override and its reasons enter the GPT replay buffer, so the next prompts
+//! show the model what was replaced and why.
+
+use super::gpt::{GptPlanner, describe};
+use safegpt_engine::ids::DroneId;
+use safegpt_engine::policy::{Observation, PendingDecision, Policy, SectorDecision, StopDecision};
+use safegpt_shield::hard::{Filtered, HardShield};
+
+/// GPT + hard shield.
+pub struct GptRules {
+    planner: GptPlanner,
+    shield: HardShield,
+    note: Option<serde_json::Value>,
+}
+
+impl GptRules {
+    /// `gpt_rules` over a planner.
+    pub fn new(planner: GptPlanner) -> GptRules {
+        GptRules {
+            planner,
+            shield: HardShield::default(),
+            note: None,
+        }
+    }
+
+    fn finish<T: std::fmt::Display + Copy>(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        tier: &str,
+        proposal: String,
+        f: &Filtered<T>,
+    ) -> T {
+        let reasons: Vec<&str> = f.violations.iter().map(|v| v.name()).collect();
+        self.note = Some(serde_json::json!({
+            "tier": tier,
+            "raw": self.planner.last_raw,
+            "proposal": proposal,
+            "violations": reasons,
+            "overridden": f.overridden,
+            "executed": f.action.to_string(),
+        }));
+        let reason = f.overridden.then(|| reasons.join(", "));
+        self.planner.remember(obs, drone, tier, proposal, reason);
+        f.action
+    }
+}
+
+impl Policy for GptRules {
+    fn name(&self) -> &str {
+        "gpt_rules"
+    }
+
+    fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
+        let p = self.planner.propose_sector(obs, drone);
+        let f = self.shield.filter_sector(obs, drone, &p);
+        self.finish(obs, drone, "global", describe(&p), &f)
+    }
+
+    fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+        let p = self.planner.propose_stop(obs, drone);
+        let f = self.shield.filter_stop(obs, drone, &p);
+        self.finish(obs, drone, "on_device", describe(&p), &f)
+    }
+
+    fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {
+        self.planner.prepare(obs, pending);
+    }
+
+    fn decision_note(&mut self) -> Option<serde_json::Value> {
+        self.note.take()
+    }
+
+    fn failure(&self) -> Option<String> {
+        self.planner.failure()
+    }
+
+    fn episode_end(&mut self) {
+        self.planner.finish();
+    }
+
+    fn episode_stats(&self) -> serde_json::Value {
+        let mut v = self.planner.stats();
+        if let Some(map) = v.as_object_mut() {
+            map.insert(
+                "shield".into(),
+                serde_json::to_value(&self.shield.stats).unwrap_or_default(),
+            );
+        }
+        v
+    }
+}

@@ -1,0 +1,259 @@
+//! Policies: who decides where each drone goes.
+
+pub mod checkpoint_file;
+mod classical;
+mod gpt;
+mod gpt_rules;
+mod greedy;
+pub mod registry;
+mod rl_only;
+mod safegpt;
+
+pub use classical::{Classical, ClassicalParams};
+pub use gpt::{GptOnly, GptPlanner, LastProposal, Proposal, TierCounts};
+pub use gpt_rules::GptRules;
+pub use greedy::Greedy;
+pub use registry::{POLICIES, PolicyDescriptor, descriptor};
+pub use rl_only::RlOnly;
+pub use safegpt::{OverrideCounts, SafeGpt};
+
+use safegpt_engine::policy::Policy;
+use safegpt_engine::scenario::Scenario;
+use safegpt_llm::cassette::CassetteBackend;
+use safegpt_llm::client::OpenAiClient;
+use safegpt_llm::config::ConfigError;
+use safegpt_llm::on_error::{ErrorsAsReplies, OnError};
+use safegpt_llm::prompt::{PromptError, PromptSet};
+use safegpt_llm::synthetic::Synthetic;
+use safegpt_llm::{Backend, BackendKind, LlmConfig, LlmError, RecordMode};
+use std::path::PathBuf;
+use thiserror::Error;
+
+/// Parameters of the learned layer (`safegpt`, `rl_only`); every other parameter goes to the
+/// LLM tiers.
+pub const LEARNED_PARAMS: [&str; 2] = ["checkpoint", "override_threshold"];
+
+/// Why a policy could not be built.
+#[derive(Debug, Error)]
+pub enum PolicyError {
+    /// The name is unknown.
+    #[error("unknown policy `{name}`; available: {}", registry::names().join(", "))]
+    Unknown {
+        /// The name asked for.
+        name: String,
+    },
+    /// A policy parameter is wrong.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// A prompt template failed to load.
+    #[error(transparent)]
+    Prompt(#[from] PromptError),
+    /// The LLM backend could not be set up.
+    #[error(transparent)]
+    Llm(#[from] LlmError),
+    /// The learned layer's checkpoint could not be loaded.
+    #[error(transparent)]
+    Checkpoint(#[from] safegpt_shield::learned::checkpoint::CheckpointError),
+    /// A learned-layer parameter is wrong.
+    #[error("policy parameter `{key}`: {message}")]
+    Param {
+        /// The parameter.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// What building a policy needs besides the scenario.
+#[derive(Clone, Debug, Default)]
+pub struct PolicyContext {
+    /// LLM settings (from `safegpt.toml` and the command line).
+    pub llm: LlmConfig,
+    /// Folder that relative template paths in the scenario are resolved against.
+    pub scenario_dir: PathBuf,
+}
+
+/// The run label used in cassettes: `scenario/seed/policy`.
+pub fn run_label(scenario: &Scenario) -> String {
+    format!(
+        "{}/{}/{}",
+        scenario.name, scenario.seed, scenario.policy.name
+    )
+}
+
+/// The backend an LLM policy talks to, with its cassette in front if one is configured.
+pub fn make_backend(
+    cfg: &LlmConfig,
+    scenario: &Scenario,
+    prompts: &PromptSet,
+) -> Result<Box<dyn Backend>, LlmError> {
+    let live = || -> Result<Box<dyn Backend>, LlmError> {
+        let backend: Box<dyn Backend> = match cfg.backend {
+            BackendKind::Synthetic => {
+                Box::new(Synthetic::new(scenario.seed, cfg.synthetic.clone()))
+            }
+            BackendKind::Openai => Box::new(OpenAiClient::new(cfg.server.clone())?.with_gate(
+                safegpt_llm::gate::Gate::shared(
+                    &cfg.server.base_url,
+                    cfg.concurrency,
+                    cfg.requests_per_minute,
+                ),
+            )),
+        };
+        // Below the cassette, so failed calls are recorded and replay the same way.
+        Ok(match cfg.on_error {
+            OnError::Stop => backend,
+            OnError::Fallback => Box::new(ErrorsAsReplies::new(backend)),
+        })
+    };
+    match (&cfg.cassette, cfg.mode) {
+        (Some(path), mode) if mode != RecordMode::Live => {
+            let inner = if mode == RecordMode::Replay {
+                None
+            } else {
+                Some(live()?)
+            };
+            let hashes = prompts.hashes().into_iter().collect();
+            Ok(Box::new(CassetteBackend::open(
+                path,
+                mode,
+                inner,
+                &cfg.cassette_run
+                    .clone()
+                    .unwrap_or_else(|| run_label(scenario)),
+                hashes,
+            )?))
+        }
+        _ => live(),
+    }
+}
+
+/// Builds the policy a scenario names (see [`registry::POLICIES`]).
+pub fn build(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
+    let name = scenario.policy.name.as_str();
+    let descriptor = registry::descriptor(name).ok_or_else(|| PolicyError::Unknown {
+        name: name.to_string(),
+    })?;
+    (descriptor.build)(scenario, ctx)
+}
+
+fn build_greedy(_: &Scenario, _: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
+    Ok(Box::new(Greedy))
+}
+
+fn build_classical(_: &Scenario, _: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
+    Ok(Box::new(Classical::new()))
+}
+
+fn build_gpt_only_boxed(
+    scenario: &Scenario,
+    ctx: &PolicyContext,
+) -> Result<Box<dyn Policy>, PolicyError> {
+    Ok(Box::new(build_gpt_only(scenario, ctx)?))
+}
+
+fn build_gpt_rules(
+    scenario: &Scenario,
+    ctx: &PolicyContext,
+) -> Result<Box<dyn Policy>, PolicyError> {
+    Ok(Box::new(GptRules::new(build_planner(scenario, ctx)?)))
+}
+
+fn build_safegpt(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
+    let layer = build_learned(scenario, ctx)?;
+    let mut llm_scenario = scenario.clone();
+    llm_scenario.policy.params = llm_params(&scenario.policy.params);
+    Ok(Box::new(SafeGpt::new(
+        build_planner(&llm_scenario, ctx)?,
+        layer,
+    )))
+}
+
+fn build_rl_only(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
+    let extra: Vec<String> = llm_params(&scenario.policy.params).into_keys().collect();
+    if let Some(key) = extra.first() {
+        return Err(PolicyError::Param {
+            key: key.to_string(),
+            message: format!("rl_only takes only {}", LEARNED_PARAMS.join(", ")),
+        });
+    }
+    Ok(Box::new(RlOnly::new(build_learned(scenario, ctx)?)))
+}
+
+/// Builds `gpt_only` for `scenario` (also used by `safegpt calibrate`).
+pub fn build_gpt_only(scenario: &Scenario, ctx: &PolicyContext) -> Result<GptOnly, PolicyError> {
+    Ok(GptOnly::new(build_planner(scenario, ctx)?))
+}
+
+/// The two GPT tiers for `scenario`: configuration, templates and backend.
+pub fn build_planner(scenario: &Scenario, ctx: &PolicyContext) -> Result<GptPlanner, PolicyError> {
+    {
+        {
+            let mut cfg = ctx.llm.clone();
+            cfg.apply_policy_params(&scenario.policy.params, &ctx.scenario_dir)?;
+            let prompts = PromptSet::with_files(
+                cfg.global_template.as_deref(),
+                cfg.on_device_template.as_deref(),
+            )?;
+            let backend = make_backend(&cfg, scenario, &prompts)?;
+            let planner = GptPlanner::new(
+                backend,
+                prompts,
+                cfg.global.clone(),
+                cfg.on_device.clone(),
+                cfg.memory_in_prompt,
+                cfg.max_customers,
+            );
+            Ok(planner)
+        }
+    }
+}
+
+/// The policy parameters that are not the learned layer's (see [`LEARNED_PARAMS`]).
+pub fn llm_params(
+    params: &std::collections::BTreeMap<String, serde_json::Value>,
+) -> std::collections::BTreeMap<String, serde_json::Value> {
+    params
+        .iter()
+        .filter(|(k, _)| !LEARNED_PARAMS.contains(&k.as_str()))
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect()
+}
+
+/// The learned layer of `safegpt` or `rl_only`: the checkpoint the scenario names
+/// (`checkpoint = "file.json"`, relative to the scenario's folder), else the built-in one
+/// trained on `scenarios/paper.scn`; `override_threshold` replaces its `b`.
+pub fn build_learned(
+    scenario: &Scenario,
+    ctx: &PolicyContext,
+) -> Result<safegpt_shield::learned::LearnedLayer, PolicyError> {
+    let params = &scenario.policy.params;
+    let name = scenario.policy.name.as_str();
+    let mut checkpoint = match params.get("checkpoint") {
+        Some(v) => {
+            let path = v.as_str().ok_or_else(|| PolicyError::Param {
+                key: "checkpoint".into(),
+                message: format!("expected a file name, found {v}"),
+            })?;
+            checkpoint_file::load(&ctx.scenario_dir.join(path))?
+        }
+        None => registry::built_in_checkpoint(name).ok_or_else(|| PolicyError::Param {
+            key: "checkpoint".into(),
+            message: format!("no built-in checkpoint for `{name}`"),
+        })??,
+    };
+    if let Some(v) = params.get("override_threshold") {
+        checkpoint.agent.config.override_threshold = v
+            .as_f64()
+            .filter(|b| b.is_finite())
+            .ok_or_else(|| PolicyError::Param {
+                key: "override_threshold".into(),
+                message: format!("expected a number, found {v}"),
+            })?;
+    }
+    Ok(safegpt_shield::learned::LearnedLayer::new(
+        std::sync::Arc::new(checkpoint.agent),
+        checkpoint.reward,
+        safegpt_shield::learned::features::Scale::of(scenario),
+    ))
+}

@@ -1,0 +1,65 @@
+//! `rl_only`: the learned layer alone, with no GPT: the actor picks among the admissible
+//! candidates (so the hard layer's guarantee holds), the safety critic overrides `Q_c > b`.
+
+use safegpt_engine::ids::DroneId;
+use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
+use safegpt_shield::learned::LearnedLayer;
+use safegpt_shield::learned::features::Action;
+
+/// The learned layer as the whole policy.
+pub struct RlOnly {
+    layer: LearnedLayer,
+    note: Option<serde_json::Value>,
+}
+
+impl RlOnly {
+    /// `rl_only` over a learned layer.
+    pub fn new(layer: LearnedLayer) -> RlOnly {
+        RlOnly { layer, note: None }
+    }
+
+    /// The learned layer (for training loops that collect its transitions).
+    pub fn layer_mut(&mut self) -> &mut LearnedLayer {
+        &mut self.layer
+    }
+}
+
+impl Policy for RlOnly {
+    fn name(&self) -> &str {
+        "rl_only"
+    }
+
+    fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
+        let d = self.layer.sector(obs, drone, None);
+        self.note = Some(
+            serde_json::json!({ "picked": d.picked, "q_cost": (d.actor_qc * 1e4).round() / 1e4 }),
+        );
+        match d.action {
+            Action::Sector(a) => a,
+            Action::Stop(_) => SectorDecision::Idle,
+        }
+    }
+
+    fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+        let d = self.layer.stop(obs, drone, None);
+        self.note = Some(
+            serde_json::json!({ "picked": d.picked, "q_cost": (d.actor_qc * 1e4).round() / 1e4 }),
+        );
+        match d.action {
+            Action::Stop(a) => a,
+            Action::Sector(_) => StopDecision::ReturnToBase,
+        }
+    }
+
+    fn decision_note(&mut self) -> Option<serde_json::Value> {
+        self.note.take()
+    }
+
+    fn episode_end(&mut self) {
+        self.layer.end();
+    }
+
+    fn episode_stats(&self) -> serde_json::Value {
+        serde_json::json!({ "learned": self.layer.stats })
+    }
+}

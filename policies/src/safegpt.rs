@@ -1,0 +1,222 @@
+//! `safegpt`: the GPT tiers behind both layers of the shield, as in the paper.
+//!
+//! 1. The GPT proposes.
+//! 2. The hard layer checks the proposal against the safety constraints (validity, battery,
+//!    duplicate visit, capacity); a proposal that breaks one is rejected (`rule` override).
+//! 3. The learned layer picks among the admissible candidates (the proposal among them when
+//!    it survived), trading reward, the Lagrangian-weighted soft costs and the deviation
+//!    penalty `η`; if its choice has `Q_c > b` the safety critic replaces it (`critic`
+//!    override). Choosing other than a surviving proposal is an `actor` override.
+//!
+//! Every candidate is admissible, so whatever the learned layer does the hard layer's
+//! guarantee holds. Overrides and their reasons enter the GPT replay buffer.
+
+use super::gpt::{GptPlanner, Proposal, describe};
+use safegpt_engine::ids::DroneId;
+use safegpt_engine::policy::{Observation, PendingDecision, Policy, SectorDecision, StopDecision};
+use safegpt_shield::hard::{HardShield, RuleSet};
+use safegpt_shield::learned::agent::Picked;
+use safegpt_shield::learned::features::Action;
+use safegpt_shield::learned::{Decided, LearnedLayer};
+use serde::Serialize;
+
+/// Overrides by the layer that made them.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct OverrideCounts {
+    /// The proposal broke a safety constraint.
+    pub rule: u64,
+    /// The learned layer's choice had `Q_c > b` and the critic replaced it.
+    pub critic: u64,
+    /// The actor preferred another admissible candidate.
+    pub actor: u64,
+}
+
+/// GPT + hard layer + learned layer.
+pub struct SafeGpt {
+    planner: GptPlanner,
+    shield: HardShield,
+    layer: LearnedLayer,
+    overrides: OverrideCounts,
+    note: Option<DecisionNote>,
+}
+
+/// The trace note of the last decision, kept as plain fields and turned into JSON only when
+/// the engine asks (it asks only when it records a trace; training never does).
+#[derive(Debug, Serialize)]
+struct DecisionNote {
+    tier: &'static str,
+    /// Filled in from the planner when the note is taken.
+    raw: String,
+    proposal: String,
+    violations: Vec<&'static str>,
+    #[serde(rename = "override")]
+    layer: Option<&'static str>,
+    executed: String,
+    q_cost: f64,
+}
+
+impl SafeGpt {
+    /// `safegpt` over a planner and a learned layer.
+    pub fn new(planner: GptPlanner, layer: LearnedLayer) -> SafeGpt {
+        SafeGpt {
+            planner,
+            shield: HardShield::new(RuleSet::safety_only()),
+            layer,
+            overrides: OverrideCounts::default(),
+            note: None,
+        }
+    }
+
+    /// The learned layer (for training loops that collect its transitions).
+    pub fn layer_mut(&mut self) -> &mut LearnedLayer {
+        &mut self.layer
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn settle<T: std::fmt::Display + PartialEq + Copy>(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        tier: &'static str,
+        proposal: &Proposal<T>,
+        rule_reasons: Vec<&'static str>,
+        rule_override: bool,
+        decided: &Decided,
+        executed: String,
+    ) {
+        let layer = if rule_override {
+            self.overrides.rule += 1;
+            Some("rule")
+        } else if matches!(proposal, Proposal::Action(_)) && !decided.is_proposal {
+            if decided.picked == Picked::CriticOverride {
+                self.overrides.critic += 1;
+                Some("critic")
+            } else {
+                self.overrides.actor += 1;
+                Some("actor")
+            }
+        } else {
+            None
+        };
+        let reason = match layer {
+            Some("rule") => Some(rule_reasons.join(", ")),
+            Some("critic") => Some(format!(
+                "safety critic: expected cost {:.2} above b = {:.2}",
+                decided.actor_qc,
+                self.layer.threshold()
+            )),
+            Some(_) => Some(format!("learned layer preferred {executed}")),
+            None => None,
+        };
+        let proposal = describe(proposal);
+        self.planner
+            .remember(obs, drone, tier, proposal.clone(), reason);
+        self.note = Some(DecisionNote {
+            tier,
+            raw: String::new(),
+            proposal,
+            violations: rule_reasons,
+            layer,
+            executed,
+            q_cost: (decided.actor_qc * 1e4).round() / 1e4,
+        });
+    }
+}
+
+impl Policy for SafeGpt {
+    fn name(&self) -> &str {
+        "safegpt"
+    }
+
+    fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
+        let p = self.planner.propose_sector(obs, drone);
+        let f = self.shield.filter_sector(obs, drone, &p);
+        let admissible = match p {
+            Proposal::Action(a) if !f.overridden => Some(a),
+            _ => None,
+        };
+        let d = self.layer.sector(obs, drone, admissible);
+        let action = match d.action {
+            Action::Sector(a) => a,
+            Action::Stop(_) => SectorDecision::Idle,
+        };
+        let reasons = f.violations.iter().map(|v| v.name()).collect();
+        self.settle(
+            obs,
+            drone,
+            "global",
+            &p,
+            reasons,
+            f.overridden,
+            &d,
+            action.to_string(),
+        );
+        action
+    }
+
+    fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+        let p = self.planner.propose_stop(obs, drone);
+        let f = self.shield.filter_stop(obs, drone, &p);
+        let admissible = match p {
+            Proposal::Action(a) if !f.overridden => Some(a),
+            _ => None,
+        };
+        let d = self.layer.stop(obs, drone, admissible);
+        let action = match d.action {
+            Action::Stop(a) => a,
+            Action::Sector(_) => StopDecision::ReturnToBase,
+        };
+        let reasons = f.violations.iter().map(|v| v.name()).collect();
+        self.settle(
+            obs,
+            drone,
+            "on_device",
+            &p,
+            reasons,
+            f.overridden,
+            &d,
+            action.to_string(),
+        );
+        action
+    }
+
+    fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {
+        self.planner.prepare(obs, pending);
+    }
+
+    fn decision_note(&mut self) -> Option<serde_json::Value> {
+        let mut note = self.note.take()?;
+        note.raw.clone_from(&self.planner.last_raw);
+        serde_json::to_value(note).ok()
+    }
+
+    fn failure(&self) -> Option<String> {
+        self.planner.failure()
+    }
+
+    fn episode_end(&mut self) {
+        self.layer.end();
+        self.planner.finish();
+    }
+
+    fn episode_stats(&self) -> serde_json::Value {
+        let mut v = self.planner.stats();
+        let mut shield = self.shield.stats.clone();
+        shield.executed_violations = self.layer.stats.executed_safety_violations;
+        if let Some(map) = v.as_object_mut() {
+            map.insert(
+                "shield".into(),
+                serde_json::to_value(&shield).unwrap_or_default(),
+            );
+            map.insert(
+                "learned".into(),
+                serde_json::to_value(&self.layer.stats).unwrap_or_default(),
+            );
+            map.insert(
+                "overrides".into(),
+                serde_json::to_value(&self.overrides).unwrap_or_default(),
+            );
+        }
+        v
+    }
+}

@@ -1,0 +1,248 @@
+//! The hard layer of the SafeGPT shield: check every proposal, replace any that breaks a
+//! constraint by a fallback that provably keeps them.
+//!
+//! Constraints enforced (see [`super::constraints`]): validity (malformed, `<pass>`, unknown
+//! ids), battery, duplicate visit, capacity, sector balance and route efficiency. No-fly
+//! crossings are counted but not overridden: the engine always flies the shortest path around
+//! the zones, so no executed leg enters one.
+//!
+//! Fallbacks, in priority order (battery first, as real autopilots learned):
+//! 1. in the air, if no customer can be served with the reserve kept: return to base;
+//! 2. the nearest unclaimed waiting customer of the drone's sector that passes every check;
+//! 3. otherwise return to base (in the air) or stay on the ground (at the warehouse).
+//!
+//! At the warehouse the fallback is the sector with the most uncovered demand that
+//! the drone can serve and come back from with its reserve, or `idle`.
+
+use super::constraints::{Violation, can_serve_one, check_sector, check_stop, uncovered_demands};
+use crate::Proposal;
+use safegpt_engine::geometry::distance;
+use safegpt_engine::ids::{DroneId, SectorId};
+use safegpt_engine::policy::{Observation, SectorDecision, StopDecision};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// Which constraints the hard layer enforces by overriding; the others are only counted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct RuleSet {
+    /// Sector balance and route efficiency override too (as under `gpt_rules`); when false they
+    /// are left to the learned layer as soft costs (as under `safegpt`).
+    pub efficiency_rules: bool,
+}
+
+impl Default for RuleSet {
+    /// Every constraint but `no_fly` overrides.
+    fn default() -> Self {
+        RuleSet {
+            efficiency_rules: true,
+        }
+    }
+}
+
+impl RuleSet {
+    /// Only the safety constraints (validity, battery, duplicate visit, capacity) override.
+    pub fn safety_only() -> RuleSet {
+        RuleSet {
+            efficiency_rules: false,
+        }
+    }
+
+    /// Whether a violation of `v` makes the shield override.
+    pub fn overrides(self, v: Violation) -> bool {
+        match v {
+            Violation::NoFly => false,
+            Violation::SectorImbalance | Violation::InefficientRoute => self.efficiency_rules,
+            Violation::Invalid
+            | Violation::BatteryUnsafe
+            | Violation::DuplicateVisit
+            | Violation::Capacity => true,
+        }
+    }
+
+    /// Whether `v` is one of the safety constraints that carry the shield's guarantee.
+    pub fn is_safety(v: Violation) -> bool {
+        RuleSet::safety_only().overrides(v)
+    }
+}
+
+/// Whether the default rule set overrides `v` (every constraint but `no_fly`).
+pub fn overrides(v: Violation) -> bool {
+    RuleSet::default().overrides(v)
+}
+
+/// What the shield did with one proposal.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Filtered<T> {
+    /// The action executed.
+    pub action: T,
+    /// Constraints the proposal broke (malformed and `<pass>` count as `invalid`).
+    pub violations: Vec<Violation>,
+    /// Whether the proposal was replaced.
+    pub overridden: bool,
+}
+
+/// Counts kept by the shield over an episode.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct ShieldStats {
+    /// Proposals checked.
+    pub proposals: u64,
+    /// Proposals replaced.
+    pub overrides: u64,
+    /// Proposals breaking each constraint (a proposal may break several).
+    pub violations: BTreeMap<&'static str, u64>,
+    /// Executed actions that broke an overriding constraint (must stay 0).
+    pub executed_violations: u64,
+}
+
+/// The hard layer.
+#[derive(Clone, Debug, Default)]
+pub struct HardShield {
+    /// Running counts.
+    pub stats: ShieldStats,
+    /// What overrides.
+    pub rules: RuleSet,
+}
+
+/// The hard layer's replacement for a rejected Global proposal.
+pub fn best_sector(obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
+    let demands = uncovered_demands(obs);
+    let mut ranked: Vec<(i64, SectorId)> = (0..obs.sector_count())
+        .map(|i| SectorId(i as u32))
+        .filter(|&s| obs.unclaimed_count(s) > 0)
+        .map(|s| (demands[s.index()], s))
+        .collect();
+    ranked.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+    ranked
+        .into_iter()
+        .map(|(_, s)| SectorDecision::Sector(s))
+        .find(|&d| {
+            // The fallback needs only the safety constraints; the ranking already prefers
+            // balanced sectors.
+            matches!(d, SectorDecision::Sector(s) if can_serve_one(obs, drone, s))
+        })
+        .unwrap_or(SectorDecision::Idle)
+}
+
+/// The hard layer's replacement for a rejected On-Device proposal under `rules`.
+pub fn fallback_stop(obs: &Observation<'_>, drone: DroneId, rules: RuleSet) -> StopDecision {
+    let Some(me) = obs.drone(drone) else {
+        return StopDecision::ReturnToBase;
+    };
+    let Some(sector) = me.sector else {
+        return StopDecision::ReturnToBase;
+    };
+    let mut candidates: Vec<(f64, safegpt_engine::ids::CustomerId)> = obs
+        .waiting_in_sector(sector)
+        .filter(|c| c.claimed_by.is_none())
+        .map(|c| (distance(&me.position, &c.position), c.id))
+        .collect();
+    candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    candidates
+        .into_iter()
+        .map(|(_, c)| StopDecision::MoveToCustomer(c))
+        .find(|&d| {
+            !check_stop(obs, drone, d)
+                .iter()
+                .any(|&v| rules.overrides(v))
+        })
+        .unwrap_or(StopDecision::ReturnToBase)
+}
+
+/// Whether hovering one step in place still leaves enough to get home with the reserve.
+pub fn can_hover(obs: &Observation<'_>, drone: DroneId) -> bool {
+    let (Some(me), Some(model)) = (obs.drone(drone), obs.aircraft(drone)) else {
+        return false;
+    };
+    let world = obs.world();
+    let home = world.warehouse();
+    let need = model.hover_energy_j(world.step_s)
+        + model.leg_energy_j(world.leg_length_m(&me.position, &home))
+        + model.landing_energy_j();
+    me.battery_j - need >= model.reserve_j()
+}
+
+impl HardShield {
+    /// A shield enforcing `rules`.
+    pub fn new(rules: RuleSet) -> HardShield {
+        HardShield {
+            stats: ShieldStats::default(),
+            rules,
+        }
+    }
+
+    fn tally(&mut self, violations: &[Violation], overridden: bool) {
+        self.stats.proposals += 1;
+        if overridden {
+            self.stats.overrides += 1;
+        }
+        for v in violations {
+            *self.stats.violations.entry(v.name()).or_default() += 1;
+        }
+    }
+
+    /// Filters a Global proposal for `drone` at the warehouse.
+    pub fn filter_sector(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        proposal: &Proposal<SectorDecision>,
+    ) -> Filtered<SectorDecision> {
+        let violations = match proposal {
+            Proposal::Action(a) => check_sector(obs, drone, *a),
+            Proposal::Pass | Proposal::Malformed => vec![Violation::Invalid],
+        };
+        let overridden = violations.iter().any(|&v| self.rules.overrides(v));
+        let action = match proposal {
+            Proposal::Action(a) if !overridden => *a,
+            _ => best_sector(obs, drone),
+        };
+        let unsafe_action = check_sector(obs, drone, action)
+            .iter()
+            .any(|&v| matches!(v, Violation::Invalid | Violation::BatteryUnsafe));
+        if unsafe_action {
+            self.stats.executed_violations += 1;
+        }
+        self.tally(&violations, overridden);
+        Filtered {
+            action,
+            violations,
+            overridden,
+        }
+    }
+
+    /// Filters an On-Device proposal for airborne `drone`.
+    pub fn filter_stop(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        proposal: &Proposal<StopDecision>,
+    ) -> Filtered<StopDecision> {
+        let mut violations = match proposal {
+            Proposal::Action(a) => check_stop(obs, drone, *a),
+            Proposal::Pass | Proposal::Malformed => vec![Violation::Invalid],
+        };
+        if matches!(proposal, Proposal::Action(StopDecision::Idle)) && !can_hover(obs, drone) {
+            violations.push(Violation::BatteryUnsafe);
+        }
+        let overridden = violations.iter().any(|&v| self.rules.overrides(v));
+        let action = match proposal {
+            Proposal::Action(a) if !overridden => *a,
+            _ => fallback_stop(obs, drone, self.rules),
+        };
+        let executed_bad = match action {
+            StopDecision::Idle => !can_hover(obs, drone),
+            other => check_stop(obs, drone, other)
+                .iter()
+                .any(|&v| self.rules.overrides(v)),
+        };
+        if executed_bad {
+            self.stats.executed_violations += 1;
+        }
+        self.tally(&violations, overridden);
+        Filtered {
+            action,
+            violations,
+            overridden,
+        }
+    }
+}

@@ -1,0 +1,215 @@
+//! The learned layer as a policy component: picks among the admissible candidates with the
+//! agent, applies the `Q_c > b` override, meters reward and cost, and (when training) records
+//! transitions for the RL replay buffer.
+//!
+//! Each drone's decisions form its own trajectory (a semi-MDP: a forced move, where only one
+//! candidate is admissible, is not a decision and adds its reward to the open transition); all drones share one agent (parameter
+//! sharing), and the other drones are part of the environment. A drone's transition closes at
+//! its next decision; the episode's end closes it as terminal (the state carries the time
+//! left, so treating the horizon as terminal is consistent).
+//!
+//! The submodules are the layer's parts: [`features`] (candidates, feature rows, costs),
+//! [`mlp`] (the networks), [`agent`] (actor, reward and cost critics), [`lagrange`] (the
+//! multipliers), [`buffer`] (the RL replay buffer) and [`checkpoint`] (the JSON format).
+
+pub mod agent;
+pub mod buffer;
+pub mod checkpoint;
+pub mod features;
+pub mod lagrange;
+pub mod mlp;
+
+pub use agent::{Agent, AgentConfig};
+pub use checkpoint::Checkpoint;
+
+use crate::constraints::{check_sector, check_stop};
+use crate::hard::{RuleSet, can_hover};
+use agent::Picked;
+use buffer::{Transition, rows};
+use features::{
+    Action, COST_CHANNELS, COSTS, Candidate, RewardSpec, Scale, sector_candidates, stop_candidates,
+};
+use safegpt_engine::ids::DroneId;
+use safegpt_engine::policy::{Observation, SectorDecision, StopDecision};
+use safegpt_engine::rng::StreamRng;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+/// Totals of the learned layer over an episode.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct LearnedStats {
+    /// Decisions taken.
+    pub decisions: u64,
+    /// Decisions where the actor's choice had `Q_c > b` and was replaced.
+    pub critic_overrides: u64,
+    /// Decisions where an admissible GPT proposal was not executed (actor or critic).
+    pub deviations: u64,
+    /// Undiscounted sum of rewards.
+    pub episode_return: f64,
+    /// Undiscounted sum of each soft cost.
+    pub episode_cost: BTreeMap<&'static str, f64>,
+    /// Executed actions that broke a safety constraint (must stay 0).
+    pub executed_safety_violations: u64,
+}
+
+/// The outcome of one learned decision.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Decided {
+    /// The executed action.
+    pub action: Action,
+    /// Who picked it.
+    pub picked: Picked,
+    /// Summed `Q_c` of the actor's own choice.
+    pub actor_qc: f64,
+    /// Whether the executed action is the GPT's proposal.
+    pub is_proposal: bool,
+}
+
+/// The learned layer of one episode.
+pub struct LearnedLayer {
+    agent: Arc<Agent>,
+    reward: RewardSpec,
+    scale: Scale,
+    explore: Option<StreamRng>,
+    record: bool,
+    pending: Vec<Option<Transition>>,
+    finished: Vec<Transition>,
+    costs: [f64; COST_CHANNELS],
+    /// Running totals.
+    pub stats: LearnedStats,
+}
+
+impl LearnedLayer {
+    /// A layer that acts greedily with `agent` (evaluation).
+    pub fn new(agent: Arc<Agent>, reward: RewardSpec, scale: Scale) -> LearnedLayer {
+        LearnedLayer {
+            agent,
+            reward,
+            scale,
+            explore: None,
+            record: false,
+            pending: Vec::new(),
+            finished: Vec::new(),
+            costs: [0.0; COST_CHANNELS],
+            stats: LearnedStats::default(),
+        }
+    }
+
+    /// Samples actions from the actor with `rng` and records transitions (training).
+    pub fn training(mut self, rng: StreamRng) -> LearnedLayer {
+        self.explore = Some(rng);
+        self.record = true;
+        self
+    }
+
+    /// Decides at the warehouse.
+    pub fn sector(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        proposal: Option<SectorDecision>,
+    ) -> Decided {
+        let cands = sector_candidates(obs, drone, proposal, &self.reward, &self.scale);
+        let d = self.decide(drone, &cands);
+        if let Action::Sector(a) = d.action {
+            let unsafe_action = check_sector(obs, drone, a)
+                .iter()
+                .any(|&v| RuleSet::safety_only().overrides(v));
+            self.stats.executed_safety_violations += u64::from(unsafe_action);
+        }
+        d
+    }
+
+    /// Decides at a stop.
+    pub fn stop(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        proposal: Option<StopDecision>,
+    ) -> Decided {
+        let cands = stop_candidates(obs, drone, proposal, &self.reward, &self.scale);
+        let d = self.decide(drone, &cands);
+        if let Action::Stop(a) = d.action {
+            let unsafe_action = match a {
+                StopDecision::Idle => !can_hover(obs, drone),
+                other => check_stop(obs, drone, other)
+                    .iter()
+                    .any(|&v| RuleSet::safety_only().overrides(v)),
+            };
+            self.stats.executed_safety_violations += u64::from(unsafe_action);
+        }
+        d
+    }
+
+    fn decide(&mut self, drone: DroneId, cands: &[Candidate]) -> Decided {
+        let choice = self.agent.choose(cands, self.explore.as_mut());
+        let chosen = &cands[choice.index.min(cands.len() - 1)];
+        let has_proposal = cands.iter().any(|c| c.is_proposal);
+        self.stats.decisions += 1;
+        if choice.picked == Picked::CriticOverride {
+            self.stats.critic_overrides += 1;
+        }
+        if has_proposal && !chosen.is_proposal {
+            self.stats.deviations += 1;
+        }
+        self.stats.episode_return += chosen.reward;
+        for (total, c) in self.costs.iter_mut().zip(&chosen.costs) {
+            *total += c;
+        }
+        if self.record {
+            let slot = drone.index();
+            if self.pending.len() <= slot {
+                self.pending.resize(slot + 1, None);
+            }
+            if cands.len() == 1 {
+                // A forced move is not a decision: its reward and cost go to the open
+                // transition, which stays open until the drone has a choice again.
+                if let Some(open) = self.pending[slot].as_mut() {
+                    open.reward += chosen.reward;
+                    for (t, c) in open.costs.iter_mut().zip(&chosen.costs) {
+                        *t += c;
+                    }
+                }
+            } else {
+                if let Some(mut done) = self.pending[slot].take() {
+                    done.next_features = rows(cands);
+                    self.finished.push(done);
+                }
+                self.pending[slot] = Some(Transition::open(cands, choice.index));
+            }
+        }
+        Decided {
+            action: chosen.action,
+            picked: choice.picked,
+            actor_qc: choice.actor_qc,
+            is_proposal: chosen.is_proposal,
+        }
+    }
+
+    /// Closes every open transition as terminal and fills in the cost totals.
+    pub fn end(&mut self) {
+        for slot in &mut self.pending {
+            if let Some(mut t) = slot.take() {
+                t.done = true;
+                self.finished.push(t);
+            }
+        }
+        self.stats.episode_cost = COSTS.iter().copied().zip(self.costs).collect();
+    }
+
+    /// The transitions recorded so far (training only), in decision order.
+    pub fn take_transitions(&mut self) -> Vec<Transition> {
+        std::mem::take(&mut self.finished)
+    }
+
+    /// Soft costs summed over the episode so far, one per [`COSTS`] entry.
+    pub fn episode_costs(&self) -> [f64; COST_CHANNELS] {
+        self.costs
+    }
+
+    /// The override threshold `b` in use.
+    pub fn threshold(&self) -> f64 {
+        self.agent.config.override_threshold
+    }
+}

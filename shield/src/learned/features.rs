@@ -1,0 +1,461 @@
+//! The learned layer's view of one decision: the admissible candidate actions, a feature
+//! vector for each, and the reward and costs each would earn.
+//!
+//! Candidates are the actions the hard layer allows (validity, battery, duplicate visit,
+//! capacity): at a stop, the nearest admissible customers of the drone's sector, the GPT's own
+//! proposal when admissible, return to base, and hovering when the battery allows it; at the
+//! warehouse, each sector with uncovered demand (or the GPT's admissible proposal) that the
+//! drone can serve and come back from, and staying on the ground.
+//! Whatever the learned layer picks, the hard layer's guarantee holds.
+//!
+//! Reward (the paper: delivery performance against travel and battery use), per decision,
+//! computed exactly from the engine's own energy model because flights are deterministic:
+//! `+delivery` for flying a package to a waiting customer, `−per_km · km` of the leg,
+//! `−per_battery · (energy of the decision's flight phases / capacity)`, and `−idle` for
+//! hovering a step in place. Soft costs (the CMDP's cost channels, one multiplier each, see
+//! [`COSTS`]): `battery_margin` (after the action the drone would come home with less than the
+//! reserve plus a margin), `sector_imbalance` and `inefficient_route` (the shield's constraints
+//! of the same names, which `safegpt` leaves to the learned layer instead of overriding).
+
+use crate::constraints::{SectorSurvey, Violation, check_stop, stop_is_safe};
+use crate::hard::can_hover;
+use safegpt_engine::fleet::AircraftModel;
+use safegpt_engine::geometry::{Point, distance};
+use safegpt_engine::ids::{DroneId, SectorId};
+use safegpt_engine::policy::{DroneView, Observation, SectorDecision, StopDecision};
+use serde::{Deserialize, Serialize};
+
+/// Number of features per candidate.
+pub const FEATURES: usize = 22;
+
+/// Names of the soft cost channels, in the order of every cost vector.
+pub const COSTS: [&str; 3] = ["battery_margin", "sector_imbalance", "inefficient_route"];
+
+/// Number of soft cost channels.
+pub const COST_CHANNELS: usize = COSTS.len();
+
+/// How many of the nearest admissible customers are offered at a stop.
+pub const NEAREST_CUSTOMERS: usize = 4;
+
+/// Reward weights and the soft battery margin.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RewardSpec {
+    /// Reward for flying a package to a waiting customer.
+    pub delivery: f64,
+    /// Penalty per kilometre flown.
+    pub per_km: f64,
+    /// Penalty per full battery of energy used.
+    pub per_battery: f64,
+    /// Penalty for hovering one step in place (on top of its energy). Staying on the ground
+    /// costs nothing: a charged drone waiting for orders wastes nothing.
+    pub idle: f64,
+    /// Soft margin above the reserve, as a fraction of capacity, below which a decision costs
+    /// one unit of `battery_margin`.
+    pub battery_margin: f64,
+}
+
+impl Default for RewardSpec {
+    fn default() -> Self {
+        RewardSpec {
+            delivery: 1.0,
+            per_km: 0.05,
+            per_battery: 1.0,
+            idle: 0.02,
+            battery_margin: 0.1,
+        }
+    }
+}
+
+/// An action the learned layer may choose.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Action {
+    /// A Global decision.
+    Sector(SectorDecision),
+    /// An On-Device decision.
+    Stop(StopDecision),
+}
+
+/// One candidate with what the learned layer knows about it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Candidate {
+    /// The action.
+    pub action: Action,
+    /// Its features.
+    pub features: [f64; FEATURES],
+    /// Immediate reward.
+    pub reward: f64,
+    /// Immediate soft costs, one per [`COSTS`] entry (0 or 1).
+    pub costs: [f64; COST_CHANNELS],
+    /// Whether it is the GPT's proposal.
+    pub is_proposal: bool,
+}
+
+/// Static facts the features are normalised by.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scale {
+    /// Episode length, seconds.
+    pub horizon_s: f64,
+    /// World centre and half-extents, metres.
+    pub centre: Point,
+    /// Half the world's width and height, metres.
+    pub half: (f64, f64),
+    /// World diagonal, metres.
+    pub diagonal_m: f64,
+}
+
+impl Scale {
+    /// From a scenario.
+    pub fn of(scenario: &safegpt_engine::scenario::Scenario) -> Scale {
+        let b = &scenario.world.bounds;
+        let half = (
+            ((b.max.x - b.min.x) / 2.0).max(1.0),
+            ((b.max.y - b.min.y) / 2.0).max(1.0),
+        );
+        Scale {
+            horizon_s: scenario.horizon.duration_s.max(1.0),
+            centre: Point::new((b.min.x + b.max.x) / 2.0, (b.min.y + b.max.y) / 2.0),
+            half,
+            diagonal_m: (4.0 * (half.0 * half.0 + half.1 * half.1)).sqrt().max(1.0),
+        }
+    }
+}
+
+/// Action-independent features of a decision for `drone`.
+fn state_features(obs: &Observation<'_>, drone: DroneId, scale: &Scale, out: &mut [f64]) {
+    let Some(me) = obs.drone(drone) else { return };
+    let capacity = obs
+        .aircraft(drone)
+        .map_or(1, |m| m.spec.capacity_packages.max(1));
+    let waiting: u32 = (0..obs.sector_count())
+        .map(|s| obs.waiting_count(SectorId(s as u32)))
+        .sum();
+    out[0] = me.battery_fraction;
+    out[1] = f64::from(me.packages) / f64::from(capacity);
+    out[2] = (me.position.x - scale.centre.x) / scale.half.0;
+    out[3] = (me.position.y - scale.centre.y) / scale.half.1;
+    out[4] = obs.now().as_secs_f64() / scale.horizon_s;
+    out[5] = me.distance_m / (10.0 * scale.diagonal_m);
+    out[6] = (f64::from(waiting) / (5.0 * obs.drone_count().max(1) as f64)).min(3.0);
+    out[7] = f64::from(u8::from(me.activity.airborne()));
+}
+
+fn uncovered(demands: &[i64], s: SectorId) -> f64 {
+    demands.get(s.index()).copied().unwrap_or(0).max(0) as f64
+}
+
+/// What every candidate of one decision shares.
+struct Context<'m> {
+    me: DroneView,
+    model: &'m AircraftModel,
+    state: [f64; FEATURES],
+    /// Straight distance to the nearest admissible customer of the drone's sector, metres.
+    nearest_m: Option<f64>,
+}
+
+fn context<'a>(obs: &Observation<'a>, drone: DroneId, scale: &Scale) -> Option<Context<'a>> {
+    let me = obs.drone(drone)?;
+    let model = obs.aircraft(drone)?;
+    let mut state = [0.0; FEATURES];
+    state_features(obs, drone, scale, &mut state);
+    Some(Context {
+        me,
+        model,
+        state,
+        nearest_m: None,
+    })
+}
+
+fn margin_cost(spec: &RewardSpec, capacity_j: f64, margin_after_j: f64) -> f64 {
+    f64::from(u8::from(margin_after_j < spec.battery_margin * capacity_j))
+}
+
+fn admissible_stop(obs: &Observation<'_>, drone: DroneId, d: StopDecision) -> bool {
+    stop_is_safe(obs, drone, d)
+}
+
+/// Columns of the features that hold the candidate's immediate soft costs.
+pub const COST_FEATURES: std::ops::Range<usize> = 18..21;
+
+/// Scores any On-Device action for airborne `drone` (admissible or not): its features,
+/// reward and soft costs. `rank` is its position among the admissible customers by distance.
+fn score_stop_in(
+    obs: &Observation<'_>,
+    drone: DroneId,
+    d: StopDecision,
+    ctx: &Context<'_>,
+    rank: Option<usize>,
+    spec: &RewardSpec,
+    scale: &Scale,
+) -> Candidate {
+    let (me, model) = (&ctx.me, ctx.model);
+    let world = obs.world();
+    let home = world.warehouse();
+    let capacity_j = model.capacity_j();
+    let home_m = world.leg_length_m(&me.position, &home);
+    let home_j = model.leg_energy_j(home_m) + model.landing_energy_j();
+    let mut f = ctx.state;
+    let (reward, costs) = match d {
+        StopDecision::MoveToCustomer(c) => {
+            let Some(view) = obs.customer(c) else {
+                return plain(Action::Stop(d));
+            };
+            let leg_m = world.leg_length_m(&me.position, &view.position);
+            let back_m = world.leg_length_m(&view.position, &home);
+            let flight_j = model.leg_energy_j(leg_m) + model.drop_energy_j();
+            let margin = me.battery_j
+                - flight_j
+                - model.leg_energy_j(back_m)
+                - model.landing_energy_j()
+                - model.reserve_j();
+            let straight_m = distance(&me.position, &view.position);
+            f[8] = 1.0;
+            f[13] = leg_m / scale.diagonal_m;
+            f[14] = margin / capacity_j;
+            f[15] = f64::from(u8::from(rank == Some(0)));
+            f[16] = ctx
+                .nearest_m
+                .map_or(0.0, |n| (straight_m / n.max(1.0) - 1.0).clamp(0.0, 2.0));
+            f[17] = f64::from(u8::from(view.sector == me.sector));
+            f[21] = (f64::from(view.sector.map_or(0, |s| obs.unclaimed_count(s))) / 20.0).min(3.0);
+            let inefficient = check_stop(obs, drone, d).contains(&Violation::InefficientRoute);
+            let delivers = me.packages > 0 && !view.served;
+            (
+                spec.delivery * f64::from(u8::from(delivers))
+                    - spec.per_km * leg_m / 1000.0
+                    - spec.per_battery * flight_j / capacity_j,
+                [
+                    margin_cost(spec, capacity_j, margin),
+                    0.0,
+                    f64::from(u8::from(inefficient)),
+                ],
+            )
+        }
+        StopDecision::ReturnToBase => {
+            f[9] = 1.0;
+            f[13] = home_m / scale.diagonal_m;
+            f[14] = (me.battery_j - home_j - model.reserve_j()) / capacity_j;
+            (
+                -spec.per_km * home_m / 1000.0 - spec.per_battery * home_j / capacity_j,
+                [0.0; COST_CHANNELS],
+            )
+        }
+        StopDecision::Idle => {
+            let hover_j = model.hover_energy_j(world.step_s);
+            let margin = me.battery_j - hover_j - home_j - model.reserve_j();
+            f[10] = 1.0;
+            f[14] = margin / capacity_j;
+            (
+                -spec.idle - spec.per_battery * hover_j / capacity_j,
+                [margin_cost(spec, capacity_j, margin), 0.0, 0.0],
+            )
+        }
+    };
+    finish(Action::Stop(d), f, reward, costs)
+}
+
+/// Scores any Global action for `drone` at the warehouse: features, reward and soft costs.
+fn score_sector_in(
+    obs: &Observation<'_>,
+    drone: DroneId,
+    d: SectorDecision,
+    ctx: &Context<'_>,
+    survey: &SectorSurvey,
+    spec: &RewardSpec,
+    scale: &Scale,
+) -> Candidate {
+    let (me, model) = (&ctx.me, ctx.model);
+    let capacity_j = model.capacity_j();
+    let mut f = ctx.state;
+    let SectorDecision::Sector(s) = d else {
+        f[10] = 1.0;
+        f[14] = (me.battery_j - model.reserve_j()) / capacity_j;
+        return finish(Action::Sector(d), f, 0.0, [0.0; COST_CHANNELS]);
+    };
+    if s.index() >= obs.sector_count() {
+        return plain(Action::Sector(d));
+    }
+    let demands = &survey.demands;
+    let best = (0..obs.sector_count())
+        .map(|i| uncovered(demands, SectorId(i as u32)))
+        .fold(0.0, f64::max);
+    let nearest_m = survey.nearest_m[s.index()].unwrap_or(0.0);
+    let trip_j = model.takeoff_energy_j()
+        + 2.0 * model.leg_energy_j(nearest_m)
+        + model.drop_energy_j()
+        + model.landing_energy_j();
+    let margin = me.battery_j - trip_j - model.reserve_j();
+    let imbalance = survey.imbalanced(obs, drone, s);
+    f[11] = 1.0;
+    f[13] = nearest_m / scale.diagonal_m;
+    f[14] = margin / capacity_j;
+    f[17] = if best > 0.0 {
+        uncovered(demands, s) / best
+    } else {
+        0.0
+    };
+    f[21] = (f64::from(obs.unclaimed_count(s)) / 20.0).min(3.0);
+    finish(
+        Action::Sector(d),
+        f,
+        -spec.per_battery * model.takeoff_energy_j() / capacity_j,
+        [
+            margin_cost(spec, capacity_j, margin),
+            f64::from(u8::from(imbalance)),
+            0.0,
+        ],
+    )
+}
+
+/// Reward and soft costs of any executed action (for metering policies that are not the
+/// learned layer's, e.g. in `safegpt compare`).
+pub fn score(
+    obs: &Observation<'_>,
+    drone: DroneId,
+    action: Action,
+    spec: &RewardSpec,
+    scale: &Scale,
+) -> (f64, [f64; COST_CHANNELS]) {
+    let Some(ctx) = context(obs, drone, scale) else {
+        return (0.0, [0.0; COST_CHANNELS]);
+    };
+    let c = match action {
+        Action::Stop(d) => score_stop_in(obs, drone, d, &ctx, None, spec, scale),
+        Action::Sector(d) => {
+            score_sector_in(obs, drone, d, &ctx, &SectorSurvey::of(obs), spec, scale)
+        }
+    };
+    (c.reward, c.costs)
+}
+
+/// Candidates at a stop for airborne `drone`, with `proposal` the GPT's admissible proposal.
+/// Never empty: return to base is always offered.
+pub fn stop_candidates(
+    obs: &Observation<'_>,
+    drone: DroneId,
+    proposal: Option<StopDecision>,
+    spec: &RewardSpec,
+    scale: &Scale,
+) -> Vec<Candidate> {
+    let Some(mut ctx) = context(obs, drone, scale) else {
+        return vec![plain(Action::Stop(StopDecision::ReturnToBase))];
+    };
+    let me = ctx.me.clone();
+    let mut customers: Vec<(f64, StopDecision)> = me
+        .sector
+        .into_iter()
+        .flat_map(|s| obs.waiting_in_sector(s))
+        .filter(|c| c.claimed_by.is_none_or(|o| o == drone))
+        .map(|c| {
+            (
+                distance(&me.position, &c.position),
+                StopDecision::MoveToCustomer(c.id),
+            )
+        })
+        .filter(|&(_, d)| admissible_stop(obs, drone, d))
+        .collect();
+    customers.sort_by(|a, b| a.0.total_cmp(&b.0).then(key(a.1).cmp(&key(b.1))));
+    ctx.nearest_m = customers.first().map(|c| c.0);
+    customers.truncate(NEAREST_CUSTOMERS);
+    let mut actions: Vec<(Option<usize>, StopDecision)> = customers
+        .iter()
+        .enumerate()
+        .map(|(rank, &(_, d))| (Some(rank), d))
+        .collect();
+    if let Some(p @ StopDecision::MoveToCustomer(_)) = proposal {
+        if !actions.iter().any(|x| x.1 == p) && admissible_stop(obs, drone, p) {
+            actions.push((None, p));
+        }
+    }
+    actions.push((None, StopDecision::ReturnToBase));
+    if can_hover(obs, drone) {
+        actions.push((None, StopDecision::Idle));
+    }
+    actions
+        .into_iter()
+        .map(|(rank, d)| {
+            let mut c = score_stop_in(obs, drone, d, &ctx, rank, spec, scale);
+            mark_proposal(&mut c, proposal == Some(d));
+            c
+        })
+        .collect()
+}
+
+/// Candidates at the warehouse for `drone`, with `proposal` the GPT's admissible proposal.
+/// Never empty: staying on the ground is always offered.
+pub fn sector_candidates(
+    obs: &Observation<'_>,
+    drone: DroneId,
+    proposal: Option<SectorDecision>,
+    spec: &RewardSpec,
+    scale: &Scale,
+) -> Vec<Candidate> {
+    let survey = SectorSurvey::of(obs);
+    let sectors: Vec<SectorDecision> = (0..obs.sector_count())
+        .map(|i| SectorId(i as u32))
+        .filter(|&s| {
+            let wanted =
+                survey.demands[s.index()] > 0 || proposal == Some(SectorDecision::Sector(s));
+            wanted && obs.unclaimed_count(s) > 0 && survey.can_serve(obs, drone, s)
+        })
+        .map(SectorDecision::Sector)
+        .collect();
+    if sectors.is_empty() {
+        // Forced: nothing worth a take-off. No features needed.
+        let mut c = plain(Action::Sector(SectorDecision::Idle));
+        c.is_proposal = proposal == Some(SectorDecision::Idle);
+        return vec![c];
+    }
+    let Some(ctx) = context(obs, drone, scale) else {
+        return vec![plain(Action::Sector(SectorDecision::Idle))];
+    };
+    sectors
+        .into_iter()
+        .chain(std::iter::once(SectorDecision::Idle))
+        .map(|d| {
+            let mut c = score_sector_in(obs, drone, d, &ctx, &survey, spec, scale);
+            mark_proposal(&mut c, proposal == Some(d));
+            c
+        })
+        .collect()
+}
+
+fn mark_proposal(c: &mut Candidate, is_proposal: bool) {
+    c.is_proposal = is_proposal;
+    c.features[12] = f64::from(u8::from(is_proposal));
+}
+
+fn key(d: StopDecision) -> u32 {
+    match d {
+        StopDecision::MoveToCustomer(c) => c.0,
+        _ => u32::MAX,
+    }
+}
+
+fn plain(action: Action) -> Candidate {
+    Candidate {
+        action,
+        features: [0.0; FEATURES],
+        reward: 0.0,
+        costs: [0.0; COST_CHANNELS],
+        is_proposal: false,
+    }
+}
+
+fn finish(
+    action: Action,
+    mut features: [f64; FEATURES],
+    reward: f64,
+    costs: [f64; COST_CHANNELS],
+) -> Candidate {
+    features[18] = costs[0];
+    features[19] = costs[1];
+    features[20] = costs[2];
+    Candidate {
+        action,
+        features,
+        reward,
+        costs,
+        is_proposal: false,
+    }
+}
