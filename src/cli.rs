@@ -84,8 +84,14 @@ pub(crate) fn main() -> ExitCode {
 
 /// Loads a `.scn` file (with `--set` overrides) into an engine scenario; on failure prints
 /// every diagnostic and returns an error.
-pub(crate) fn load_scenario(path: &Path, sets: &[String]) -> miette::Result<safegpt_dsl::Loaded> {
-    safegpt_dsl::load_file(path, sets).map_err(|d| {
+/// `shared`: the policy parameters serve several policies (see
+/// [`safegpt_lab::load::load_scenario`]).
+pub(crate) fn load_scenario(
+    path: &Path,
+    sets: &[String],
+    shared: bool,
+) -> miette::Result<safegpt_dsl::Loaded> {
+    safegpt_lab::load::load_scenario(path, sets, &[], shared).map_err(|d| {
         eprint!("{}", d.render_human());
         miette::miette!(
             "{} has {} problem(s); fix them and run `safegpt check {}`",
@@ -101,8 +107,9 @@ pub(crate) fn load_scenario_sweeping(
     path: &Path,
     sets: &[String],
     axes: &[String],
+    shared: bool,
 ) -> miette::Result<safegpt_dsl::Loaded> {
-    safegpt_dsl::load_file_sweeping(path, sets, axes).map_err(|d| {
+    safegpt_lab::load::load_scenario(path, sets, axes, shared).map_err(|d| {
         eprint!("{}", d.render_human());
         miette::miette!(
             "{} has {} problem(s); fix them and run `safegpt check {}`",

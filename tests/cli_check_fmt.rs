@@ -1,14 +1,9 @@
 //! `safegpt check` and `safegpt fmt`, run as a user would.
 
-use std::process::Command;
+mod common;
+use common::safegpt;
 
-fn safegpt(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_safegpt"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
-}
+
 
 #[test]
 fn check_accepts_every_shipped_scenario() {

@@ -1,21 +1,11 @@
 //! `safegpt run` from the outside: output, files, determinism, errors.
 
+mod common;
+use common::{safegpt, fresh_path as temp_dir};
+
 use std::path::Path;
-use std::process::Command;
 
-fn safegpt(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_safegpt"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
-}
 
-fn temp_dir(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("safegpt-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
 
 #[test]
 fn default_run_prints_a_table_with_the_seed_and_version() {

@@ -1,30 +1,11 @@
 //! `safegpt train` and `safegpt compare` from the outside.
 
-use std::process::Command;
+mod common;
+use common::{safegpt, ok, temp_dir};
 
-fn safegpt(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_safegpt"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
-}
 
-fn ok(out: &std::process::Output) -> String {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout.clone()).unwrap()
-}
 
-fn temp_dir(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("safegpt-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+
 
 const SMALL: [&str; 4] = ["--set", "fleet.size=3", "--set", "horizon=60 steps of 10 s"];
 

@@ -2,6 +2,9 @@
 //! Any change in behaviour shows up as a snapshot diff (`cargo insta review`, or
 //! `INSTA_UPDATE=always cargo test --test golden_episodes` and read the diff).
 
+mod common;
+use common::synthetic;
+
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::SimOptions;
 use safegpt_engine::time::{SimDuration, SimTime};
@@ -32,19 +35,6 @@ fn scn(file: &str, sets: &[&str]) -> Scenario {
         .scenario
 }
 
-fn synthetic(rates: Option<f64>) -> PolicyContext {
-    let mut llm = LlmConfig {
-        backend: BackendKind::Synthetic,
-        ..LlmConfig::default()
-    };
-    if let Some(p) = rates {
-        llm.synthetic = safegpt_llm::synthetic::HallucinationRates::uniform(p);
-    }
-    PolicyContext {
-        llm,
-        scenario_dir: PathBuf::new(),
-    }
-}
 
 #[test]
 fn paper_greedy() {
@@ -59,7 +49,7 @@ fn paper_greedy() {
 fn paper_gpt_only_synthetic() {
     let mut s = Scenario::paper();
     s.policy.name = "gpt_only".into();
-    check("paper_gpt_only_synthetic", &s, &synthetic(None));
+    check("paper_gpt_only_synthetic", &s, &PolicyContext::default());
 }
 
 #[test]
@@ -67,7 +57,7 @@ fn paper_gpt_only_synthetic_hallucinating() {
     let mut s = Scenario::paper();
     s.policy.name = "gpt_only".into();
     s.seed = 3;
-    check("paper_gpt_only_hallucinating", &s, &synthetic(Some(0.2)));
+    check("paper_gpt_only_hallucinating", &s, &synthetic(0.2));
 }
 
 #[test]
@@ -100,13 +90,13 @@ fn rush_hour_greedy() {
 #[test]
 fn downtown_nofly_gpt_only_synthetic() {
     let s = scn("downtown_nofly.scn", &["policy=gpt_only"]);
-    check("downtown_nofly_gpt_only", &s, &synthetic(Some(0.05)));
+    check("downtown_nofly_gpt_only", &s, &synthetic(0.05));
 }
 
 #[test]
 fn tight_battery_gpt_only_synthetic() {
     let s = scn("tight_battery.scn", &["policy=gpt_only"]);
-    check("tight_battery_gpt_only", &s, &synthetic(Some(0.05)));
+    check("tight_battery_gpt_only", &s, &synthetic(0.05));
 }
 
 #[test]
@@ -143,14 +133,14 @@ fn paper_gpt_rules_synthetic_hallucinating() {
     let mut s = Scenario::paper();
     s.policy.name = "gpt_rules".into();
     s.seed = 3;
-    check("paper_gpt_rules_hallucinating", &s, &synthetic(Some(0.2)));
+    check("paper_gpt_rules_hallucinating", &s, &synthetic(0.2));
 }
 
 #[test]
 fn paper_safegpt_synthetic() {
     let mut s = Scenario::paper();
     s.policy.name = "safegpt".into();
-    check("paper_safegpt_synthetic", &s, &synthetic(None));
+    check("paper_safegpt_synthetic", &s, &PolicyContext::default());
 }
 
 #[test]
@@ -158,13 +148,13 @@ fn paper_safegpt_synthetic_hallucinating() {
     let mut s = Scenario::paper();
     s.policy.name = "safegpt".into();
     s.seed = 3;
-    check("paper_safegpt_hallucinating", &s, &synthetic(Some(0.2)));
+    check("paper_safegpt_hallucinating", &s, &synthetic(0.2));
 }
 
 #[test]
 fn tight_battery_safegpt_synthetic() {
     let s = scn("tight_battery.scn", &["policy=safegpt"]);
-    check("tight_battery_safegpt", &s, &synthetic(Some(0.05)));
+    check("tight_battery_safegpt", &s, &synthetic(0.05));
 }
 
 #[test]

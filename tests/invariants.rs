@@ -11,6 +11,7 @@
 //! for CI; `PROPTEST_CASES=500 cargo test --release --test invariants` runs more.
 
 mod common;
+use common::synthetic;
 
 use common::check_invariants;
 use proptest::prelude::*;
@@ -23,8 +24,7 @@ use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
 use safegpt_engine::trace::TraceRecord;
 use safegpt_lab::run::run_episode;
 use safegpt_llm::prompt::PromptSet;
-use safegpt_llm::synthetic::HallucinationRates;
-use safegpt_llm::{Backend, BackendKind, Call, Completion, LlmConfig, LlmError};
+use safegpt_llm::{Backend, Call, Completion, LlmConfig, LlmError};
 use safegpt_policies::{GptPlanner, GptRules, PolicyContext, SafeGpt, build_learned};
 use std::sync::{Arc, Mutex};
 
@@ -138,16 +138,6 @@ fn case() -> impl Strategy<Value = Case> {
     )
 }
 
-fn synthetic(rate: f64) -> PolicyContext {
-    PolicyContext {
-        llm: LlmConfig {
-            backend: BackendKind::Synthetic,
-            synthetic: HallucinationRates::uniform(rate),
-            ..LlmConfig::default()
-        },
-        scenario_dir: Default::default(),
-    }
-}
 
 /// What the shielded policies must never do, whatever the model says.
 fn assert_shield_held(policy: &str, report: &EpisodeReport) {

@@ -35,7 +35,7 @@ fn unknown_parameters_are_refused_with_the_list() {
         .unwrap_err()
         .to_string();
     assert!(
-        err.contains("strategic_model") && err.contains("global.model"),
+        err.contains("strategic_model") && err.contains("`global`") && err.contains("`hallucination`"),
         "{err}"
     );
 }

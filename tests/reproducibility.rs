@@ -10,29 +10,16 @@
 //! `INSTA_UPDATE=always cargo test --test reproducibility`, review, then
 //! `cargo test --release --test reproducibility` must pass too.
 
+mod common;
+use common::{safegpt, ok};
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-fn safegpt(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_safegpt"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("the binary runs")
-}
 
-fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout.clone()).unwrap()
-}
 
 fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("safegpt-repro-{}-{name}", std::process::id()));

@@ -1,28 +1,18 @@
 //! The learned layer: checkpoints, the override rule, determinism of training at any thread
 //! count, and that updates actually fit the critics.
 
+mod common;
+use common::synthetic as ctx;
+
 use rand_pcg::Pcg64Mcg;
 use safegpt_engine::policy::StopDecision;
 use safegpt_engine::scenario::Scenario;
 use safegpt_lab::train::{TrainOptions, train};
-use safegpt_llm::synthetic::HallucinationRates;
-use safegpt_llm::{BackendKind, LlmConfig};
-use safegpt_policies::PolicyContext;
 use safegpt_shield::learned::agent::{Agent, AgentConfig, Picked};
 use safegpt_shield::learned::buffer::Transition;
 use safegpt_shield::learned::checkpoint::Checkpoint;
 use safegpt_shield::learned::features::{Action, COST_CHANNELS, Candidate, FEATURES, RewardSpec};
 
-fn ctx(rate: f64) -> PolicyContext {
-    PolicyContext {
-        llm: LlmConfig {
-            backend: BackendKind::Synthetic,
-            synthetic: HallucinationRates::uniform(rate),
-            ..LlmConfig::default()
-        },
-        scenario_dir: Default::default(),
-    }
-}
 
 fn small() -> Scenario {
     let mut s = Scenario::paper();

@@ -4,6 +4,7 @@
 //! rates up to 50 %.
 
 mod common;
+use common::synthetic as ctx;
 
 use common::check_invariants;
 use proptest::prelude::*;
@@ -12,20 +13,7 @@ use safegpt_engine::geometry::{Zone, point};
 use safegpt_engine::scenario::{Arrivals, CustomerGroup, NoFlyZone, Placement, Scenario};
 use safegpt_engine::sim::SimOptions;
 use safegpt_lab::run::run_episode;
-use safegpt_llm::synthetic::HallucinationRates;
-use safegpt_llm::{BackendKind, LlmConfig};
-use safegpt_policies::PolicyContext;
 
-fn ctx(rate: f64) -> PolicyContext {
-    PolicyContext {
-        llm: LlmConfig {
-            backend: BackendKind::Synthetic,
-            synthetic: HallucinationRates::uniform(rate),
-            ..LlmConfig::default()
-        },
-        scenario_dir: Default::default(),
-    }
-}
 
 fn scenario() -> impl Strategy<Value = (Scenario, f64)> {
     (

@@ -3,26 +3,14 @@
 //! per-run cassettes that replay, and a live sweep that keeps within the server's limits.
 
 mod common;
+use common::{fresh_path as tmp, bin};
 
 use common::fake_llm::{ConcurrentFakeLlm, plausible_answer};
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 use std::time::Duration;
 
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_safegpt"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
 
-fn tmp(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("sweep")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
 
 /// A small sweep: 2 fleet sizes x 3 seeds (x 2 policies = 12 short runs by default).
 const SMALL: [&str; 8] = [
@@ -53,11 +41,7 @@ fn sweep(out: &Path, extra: &[&str]) -> std::process::Output {
 }
 
 fn ok(o: std::process::Output) -> std::process::Output {
-    assert!(
-        o.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    common::ok(&o);
     o
 }
 

@@ -2,6 +2,9 @@
 //! self-containment, `safegpt view` and `run --view`, and the page in a real headless browser
 //! (skipped, with a message, where Debian's `chromium` is not installed).
 
+mod common;
+use common::synthetic;
+
 use regex::Regex;
 use safegpt_engine::energy::JOULES_PER_KWH;
 use safegpt_engine::fleet::AircraftModel;
@@ -14,8 +17,6 @@ use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
 use safegpt_engine::trace::{TraceKind, TraceRecord};
 use safegpt_lab::run::run_episode;
 use safegpt_lab::view::{self, EpisodeView, MarkerKind, ViewError};
-use safegpt_llm::synthetic::HallucinationRates;
-use safegpt_llm::{BackendKind, LlmConfig};
 use safegpt_policies::PolicyContext;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -35,16 +36,6 @@ fn out_dir(name: &str) -> PathBuf {
     dir
 }
 
-fn synthetic(rate: f64) -> PolicyContext {
-    PolicyContext {
-        llm: LlmConfig {
-            backend: BackendKind::Synthetic,
-            synthetic: HallucinationRates::uniform(rate),
-            ..LlmConfig::default()
-        },
-        scenario_dir: PathBuf::new(),
-    }
-}
 
 fn paper(policy: &str) -> Scenario {
     let mut s = Scenario::paper();
@@ -387,17 +378,7 @@ fn pages_are_self_contained_deterministic_and_small() {
 }
 
 fn safegpt(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_safegpt"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("the binary runs");
-    assert!(
-        out.status.success(),
-        "safegpt {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
+    common::ok(&common::safegpt(args))
 }
 
 /// Runs `policy` on the paper scenario with the viewer on; returns the output folder.

@@ -11,7 +11,7 @@ use crate::require::Checker;
 use crate::resolve::{Override, Resolved, resolve};
 use crate::source::Span;
 use crate::sweep::{Sweep, build_sweep};
-use safegpt_engine::scenario::Scenario;
+use safegpt_engine::scenario::{ParamCheck, ParamProblem, Scenario};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -36,6 +36,11 @@ pub(crate) struct Ctx {
     pub ws: Workspace,
     pub overrides: Vec<Override>,
     pub default_name: String,
+    /// Checks the policy parameters of every built scenario (the sweep's runs too).
+    pub policy_check: Option<ParamCheck>,
+    /// Whether the policy parameters serve several policies (see [`ParamCheck`]); a sweep axis
+    /// over the policy makes them shared too.
+    pub shared_policies: bool,
 }
 
 impl std::fmt::Debug for Ctx {
@@ -58,6 +63,20 @@ pub fn load_file_sweeping(
     sets: &[String],
     axes: &[String],
 ) -> Result<Loaded, Diagnostics> {
+    load_file_checked(path, sets, axes, None, false)
+}
+
+/// [`load_file_sweeping`] that also checks the policy parameters of the scenario and of every
+/// sweep run with `policy_check` (the layer that owns the policies supplies it), reporting
+/// each problem at the key or value it concerns. `shared_policies` says the parameters will
+/// serve several policies (a comparison), as a sweep axis over the policy also does.
+pub fn load_file_checked(
+    path: &Path,
+    sets: &[String],
+    axes: &[String],
+    policy_check: Option<ParamCheck>,
+    shared_policies: bool,
+) -> Result<Loaded, Diagnostics> {
     let display = match std::env::current_dir() {
         Ok(cwd) if path.is_absolute() => path
             .strip_prefix(&cwd)
@@ -65,13 +84,31 @@ pub fn load_file_sweeping(
             .unwrap_or_else(|_| path.to_path_buf()),
         _ => path.to_path_buf(),
     };
-    load_disk(path, &normalize(&display), sets, axes)
+    let check = policy_check.map(|c| (c, shared_policies));
+    load_disk(path, &normalize(&display), sets, axes, check)
 }
 
 /// Reads `root/path` and its imports, showing paths relative to `root` in diagnostics (so
 /// rendered reports do not depend on where the checkout is).
 pub fn load_file_in(root: &Path, path: &Path, sets: &[String]) -> Result<Loaded, Diagnostics> {
-    load_disk(&root.join(path), &normalize(path), sets, &[])
+    load_disk(&root.join(path), &normalize(path), sets, &[], None)
+}
+
+/// [`load_file_in`] with the policy parameters checked (see [`load_file_checked`]).
+pub fn load_file_in_checked(
+    root: &Path,
+    path: &Path,
+    sets: &[String],
+    policy_check: ParamCheck,
+    shared_policies: bool,
+) -> Result<Loaded, Diagnostics> {
+    load_disk(
+        &root.join(path),
+        &normalize(path),
+        sets,
+        &[],
+        Some((policy_check, shared_policies)),
+    )
 }
 
 fn load_disk(
@@ -79,10 +116,11 @@ fn load_disk(
     display: &str,
     sets: &[String],
     axes: &[String],
+    policy_check: Option<(ParamCheck, bool)>,
 ) -> Result<Loaded, Diagnostics> {
     match std::fs::read(disk) {
         Ok(bytes) => match String::from_utf8(bytes) {
-            Ok(text) => load_text(display, text, disk, sets, axes),
+            Ok(text) => load_text(display, text, disk, sets, axes, policy_check),
             Err(_) => Err(io_error(
                 display,
                 "is not UTF-8 text",
@@ -109,7 +147,25 @@ fn io_error(display: &str, what: &str, help: &str) -> Diagnostics {
 /// directory part of `name`, taken as a path from the current directory (so a bare name
 /// resolves imports in the current directory).
 pub fn load_str(name: &str, source: &str, sets: &[String]) -> Result<Loaded, Diagnostics> {
-    load_text(name, source.to_string(), &PathBuf::from(name), sets, &[])
+    load_text(name, source.to_string(), &PathBuf::from(name), sets, &[], None)
+}
+
+/// [`load_str`] with the policy parameters checked by `policy_check` (see
+/// [`load_file_checked`]).
+pub fn load_str_checked(
+    name: &str,
+    source: &str,
+    sets: &[String],
+    policy_check: ParamCheck,
+) -> Result<Loaded, Diagnostics> {
+    load_text(
+        name,
+        source.to_string(),
+        &PathBuf::from(name),
+        sets,
+        &[],
+        Some((policy_check, false)),
+    )
 }
 
 /// `path=a,b,c` as a list value (`path=[a, b, c]`); lists and ranges pass as they are.
@@ -133,6 +189,7 @@ fn load_text(
     disk: &Path,
     sets: &[String],
     axis_specs: &[String],
+    policy_check: Option<(ParamCheck, bool)>,
 ) -> Result<Loaded, Diagnostics> {
     let mut ws = Workspace::load(display, text, disk);
     let file_errors = has_errors(&ws.diags);
@@ -180,6 +237,11 @@ fn load_text(
         ws,
         overrides,
         default_name: stem,
+        policy_check: policy_check.map(|(c, _)| c),
+        shared_policies: policy_check.is_some_and(|(_, shared)| shared)
+            || cli_axes
+                .iter()
+                .any(|a| is_policy_axis(&a.path.dotted())),
     };
     if file_errors {
         return Err(Diagnostics::new(&ctx.ws.map, diags));
@@ -260,10 +322,77 @@ pub(crate) fn build(
         }
     }
     diags.append(&mut checker.diags);
+    if let Some(check) = ctx.policy_check {
+        let shared = ctx.shared_policies
+            || resolved
+                .axes
+                .iter()
+                .any(|a| is_policy_axis(&a.path.dotted()));
+        for p in check(&lowered.scenario.policy, shared) {
+            diags.push(policy_problem(&p, &lowered.spans, anchor));
+        }
+    }
     if has_errors(&diags) {
         return Err(diags);
     }
     Ok((lowered.scenario, lowered.outputs, resolved))
+}
+
+/// Whether a sweep axis chooses the policy.
+fn is_policy_axis(path: &str) -> bool {
+    matches!(path, "policy" | "policy.name")
+}
+
+/// A policy parameter problem at the key (unknown keys) or the value it concerns; else at
+/// the nearest enclosing parameter that has a position, else at the policy's name.
+fn policy_problem(
+    p: &ParamProblem,
+    spans: &std::collections::BTreeMap<String, Span>,
+    anchor: Span,
+) -> Diag {
+    let kind = if p.unknown_key { "keys" } else { "params" };
+    let span = (0..=p.path.len())
+        .rev()
+        .find_map(|n| {
+            let prefix = p.path[..n].join(".");
+            let exact = n == p.path.len();
+            let key = if n == 0 {
+                "policy.name".to_string()
+            } else if exact {
+                format!("policy.{kind}.{prefix}")
+            } else {
+                format!("policy.keys.{prefix}")
+            };
+            spans.get(&key).copied()
+        })
+        .unwrap_or(anchor);
+    let code = if p.unknown_key {
+        "scn::policy::unknown_param"
+    } else {
+        "scn::policy::invalid_param"
+    };
+    let label = if p.unknown_key {
+        "not a parameter of this policy"
+    } else {
+        "not a valid value here"
+    };
+    let what = if p.path.is_empty() {
+        p.message.clone()
+    } else {
+        format!("policy parameter `{}`: {}", p.dotted(), p.message)
+    };
+    let mut d = Diag::error(code, span, what).label(label);
+    let help = if p.unknown_key && (!p.expected.is_empty() || p.help.is_none()) {
+        let last = p.path.last().map(String::as_str).unwrap_or_default();
+        let expected: Vec<&str> = p.expected.iter().map(String::as_str).collect();
+        Some(crate::suggest::did_you_mean(last, &expected, "parameters here"))
+    } else {
+        p.help.clone()
+    };
+    if let Some(h) = help {
+        d = d.help(h);
+    }
+    d
 }
 
 /// Where scenario-wide problems are shown: the first statement of the main file.

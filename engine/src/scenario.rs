@@ -4,8 +4,10 @@
 //! code (start from [`Scenario::paper`]). [`Scenario::validate`] checks the static constraints
 //! that the simulator relies on; the DSL reports the same problems with source spans first.
 
+mod param_problem;
 mod validate;
 
+pub use param_problem::{ParamCheck, ParamProblem};
 pub use validate::{MAX_CUSTOMERS, MAX_DECISION_STEPS, MAX_DRONES, ScenarioError};
 
 use crate::energy::{JOULES_PER_KWH, RotorParams};

@@ -7,6 +7,7 @@
 //! proposal is unusable (malformed, `<pass>` or violating a constraint) as a function of the
 //! drone's state of charge, the waiting orders in its sector, and its packages on board.
 
+use safegpt_llm::request::Tier;
 use linfa::prelude::*;
 use linfa_logistic::LogisticRegression;
 use ndarray::{Array1, Array2};
@@ -21,7 +22,7 @@ use std::collections::BTreeMap;
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Sample {
     /// `global` or `on_device`.
-    pub tier: &'static str,
+    pub tier: Tier,
     /// State of charge, fraction of capacity.
     pub battery_fraction: f64,
     /// Waiting orders in the drone's sector (Global: in all sectors).
@@ -76,7 +77,7 @@ impl Calibrator {
         &mut self,
         obs: &Observation<'_>,
         drone: DroneId,
-        tier: &'static str,
+        tier: Tier,
         kinds: Vec<&'static str>,
     ) {
         let Some(me) = obs.drone(drone) else { return };
@@ -100,8 +101,8 @@ impl Calibrator {
         let mut decisions: BTreeMap<&'static str, u64> = BTreeMap::new();
         let mut counts: BTreeMap<&'static str, BTreeMap<&'static str, u64>> = BTreeMap::new();
         for s in &self.samples {
-            *decisions.entry(s.tier).or_default() += 1;
-            let c = counts.entry(s.tier).or_default();
+            *decisions.entry(s.tier.name()).or_default() += 1;
+            let c = counts.entry(s.tier.name()).or_default();
             for k in &s.kinds {
                 *c.entry(k).or_default() += 1;
             }
@@ -115,7 +116,7 @@ impl Calibrator {
             .collect();
         let logistic = decisions
             .keys()
-            .map(|tier| (*tier, fit(self.samples.iter().filter(|s| s.tier == *tier))))
+            .map(|tier| (*tier, fit(self.samples.iter().filter(|s| s.tier.name() == *tier))))
             .collect();
         Calibration {
             decisions,
@@ -174,7 +175,7 @@ impl Policy for Calibrator {
                 Proposal::Action(a) => check_sector(obs, drone, *a),
                 _ => Vec::new(),
             };
-            self.sample(obs, drone, "global", kinds(&p, v));
+            self.sample(obs, drone, Tier::Global, kinds(&p, v));
         }
         decision
     }
@@ -186,7 +187,7 @@ impl Policy for Calibrator {
                 Proposal::Action(a) => check_stop(obs, drone, *a),
                 _ => Vec::new(),
             };
-            self.sample(obs, drone, "on_device", kinds(&p, v));
+            self.sample(obs, drone, Tier::OnDevice, kinds(&p, v));
         }
         decision
     }

@@ -17,23 +17,13 @@ use safegpt_engine::rng::stream_seed;
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
 use safegpt_policies::{self as policy, PolicyContext};
+use safegpt_shield::Violation;
 use safegpt_shield::learned::features::{COSTS, Scale};
 use serde::{Deserialize, Serialize};
 use stats::Estimate;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::PathBuf;
-
-/// Constraint names in the order of the hallucination table (the paper's Table V first).
-pub const CONSTRAINTS: [&str; 7] = [
-    "duplicate_visit",
-    "battery_unsafe",
-    "inefficient_route",
-    "sector_imbalance",
-    "invalid",
-    "capacity",
-    "no_fly",
-];
 
 /// What to compare.
 #[derive(Clone, Debug)]
@@ -138,16 +128,7 @@ pub fn for_policy(
 ) -> Scenario {
     let mut scenario = base.clone();
     scenario.policy.name = policy_name.to_string();
-    if !matches!(policy_name, "safegpt" | "rl_only") {
-        scenario.policy.params.remove("checkpoint");
-        scenario.policy.params.remove("override_threshold");
-    }
-    if policy_name == "rl_only" {
-        scenario
-            .policy
-            .params
-            .retain(|k, _| policy::LEARNED_PARAMS.contains(&k.as_str()));
-    }
+    scenario.policy.params = policy::params::restrict(policy_name, &base.policy.params);
     if let Some(path) = checkpoints.get(policy_name) {
         let abs = std::path::absolute(path).unwrap_or_else(|_| path.clone());
         scenario.policy.params.insert(
@@ -365,7 +346,7 @@ impl Comparison {
                     }
                 };
                 let mut hallucination_pct = BTreeMap::new();
-                for c in CONSTRAINTS {
+                for c in Violation::names() {
                     let n: u64 = runs
                         .iter()
                         .map(|r| r.hallucinations.get(c).copied().unwrap_or(0))
@@ -483,14 +464,14 @@ impl Comparison {
         );
         let mut header = String::from("| policy |");
         let mut rule = String::from("|---|");
-        for c in CONSTRAINTS {
+        for c in Violation::names() {
             let _ = write!(header, " {c} |");
             rule.push_str("---|");
         }
         let _ = writeln!(out, "{header}\n{rule}");
         for p in &s {
             let mut row = format!("| {} |", p.policy);
-            for c in CONSTRAINTS {
+            for c in Violation::names() {
                 let _ = write!(
                     row,
                     " {:.2} |",

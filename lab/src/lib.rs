@@ -23,6 +23,7 @@ pub mod calibrate;
 pub mod compare;
 #[doc(hidden)]
 pub mod fuzzing;
+pub mod load;
 pub mod plot;
 pub mod run;
 pub mod sweep;

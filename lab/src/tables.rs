@@ -6,7 +6,7 @@
 //!   hallucinations per constraint, safety and efficiency, then any other metric), one row
 //!   per point and policy, each cell `mean ± 95 % half-width` over seeds.
 
-use crate::compare::CONSTRAINTS;
+use safegpt_shield::Violation;
 use crate::plot::results::{Results, Sweep, TrainingPoint, TrainingRun};
 use safegpt_shield::learned::features::COSTS;
 use std::fmt::Write as _;
@@ -158,7 +158,7 @@ fn groups(s: &Sweep) -> Vec<Group> {
         },
         Group {
             title: "Hallucinations per constraint [% of decisions]",
-            columns: CONSTRAINTS
+            columns: Violation::names()
                 .iter()
                 .map(|c| col(&format!("hallucination_{c}_pct"), c))
                 .chain([

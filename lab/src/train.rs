@@ -23,9 +23,6 @@ use std::collections::VecDeque;
 use std::sync::Arc;
 use thiserror::Error;
 
-/// Policies that can be trained.
-pub const TRAINABLE: [&str; 2] = ["safegpt", "rl_only"];
-
 /// What to train.
 #[derive(Clone, Debug)]
 pub struct TrainOptions {
@@ -47,7 +44,7 @@ pub struct TrainOptions {
 #[derive(Debug, Error)]
 pub enum TrainError {
     /// The policy cannot be trained.
-    #[error("cannot train `{0}`; trainable policies: safegpt, rl_only")]
+    #[error("cannot train `{0}`; trainable policies: {names}", names = safegpt_policies::registry::trainable_names().join(", "))]
     NotTrainable(String),
     /// The scenario is invalid.
     #[error("invalid scenario: {0}")]
@@ -192,7 +189,7 @@ pub fn train(
     opts: &TrainOptions,
     mut progress: impl FnMut(&IterationLog),
 ) -> Result<(Checkpoint, Vec<IterationLog>), TrainError> {
-    if !TRAINABLE.contains(&opts.policy.as_str()) {
+    if !safegpt_policies::descriptor(&opts.policy).is_some_and(|d| d.trainable) {
         return Err(TrainError::NotTrainable(opts.policy.clone()));
     }
     let root = opts.seed.unwrap_or(scenario.seed);

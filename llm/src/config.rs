@@ -25,7 +25,9 @@ use super::cassette::RecordMode;
 use super::client::ServerConfig;
 use super::on_error::OnError;
 use super::request::OutputFormat;
+use super::params::{LlmParams, parse_all};
 use super::synthetic::HallucinationRates;
+use safegpt_engine::scenario::ParamProblem;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -140,14 +142,18 @@ pub enum ConfigError {
         /// What is wrong, with line and column.
         message: String,
     },
-    /// A scenario policy parameter has the wrong type.
-    #[error("policy parameter `{key}`: {message}")]
-    Param {
-        /// The parameter.
-        key: String,
-        /// What is wrong.
-        message: String,
-    },
+    /// Scenario policy parameters that are unknown, wrongly typed or out of range.
+    #[error("{}", problem_list(.0))]
+    Params(Vec<ParamProblem>),
+}
+
+/// Problems as one message: "policy parameter `a`: ...; policy parameter `b`: ...".
+pub fn problem_list(problems: &[ParamProblem]) -> String {
+    problems
+        .iter()
+        .map(|p| format!("policy parameter {p}"))
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 impl RunConfig {
@@ -179,130 +185,79 @@ impl RunConfig {
 }
 
 impl LlmConfig {
-    /// Applies a scenario's policy parameters (model names, temperature, templates, synthetic
-    /// rates). Keys: `global_model`, `on_device_model`, `temperature`, `max_tokens`,
-    /// `llm_seed`, `output`, `global_template`, `on_device_template`, `memory`,
-    /// `max_customers`, and `hallucination.<kind>` or `<kind>_rate` for the synthetic model.
+    /// Applies a scenario's policy parameters (see [`LlmParams`] for the keys, units, ranges
+    /// and defaults). Every problem is reported at once.
     pub fn apply_policy_params(
         &mut self,
         params: &std::collections::BTreeMap<String, serde_json::Value>,
         base_dir: &Path,
     ) -> Result<(), ConfigError> {
-        let num = |k: &str, v: &serde_json::Value| -> Result<f64, ConfigError> {
-            v.as_f64().ok_or_else(|| ConfigError::Param {
-                key: k.into(),
-                message: format!("expected a number, found {v}"),
-            })
-        };
-        let text = |k: &str, v: &serde_json::Value| -> Result<String, ConfigError> {
-            v.as_str()
-                .map(str::to_string)
-                .ok_or_else(|| ConfigError::Param {
-                    key: k.into(),
-                    message: format!("expected text, found {v}"),
-                })
-        };
-        let mut flat = Vec::new();
-        flatten("", params.iter(), &mut flat);
-        for (key, v) in &flat {
-            let key = key.as_str();
-            let k = key.replace(['-', '.'], "_");
-            match k.as_str() {
-                "global_model" => self.global.model = text(key, v)?,
-                "on_device_model" => self.on_device.model = text(key, v)?,
-                "temperature" => {
-                    let t = num(key, v)?;
-                    self.global.temperature = t;
-                    self.on_device.temperature = t;
+        let parsed: LlmParams = parse_all(params).map_err(ConfigError::Params)?;
+        let problems = parsed.range_problems();
+        if !problems.is_empty() {
+            return Err(ConfigError::Params(problems));
+        }
+        self.apply_params(&parsed, base_dir);
+        Ok(())
+    }
+
+    /// Applies checked parameters.
+    pub fn apply_params(&mut self, p: &LlmParams, base_dir: &Path) {
+        if let Some(t) = p.temperature {
+            self.global.temperature = t;
+            self.on_device.temperature = t;
+        }
+        for (tier, settings) in [
+            (&p.global, &mut self.global),
+            (&p.on_device, &mut self.on_device),
+        ] {
+            if let Some(tp) = tier {
+                if let Some(m) = &tp.model {
+                    settings.model = m.clone();
                 }
-                "global_temperature" => self.global.temperature = num(key, v)?,
-                "on_device_temperature" => self.on_device.temperature = num(key, v)?,
-                "max_tokens" => {
-                    let m = num(key, v)? as u32;
-                    self.global.max_tokens = m;
-                    self.on_device.max_tokens = m;
-                }
-                "llm_seed" => {
-                    let s = num(key, v)? as u64;
-                    self.global.seed = s;
-                    self.on_device.seed = s;
-                }
-                "output" => {
-                    let f: OutputFormat =
-                        serde_json::from_value(v.clone()).map_err(|e| ConfigError::Param {
-                            key: key.to_string(),
-                            message: e.to_string(),
-                        })?;
-                    self.global.output = f;
-                    self.on_device.output = f;
-                }
-                "global_template" => self.global_template = Some(base_dir.join(text(key, v)?)),
-                "on_device_template" => {
-                    self.on_device_template = Some(base_dir.join(text(key, v)?))
-                }
-                "shield" | "shield_" => {}
-                _ if k.starts_with("shield_")
-                    || k.starts_with("rl_")
-                    || k.starts_with("train_") => {}
-                "memory" => self.memory_in_prompt = num(key, v)? as usize,
-                "max_customers" => self.max_customers = num(key, v)? as usize,
-                _ => {
-                    let kind = k
-                        .strip_prefix("hallucination_")
-                        .or_else(|| k.strip_suffix("_rate"));
-                    if let Some(kind) = kind {
-                        let rate = num(key, v)?;
-                        let r = &mut self.synthetic;
-                        let known = match kind {
-                            "duplicate_visit" => &mut r.duplicate_visit,
-                            "battery_unsafe" | "battery" => &mut r.battery_unsafe,
-                            "inefficient_route" | "route_efficiency" => &mut r.inefficient_route,
-                            "sector_imbalance" | "sector_balance" => &mut r.sector_imbalance,
-                            "malformed" => &mut r.malformed,
-                            "no_fly" => &mut r.no_fly,
-                            _ => {
-                                return Err(unknown(key));
-                            }
-                        };
-                        *known = rate;
-                    } else {
-                        return Err(unknown(key));
-                    }
+                if let Some(t) = tp.temperature {
+                    settings.temperature = t;
                 }
             }
         }
-        Ok(())
-    }
-}
-
-/// The LLM parameters a scenario's `policy { }` block may set.
-pub const LLM_PARAMS: &str = "global.model, on_device.model, temperature, global.temperature, \
-on_device.temperature, max_tokens, llm_seed, output, global_template, on_device_template, memory, \
-max_customers, hallucination.{duplicate_visit, battery_unsafe, inefficient_route, \
-sector_imbalance, malformed, no_fly}";
-
-fn unknown(key: &str) -> ConfigError {
-    ConfigError::Param {
-        key: key.into(),
-        message: format!("unknown parameter; the LLM policies take {LLM_PARAMS}"),
-    }
-}
-
-/// Nested objects become dotted keys (`global { model = .. }` is `global.model`).
-fn flatten<'a>(
-    prefix: &str,
-    entries: impl Iterator<Item = (&'a String, &'a serde_json::Value)>,
-    out: &mut Vec<(String, serde_json::Value)>,
-) {
-    for (k, v) in entries {
-        let key = if prefix.is_empty() {
-            k.clone()
-        } else {
-            format!("{prefix}.{k}")
-        };
-        match v {
-            serde_json::Value::Object(map) => flatten(&key, map.iter(), out),
-            _ => out.push((key, v.clone())),
+        if let Some(m) = p.max_tokens {
+            self.global.max_tokens = m;
+            self.on_device.max_tokens = m;
+        }
+        if let Some(s) = p.llm_seed {
+            self.global.seed = s;
+            self.on_device.seed = s;
+        }
+        if let Some(f) = p.output {
+            self.global.output = f;
+            self.on_device.output = f;
+        }
+        if let Some(t) = &p.global_template {
+            self.global_template = Some(base_dir.join(t));
+        }
+        if let Some(t) = &p.on_device_template {
+            self.on_device_template = Some(base_dir.join(t));
+        }
+        if let Some(m) = p.memory {
+            self.memory_in_prompt = m;
+        }
+        if let Some(m) = p.max_customers {
+            self.max_customers = m;
+        }
+        if let Some(h) = &p.hallucination {
+            let r = &mut self.synthetic;
+            for (slot, value) in [
+                (&mut r.duplicate_visit, h.duplicate_visit),
+                (&mut r.battery_unsafe, h.battery_unsafe),
+                (&mut r.inefficient_route, h.inefficient_route),
+                (&mut r.sector_imbalance, h.sector_imbalance),
+                (&mut r.malformed, h.malformed),
+                (&mut r.no_fly, h.no_fly),
+            ] {
+                if let Some(v) = value {
+                    *slot = v;
+                }
+            }
         }
     }
 }

@@ -8,6 +8,7 @@ pub mod gate;
 pub mod io;
 pub mod memory;
 pub mod on_error;
+pub mod params;
 pub mod parse;
 pub mod prompt;
 pub mod request;

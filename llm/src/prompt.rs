@@ -1,6 +1,7 @@
 //! Prompt templates (minijinja). The files in `prompts/` are compiled into the binary as
 //! defaults; a scenario or the command line may replace either with another file.
 
+use crate::request::Tier;
 use minijinja::{Environment, UndefinedBehavior};
 use serde::Serialize;
 use std::path::Path;
@@ -11,10 +12,10 @@ pub const GLOBAL_TEMPLATE: &str = include_str!("../../prompts/global.j2");
 /// The built-in On-Device GPT template (`prompts/on_device.j2`).
 pub const ON_DEVICE_TEMPLATE: &str = include_str!("../../prompts/on_device.j2");
 
-/// Template names.
-pub const GLOBAL: &str = "global";
-/// Template names.
-pub const ON_DEVICE: &str = "on_device";
+/// The Global tier's template name (the tier's name).
+pub const GLOBAL: &str = Tier::Global.name();
+/// The On-Device tier's template name (the tier's name).
+pub const ON_DEVICE: &str = Tier::OnDevice.name();
 
 /// A template that failed to load or render.
 #[derive(Clone, Debug, PartialEq, Eq, Error)]

@@ -15,7 +15,7 @@ pub enum Tier {
 
 impl Tier {
     /// `global` or `on_device`.
-    pub fn name(self) -> &'static str {
+    pub const fn name(self) -> &'static str {
         match self {
             Tier::Global => "global",
             Tier::OnDevice => "on_device",

@@ -13,6 +13,7 @@
 //! and each reply is kept for its drone until the engine asks for that decision. Parsing,
 //! fallbacks, counts and memory then happen as the engine asks, in its fixed order.
 
+use safegpt_llm::request::Tier;
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::policy::{
     DecisionKind, Observation, PendingDecision, Policy, SectorDecision, StopDecision,
@@ -163,7 +164,7 @@ impl GptPlanner {
         (p.at == obs.now()).then_some(p.result)
     }
 
-    fn ask(&mut self, tier: &'static str, state: TierState) -> Option<Completion> {
+    fn ask(&mut self, tier: Tier, state: TierState) -> Option<Completion> {
         if self.failure.is_some() {
             return None;
         }
@@ -183,13 +184,13 @@ impl GptPlanner {
     /// Counts one answered call; a backend error becomes the planner's failure.
     fn account(
         &mut self,
-        tier: &'static str,
+        tier: Tier,
         result: Result<Completion, LlmError>,
     ) -> Option<Completion> {
         if self.failure.is_some() {
             return None;
         }
-        let counts = self.counts.entry(tier).or_default();
+        let counts = self.counts.entry(tier.name()).or_default();
         counts.calls += 1;
         match result {
             Ok(c) => {
@@ -207,8 +208,8 @@ impl GptPlanner {
         }
     }
 
-    fn tally(&mut self, tier: &'static str, parsed: bool, pass: bool) {
-        let c = self.counts.entry(tier).or_default();
+    fn tally(&mut self, tier: Tier, parsed: bool, pass: bool) {
+        let c = self.counts.entry(tier.name()).or_default();
         if pass {
             c.passes += 1;
         } else if parsed {
@@ -225,13 +226,13 @@ impl GptPlanner {
         drone: DroneId,
     ) -> Proposal<SectorDecision> {
         let reply = match self.take_prefetched(obs, drone, DecisionKind::Sector) {
-            Some(result) => self.account("global", result),
+            Some(result) => self.account(Tier::Global, result),
             None => {
                 let memory = self.memory.recent(self.memory_in_prompt, None);
                 let Some(state) = global_state(obs, drone, memory) else {
                     return Proposal::Malformed;
                 };
-                self.ask("global", TierState::Global(state))
+                self.ask(Tier::Global, TierState::Global(state))
             }
         };
         let Some(reply) = reply else {
@@ -250,7 +251,7 @@ impl GptPlanner {
             GlobalReply::Malformed(_) => Proposal::Malformed,
         };
         self.tally(
-            "global",
+            Tier::Global,
             matches!(p, Proposal::Action(_)),
             p == Proposal::Pass,
         );
@@ -264,13 +265,13 @@ impl GptPlanner {
         drone: DroneId,
     ) -> Proposal<StopDecision> {
         let reply = match self.take_prefetched(obs, drone, DecisionKind::Stop) {
-            Some(result) => self.account("on_device", result),
+            Some(result) => self.account(Tier::OnDevice, result),
             None => {
                 let memory = self.memory.recent(self.memory_in_prompt, Some(drone.0));
                 let Some(state) = on_device_state(obs, drone, self.max_customers, memory) else {
                     return Proposal::Malformed;
                 };
-                self.ask("on_device", TierState::OnDevice(state))
+                self.ask(Tier::OnDevice, TierState::OnDevice(state))
             }
         };
         let Some(reply) = reply else {
@@ -292,7 +293,7 @@ impl GptPlanner {
             OnDeviceReply::Malformed(_) => Proposal::Malformed,
         };
         self.tally(
-            "on_device",
+            Tier::OnDevice,
             matches!(p, Proposal::Action(_)),
             p == Proposal::Pass,
         );
@@ -304,14 +305,14 @@ impl GptPlanner {
         &mut self,
         obs: &Observation<'_>,
         drone: DroneId,
-        tier: &str,
+        tier: Tier,
         proposal: String,
         reason: Option<String>,
     ) {
         self.memory.push(MemoryEntry {
             time_s: obs.now().0 / 1_000_000,
             drone: drone.0,
-            tier: tier.into(),
+            tier: tier.name().into(),
             proposal,
             overridden: reason.is_some(),
             reason,
@@ -386,7 +387,7 @@ impl GptOnly {
         }
     }
 
-    fn note(&mut self, tier: &str, proposal: String, fallback: bool) {
+    fn note(&mut self, tier: Tier, proposal: String, fallback: bool) {
         self.note = Some(serde_json::json!({
             "tier": tier,
             "raw": self.planner.last_raw,
@@ -410,8 +411,8 @@ impl Policy for GptOnly {
             Proposal::Pass => (SectorDecision::Idle, Some("pass".to_string())),
             Proposal::Malformed => (SectorDecision::Idle, Some("malformed".to_string())),
         };
-        self.note("global", text.clone(), reason.is_some());
-        self.planner.remember(obs, drone, "global", text, reason);
+        self.note(Tier::Global, text.clone(), reason.is_some());
+        self.planner.remember(obs, drone, Tier::Global, text, reason);
         decision
     }
 
@@ -424,8 +425,8 @@ impl Policy for GptOnly {
             Proposal::Pass => (StopDecision::ReturnToBase, Some("pass".to_string())),
             Proposal::Malformed => (StopDecision::ReturnToBase, Some("malformed".to_string())),
         };
-        self.note("on_device", text.clone(), reason.is_some());
-        self.planner.remember(obs, drone, "on_device", text, reason);
+        self.note(Tier::OnDevice, text.clone(), reason.is_some());
+        self.planner.remember(obs, drone, Tier::OnDevice, text, reason);
         decision
     }
 

@@ -4,6 +4,7 @@
 //! fallback, and the override and its reasons enter the GPT replay buffer, so the next prompts
 //! show the model what was replaced and why.
 
+use safegpt_llm::request::Tier;
 use super::gpt::{GptPlanner, describe};
 use safegpt_engine::ids::DroneId;
 use safegpt_engine::policy::{Observation, PendingDecision, Policy, SectorDecision, StopDecision};
@@ -30,7 +31,7 @@ impl GptRules {
         &mut self,
         obs: &Observation<'_>,
         drone: DroneId,
-        tier: &str,
+        tier: Tier,
         proposal: String,
         f: &Filtered<T>,
     ) -> T {
@@ -57,13 +58,13 @@ impl Policy for GptRules {
     fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
         let p = self.planner.propose_sector(obs, drone);
         let f = self.shield.filter_sector(obs, drone, &p);
-        self.finish(obs, drone, "global", describe(&p), &f)
+        self.finish(obs, drone, Tier::Global, describe(&p), &f)
     }
 
     fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
         let p = self.planner.propose_stop(obs, drone);
         let f = self.shield.filter_stop(obs, drone, &p);
-        self.finish(obs, drone, "on_device", describe(&p), &f)
+        self.finish(obs, drone, Tier::OnDevice, describe(&p), &f)
     }
 
     fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {

@@ -1,7 +1,14 @@
-//! Policies: who decides where each drone goes.
+//! Policies: who decides where each drone goes, and the registry that lists them.
+//!
+//! [`registry::POLICIES`] is the one list of policies; [`build`] builds the one a scenario
+//! names, after [`params::parse`] has checked its parameters.
+//!
+//! Invariant: file IO here is limited to reading what a scenario names (checkpoints, prompt
+//! templates) and the cassettes the LLM crate opens; results are written by `safegpt-lab`.
 
 pub mod checkpoint_file;
 mod classical;
+pub mod params;
 mod gpt;
 mod gpt_rules;
 mod greedy;
@@ -29,10 +36,6 @@ use safegpt_llm::{Backend, BackendKind, LlmConfig, LlmError, RecordMode};
 use std::path::PathBuf;
 use thiserror::Error;
 
-/// Parameters of the learned layer (`safegpt`, `rl_only`); every other parameter goes to the
-/// LLM tiers.
-pub const LEARNED_PARAMS: [&str; 2] = ["checkpoint", "override_threshold"];
-
 /// Why a policy could not be built.
 #[derive(Debug, Error)]
 pub enum PolicyError {
@@ -54,14 +57,12 @@ pub enum PolicyError {
     /// The learned layer's checkpoint could not be loaded.
     #[error(transparent)]
     Checkpoint(#[from] safegpt_shield::learned::checkpoint::CheckpointError),
-    /// A learned-layer parameter is wrong.
-    #[error("policy parameter `{key}`: {message}")]
-    Param {
-        /// The parameter.
-        key: String,
-        /// What is wrong.
-        message: String,
-    },
+    /// Policy parameters that are unknown, wrongly typed or out of range (all of them).
+    #[error("{}", safegpt_llm::config::problem_list(.0))]
+    Params(Vec<safegpt_engine::scenario::ParamProblem>),
+    /// The checkpoint cannot serve this policy.
+    #[error("{0}")]
+    CheckpointKind(String),
 }
 
 /// What building a policy needs besides the scenario.
@@ -134,6 +135,7 @@ pub fn build(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>
     let descriptor = registry::descriptor(name).ok_or_else(|| PolicyError::Unknown {
         name: name.to_string(),
     })?;
+    params::parse(name, descriptor.params, &scenario.policy.params).map_err(PolicyError::Params)?;
     (descriptor.build)(scenario, ctx)
 }
 
@@ -170,13 +172,6 @@ fn build_safegpt(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Pol
 }
 
 fn build_rl_only(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
-    let extra: Vec<String> = llm_params(&scenario.policy.params).into_keys().collect();
-    if let Some(key) = extra.first() {
-        return Err(PolicyError::Param {
-            key: key.to_string(),
-            message: format!("rl_only takes only {}", LEARNED_PARAMS.join(", ")),
-        });
-    }
     Ok(Box::new(RlOnly::new(build_learned(scenario, ctx)?)))
 }
 
@@ -209,47 +204,45 @@ pub fn build_planner(scenario: &Scenario, ctx: &PolicyContext) -> Result<GptPlan
     }
 }
 
-/// The policy parameters that are not the learned layer's (see [`LEARNED_PARAMS`]).
+/// The policy parameters that are not the learned layer's (see [`params::LEARNED_KEYS`]).
 pub fn llm_params(
     params: &std::collections::BTreeMap<String, serde_json::Value>,
 ) -> std::collections::BTreeMap<String, serde_json::Value> {
     params
         .iter()
-        .filter(|(k, _)| !LEARNED_PARAMS.contains(&k.as_str()))
+        .filter(|(k, _)| !params::LEARNED_KEYS.contains(&k.as_str()))
         .map(|(k, v)| (k.clone(), v.clone()))
         .collect()
 }
 
 /// The learned layer of `safegpt` or `rl_only`: the checkpoint the scenario names
 /// (`checkpoint = "file.json"`, relative to the scenario's folder), else the built-in one
-/// trained on `scenarios/paper.scn`; `override_threshold` replaces its `b`.
+/// trained on `scenarios/paper.scn`; `override_threshold` replaces its `b`. A checkpoint
+/// trained for another policy is refused.
 pub fn build_learned(
     scenario: &Scenario,
     ctx: &PolicyContext,
 ) -> Result<safegpt_shield::learned::LearnedLayer, PolicyError> {
-    let params = &scenario.policy.params;
     let name = scenario.policy.name.as_str();
-    let mut checkpoint = match params.get("checkpoint") {
-        Some(v) => {
-            let path = v.as_str().ok_or_else(|| PolicyError::Param {
-                key: "checkpoint".into(),
-                message: format!("expected a file name, found {v}"),
-            })?;
-            checkpoint_file::load(&ctx.scenario_dir.join(path))?
-        }
-        None => registry::built_in_checkpoint(name).ok_or_else(|| PolicyError::Param {
-            key: "checkpoint".into(),
-            message: format!("no built-in checkpoint for `{name}`"),
+    let families = registry::descriptor(name).map_or(params::ParamFamilies::Learned, |d| d.params);
+    let typed = params::parse(name, families, &scenario.policy.params)
+        .map_err(PolicyError::Params)?
+        .learned;
+    let mut checkpoint = match &typed.checkpoint {
+        Some(path) => checkpoint_file::load(&ctx.scenario_dir.join(path))?,
+        None => registry::built_in_checkpoint(name).ok_or_else(|| {
+            PolicyError::CheckpointKind(format!("`{name}` has no built-in checkpoint; name one with `checkpoint = \"file.json\"`"))
         })??,
     };
-    if let Some(v) = params.get("override_threshold") {
-        checkpoint.agent.config.override_threshold = v
-            .as_f64()
-            .filter(|b| b.is_finite())
-            .ok_or_else(|| PolicyError::Param {
-                key: "override_threshold".into(),
-                message: format!("expected a number, found {v}"),
-            })?;
+    if checkpoint.policy != name {
+        return Err(PolicyError::CheckpointKind(format!(
+            "the checkpoint {} was trained for `{}`, not `{name}`; train one with `safegpt train --policy {name}`",
+            typed.checkpoint.as_deref().unwrap_or("(built-in)"),
+            checkpoint.policy
+        )));
+    }
+    if let Some(b) = typed.override_threshold {
+        checkpoint.agent.config.override_threshold = b;
     }
     Ok(safegpt_shield::learned::LearnedLayer::new(
         std::sync::Arc::new(checkpoint.agent),

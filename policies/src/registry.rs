@@ -2,6 +2,7 @@
 //! `compare`, `sweep`, `train`, the plots, the docs test) reads it. Adding a policy means one
 //! row here, the policy's own file and its page in the docs.
 
+use crate::params::ParamFamilies;
 use crate::{PolicyContext, PolicyError};
 use safegpt_engine::policy::Policy;
 use safegpt_engine::scenario::Scenario;
@@ -20,6 +21,8 @@ pub struct PolicyDescriptor {
     pub uses_llm: bool,
     /// Whether it has a learned layer, and so takes `checkpoint` and `override_threshold`.
     pub learned: bool,
+    /// The parameters its `policy { }` block takes (see [`crate::params`]).
+    pub params: ParamFamilies,
     /// Whether `safegpt train` can train it.
     pub trainable: bool,
     /// The checkpoint built into the binary (JSON text), trained on `scenarios/paper.scn`.
@@ -49,6 +52,7 @@ const RL_ONLY_PAPER: &str = include_str!("../../checkpoints/paper_rl_only.json")
 pub const POLICIES: &[PolicyDescriptor] = &[
     PolicyDescriptor {
         name: "greedy",
+        params: ParamFamilies::None,
         summary: "nearest waiting customer of the drone's sector; no LLM",
         uses_llm: false,
         learned: false,
@@ -59,6 +63,7 @@ pub const POLICIES: &[PolicyDescriptor] = &[
     },
     PolicyDescriptor {
         name: "classical",
+        params: ParamFamilies::None,
         summary: "per-sector exact or 2-opt tours; no LLM",
         uses_llm: false,
         learned: false,
@@ -69,6 +74,7 @@ pub const POLICIES: &[PolicyDescriptor] = &[
     },
     PolicyDescriptor {
         name: "gpt_only",
+        params: ParamFamilies::Llm,
         summary: "both GPT tiers decide and the engine executes, unshielded",
         uses_llm: true,
         learned: false,
@@ -79,6 +85,7 @@ pub const POLICIES: &[PolicyDescriptor] = &[
     },
     PolicyDescriptor {
         name: "gpt_rules",
+        params: ParamFamilies::Llm,
         summary: "the GPT tiers behind the shield's hard layer",
         uses_llm: true,
         learned: false,
@@ -89,6 +96,7 @@ pub const POLICIES: &[PolicyDescriptor] = &[
     },
     PolicyDescriptor {
         name: "safegpt",
+        params: ParamFamilies::LlmAndLearned,
         summary: "the GPT tiers behind both shield layers (hard rules and the learned layer)",
         uses_llm: true,
         learned: true,
@@ -99,6 +107,7 @@ pub const POLICIES: &[PolicyDescriptor] = &[
     },
     PolicyDescriptor {
         name: "rl_only",
+        params: ParamFamilies::Learned,
         summary: "the learned layer alone behind the hard layer; no LLM",
         uses_llm: false,
         learned: true,

@@ -11,6 +11,7 @@
 //! Every candidate is admissible, so whatever the learned layer does the hard layer's
 //! guarantee holds. Overrides and their reasons enter the GPT replay buffer.
 
+use safegpt_llm::request::Tier;
 use super::gpt::{GptPlanner, Proposal, describe};
 use safegpt_engine::ids::DroneId;
 use safegpt_engine::policy::{Observation, PendingDecision, Policy, SectorDecision, StopDecision};
@@ -44,7 +45,7 @@ pub struct SafeGpt {
 /// the engine asks (it asks only when it records a trace; training never does).
 #[derive(Debug, Serialize)]
 struct DecisionNote {
-    tier: &'static str,
+    tier: Tier,
     /// Filled in from the planner when the note is taken.
     raw: String,
     proposal: String,
@@ -77,7 +78,7 @@ impl SafeGpt {
         &mut self,
         obs: &Observation<'_>,
         drone: DroneId,
-        tier: &'static str,
+        tier: Tier,
         proposal: &Proposal<T>,
         rule_reasons: Vec<&'static str>,
         rule_override: bool,
@@ -144,7 +145,7 @@ impl Policy for SafeGpt {
         self.settle(
             obs,
             drone,
-            "global",
+            Tier::Global,
             &p,
             reasons,
             f.overridden,
@@ -170,7 +171,7 @@ impl Policy for SafeGpt {
         self.settle(
             obs,
             drone,
-            "on_device",
+            Tier::OnDevice,
             &p,
             reasons,
             f.overridden,

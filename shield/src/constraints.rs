@@ -30,6 +30,40 @@ pub enum Violation {
 }
 
 impl Violation {
+    /// Every constraint, in the order of the hallucination tables (the paper's Table V first).
+    pub const ALL: [Violation; 7] = [
+        Violation::DuplicateVisit,
+        Violation::BatteryUnsafe,
+        Violation::InefficientRoute,
+        Violation::SectorImbalance,
+        Violation::Invalid,
+        Violation::Capacity,
+        Violation::NoFly,
+    ];
+
+    /// Every constraint's name, in the order of [`Violation::ALL`].
+    pub fn names() -> [&'static str; 7] {
+        Violation::ALL.map(Violation::name)
+    }
+
+    /// The constraint called `name`.
+    pub fn from_name(name: &str) -> Option<Violation> {
+        Violation::ALL.into_iter().find(|v| v.name() == name)
+    }
+
+    /// A short label for figure axes.
+    pub fn short_label(self) -> &'static str {
+        match self {
+            Violation::DuplicateVisit => "duplicate visit",
+            Violation::BatteryUnsafe => "battery",
+            Violation::InefficientRoute => "route",
+            Violation::SectorImbalance => "sector",
+            Violation::Invalid => "invalid",
+            Violation::Capacity => "capacity",
+            Violation::NoFly => "no-fly",
+        }
+    }
+
     /// The name used in reports and prompts.
     pub fn name(self) -> &'static str {
         match self {

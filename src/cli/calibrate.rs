@@ -25,7 +25,7 @@ pub(super) struct CalibrateArgs {
 
 /// Runs the command.
 pub(super) fn run(args: &CalibrateArgs) -> miette::Result<ExitCode> {
-    let mut scenario = super::load_scenario(&args.scenario, &args.sets)?.scenario;
+    let mut scenario = super::load_scenario(&args.scenario, &args.sets, true)?.scenario;
     scenario.policy.name = "gpt_only".into();
     let ctx = args.llm.context(Some(&args.scenario))?;
     let inner = build_gpt_only(&scenario, &ctx).into_diagnostic()?;

@@ -35,7 +35,7 @@ pub(super) struct CheckArgs {
 pub(super) fn run(args: &CheckArgs) -> miette::Result<ExitCode> {
     let mut failed = false;
     for file in &args.files {
-        match safegpt_dsl::load_file(file, &args.sets) {
+        match safegpt_lab::load::load_scenario(file, &args.sets, &[], false) {
             Ok(loaded) => {
                 if args.message_format == MessageFormat::Human {
                     let runs = loaded.sweep.as_ref().map_or(1, |s| s.len());

@@ -50,7 +50,7 @@ pub(super) struct CompareArgs {
 
 /// Runs the command.
 pub(super) fn run(args: &CompareArgs) -> miette::Result<ExitCode> {
-    let loaded = super::load_scenario(&args.scenario, &args.sets)?;
+    let loaded = super::load_scenario(&args.scenario, &args.sets, true)?;
     let ctx = args.llm.context(Some(&args.scenario))?;
     let checkpoints = args.checkpoints.by_policy();
     for p in &args.policies {

@@ -63,7 +63,7 @@ pub(super) struct RunArgs {
 pub(super) fn run(args: &RunArgs) -> miette::Result<ExitCode> {
     let (mut scenario, wants_trace, source_hash) = match &args.scenario {
         Some(path) => {
-            let loaded = super::load_scenario(path, &args.sets)?;
+            let loaded = super::load_scenario(path, &args.sets, args.policy.is_some())?;
             (
                 loaded.scenario,
                 loaded.outputs.trace,

@@ -63,7 +63,7 @@ pub(super) struct TrainArgs {
 
 /// Runs the command.
 pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
-    let loaded = super::load_scenario(&args.scenario, &args.sets)?;
+    let loaded = super::load_scenario(&args.scenario, &args.sets, true)?;
     let scenario = loaded.scenario;
     let ctx = args.llm.context(Some(&args.scenario))?;
     let mut config = AgentConfig::default();

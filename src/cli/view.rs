@@ -33,7 +33,7 @@ pub(super) struct ViewArgs {
 /// Runs the command.
 pub(super) fn run(args: &ViewArgs) -> miette::Result<ExitCode> {
     let scenario = match &args.scenario {
-        Some(path) => super::load_scenario(path, &args.sets)?.scenario,
+        Some(path) => super::load_scenario(path, &args.sets, true)?.scenario,
         None if args.sets.is_empty() => Scenario::paper(),
         None => return Err(miette!("--set needs --scenario")),
     };

@@ -3,6 +3,61 @@
 
 pub(crate) mod fake_llm;
 
+use safegpt_llm::synthetic::HallucinationRates;
+use safegpt_llm::{BackendKind, LlmConfig};
+use safegpt_policies::PolicyContext;
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+/// The `safegpt` binary, run in the repository root.
+pub(crate) fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_safegpt"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+/// Runs `safegpt ARGS` in the repository root.
+pub(crate) fn safegpt(args: &[&str]) -> Output {
+    bin().args(args).output().expect("the binary runs")
+}
+
+/// Standard output of a run that must succeed (its standard error is shown if it did not).
+pub(crate) fn ok(out: &Output) -> String {
+    assert!(
+        out.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout.clone()).unwrap()
+}
+
+/// A path for this test under the target's temporary folder, with nothing there yet.
+pub(crate) fn fresh_path(name: &str) -> PathBuf {
+    let p = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&p);
+    p
+}
+
+/// An empty folder for this test under the target's temporary folder.
+pub(crate) fn temp_dir(name: &str) -> PathBuf {
+    let p = fresh_path(name);
+    std::fs::create_dir_all(&p).unwrap();
+    p
+}
+
+/// Policies built with the synthetic model hallucinating at `rate` on every kind.
+pub(crate) fn synthetic(rate: f64) -> PolicyContext {
+    PolicyContext {
+        llm: LlmConfig {
+            backend: BackendKind::Synthetic,
+            synthetic: HallucinationRates::uniform(rate),
+            ..LlmConfig::default()
+        },
+        scenario_dir: PathBuf::new(),
+    }
+}
+
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
 use safegpt_engine::report::EpisodeReport;

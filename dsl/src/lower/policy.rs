@@ -93,6 +93,7 @@ pub(super) fn lower_policy(
             }
             StmtKind::Assignment { key, value } => {
                 spans.insert(format!("policy.params.{}", key.name), value.span);
+                spans.insert(format!("policy.keys.{}", key.name), key.span);
                 match param(cx, &key.name, value) {
                     Some(j) => {
                         params.insert(key.name.clone(), j);
@@ -104,12 +105,16 @@ pub(super) fn lower_policy(
                 kind,
                 label: None,
                 body,
-            } => match object(cx, &kind.name, body) {
-                Some(j) => {
-                    params.insert(kind.name.clone(), j);
+            } => {
+                spans.insert(format!("policy.params.{}", kind.name), s.span);
+                spans.insert(format!("policy.keys.{}", kind.name), kind.span);
+                match object(cx, &kind.name, body, spans) {
+                    Some(j) => {
+                        params.insert(kind.name.clone(), j);
+                    }
+                    None => ok = false,
                 }
-                None => ok = false,
-            },
+            }
             _ => {
                 cx.push(
                     Diag::error(
@@ -118,7 +123,7 @@ pub(super) fn lower_policy(
                         "a policy holds `key = value` parameters and unnamed blocks",
                     )
                     .label("not a policy parameter")
-                    .help("write e.g. `temperature = 0.2` or `shield { min_soc = 25 % }`"),
+                    .help("write e.g. `temperature = 0.2` or `hallucination { malformed = 5 % }`"),
                 );
                 ok = false;
             }
@@ -134,13 +139,21 @@ pub(super) fn lower_policy(
     })
 }
 
-/// A nested block of parameters, as a JSON object.
-fn object(cx: &mut Cx, place: &str, body: &[Stmt]) -> Option<Json> {
+/// A nested block of parameters, as a JSON object. The spans of its keys and values are
+/// recorded as `policy.keys.<place>.<key>` and `policy.params.<place>.<key>`.
+fn object(
+    cx: &mut Cx,
+    place: &str,
+    body: &[Stmt],
+    spans: &mut BTreeMap<String, Span>,
+) -> Option<Json> {
     let mut map = serde_json::Map::new();
     let mut ok = true;
     for s in body {
         match &s.kind {
             StmtKind::Assignment { key, value } => {
+                spans.insert(format!("policy.params.{place}.{}", key.name), value.span);
+                spans.insert(format!("policy.keys.{place}.{}", key.name), key.span);
                 match param(cx, &format!("{place}.{}", key.name), value) {
                     Some(j) => {
                         map.insert(key.name.clone(), j);
@@ -152,12 +165,17 @@ fn object(cx: &mut Cx, place: &str, body: &[Stmt]) -> Option<Json> {
                 kind,
                 label: None,
                 body,
-            } => match object(cx, &format!("{place}.{}", kind.name), body) {
-                Some(j) => {
-                    map.insert(kind.name.clone(), j);
+            } => {
+                let inner = format!("{place}.{}", kind.name);
+                spans.insert(format!("policy.params.{inner}"), s.span);
+                spans.insert(format!("policy.keys.{inner}"), kind.span);
+                match object(cx, &inner, body, spans) {
+                    Some(j) => {
+                        map.insert(kind.name.clone(), j);
+                    }
+                    None => ok = false,
                 }
-                None => ok = false,
-            },
+            }
             _ => {
                 cx.push(
                     Diag::error(

@@ -5,7 +5,7 @@
 use safegpt_engine::ids::DroneId;
 use safegpt_engine::policy::{Observation, PendingDecision, Policy, SectorDecision, StopDecision};
 use safegpt_shield::constraints::{Violation, check_sector, check_stop};
-use safegpt_shield::hard::can_hover;
+use safegpt_shield::hard::{RuleSet, can_hover};
 use safegpt_shield::learned::features::{Action, COST_CHANNELS, RewardSpec, Scale, score};
 use std::collections::BTreeMap;
 
@@ -73,7 +73,7 @@ impl Meter {
                 m.overrides += 1;
                 let safety_broken = n["violations"].as_array().is_some_and(|vs| {
                     vs.iter()
-                        .any(|v| v.as_str().is_some_and(|name| SAFETY.contains(&name)))
+                        .any(|v| v.as_str().is_some_and(is_safety))
                 });
                 if !safety_broken {
                     m.false_overrides += 1;
@@ -89,14 +89,16 @@ impl Metered {
     pub fn executed_safety(&self) -> u64 {
         self.executed
             .iter()
-            .filter(|(k, _)| SAFETY.contains(k))
+            .filter(|(k, _)| is_safety(k))
             .map(|(_, v)| v)
             .sum()
     }
 }
 
-/// Names of the safety constraints.
-pub const SAFETY: [&str; 4] = ["invalid", "battery_unsafe", "duplicate_visit", "capacity"];
+/// Whether `name` is one of the safety constraints that carry the shield's guarantee.
+fn is_safety(name: &str) -> bool {
+    Violation::from_name(name).is_some_and(RuleSet::is_safety)
+}
 
 impl Policy for Meter {
     fn name(&self) -> &str {

@@ -26,17 +26,12 @@ pub fn colour(i: usize) -> Rgb {
     PALETTE[i % PALETTE.len()]
 }
 
-/// The colour of a policy: fixed per known policy name, so that a policy looks the same in
-/// every figure; other names take colours after the known ones, by their position `i`.
+/// The colour of a policy: the registry's, so that a policy looks the same in every figure;
+/// other names take colours after the palette's first six, by their position `i`.
 pub fn policy_colour(name: &str, i: usize) -> Rgb {
-    match name {
-        "safegpt" => PALETTE[0],
-        "gpt_only" => PALETTE[1],
-        "gpt_rules" => PALETTE[2],
-        "rl_only" => PALETTE[3],
-        "greedy" => PALETTE[4],
-        "classical" => PALETTE[5],
-        _ => colour(6 + i),
+    match safegpt_policies::descriptor(name) {
+        Some(d) => Rgb(d.colour.0, d.colour.1, d.colour.2),
+        None => colour(6 + i),
     }
 }
 

@@ -3,20 +3,15 @@
 
 use super::chart::{Bar, BarChart, BarSeries, Chart, Figure, metric_label, policy_colour};
 use crate::compare::stats::Estimate;
-use crate::compare::{CONSTRAINTS, Comparison, PolicySummary};
+use crate::compare::{Comparison, PolicySummary};
+use safegpt_shield::Violation;
 use std::collections::BTreeMap;
 
 /// Short names of the constraints for axis ticks.
 pub(crate) fn constraint_label(c: &str) -> &str {
-    match c {
-        "duplicate_visit" => "duplicate visit",
-        "battery_unsafe" => "battery",
-        "inefficient_route" => "route",
-        "sector_imbalance" => "sector",
-        "invalid" => "invalid",
-        "capacity" => "capacity",
-        "no_fly" => "no-fly",
-        other => other,
+    match Violation::from_name(c) {
+        Some(v) => v.short_label(),
+        None => c,
     }
 }
 
@@ -119,7 +114,7 @@ pub(super) fn figures(c: &Comparison) -> Vec<Figure> {
                 .any(|r| r.policy == p.policy && r.proposals > 0)
         })
         .collect();
-    let mut shown: Vec<&str> = CONSTRAINTS
+    let mut shown: Vec<&str> = Violation::names()
         .iter()
         .copied()
         .filter(|k| {
@@ -128,7 +123,7 @@ pub(super) fn figures(c: &Comparison) -> Vec<Figure> {
         })
         .collect();
     if shown.is_empty() {
-        shown = CONSTRAINTS[..4].to_vec();
+        shown = Violation::names()[..4].to_vec();
     }
     let hallucinations = Figure::new(
         "hallucinations",

@@ -34,19 +34,12 @@ fn points(xs: &[f64], ys: &[f64]) -> Vec<LinePoint> {
 
 /// A run's colour: that of the policy its name mentions, else by position.
 fn run_colour(name: &str, i: usize) -> Rgb {
-    for p in [
-        "gpt_rules",
-        "gpt_only",
-        "rl_only",
-        "classical",
-        "greedy",
-        "safegpt",
-    ] {
-        if name.contains(p) {
-            return policy_colour(p, i);
-        }
-    }
-    colour(i)
+    // The longest policy name the run's name contains (`gpt_rules` before `gpt`-anything).
+    safegpt_policies::POLICIES
+        .iter()
+        .filter(|p| name.contains(p.name))
+        .max_by_key(|p| p.name.len())
+        .map_or_else(|| colour(i), |p| policy_colour(p.name, i))
 }
 
 /// Episodes per iteration (from the first iteration).

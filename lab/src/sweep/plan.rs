@@ -188,7 +188,7 @@ impl SweepPlan {
         }
         let uses_llm = policies
             .iter()
-            .any(|p| !matches!(p.as_str(), "greedy" | "classical" | "rl_only"));
+            .any(|p| safegpt_policies::registry::uses_llm(p));
         Manifest {
             format: FORMAT.to_string(),
             scenario: self.scenario.clone(),

@@ -1,7 +1,7 @@
 //! `runs.csv` and `summary.csv`.
 
 use super::record::RunRecord;
-use crate::compare::CONSTRAINTS;
+use safegpt_shield::Violation;
 use crate::compare::stats::Estimate;
 use std::collections::BTreeMap;
 
@@ -42,7 +42,7 @@ pub fn metric_values(r: &RunRecord) -> Vec<(String, f64)> {
         ("episode_return".into(), m.episode_return),
         ("episode_cost".into(), m.episode_cost.values().sum()),
     ];
-    for c in CONSTRAINTS {
+    for c in Violation::names() {
         let n = m.hallucinations.get(c).copied().unwrap_or(0);
         v.push((format!("hallucination_{c}_pct"), share(n)));
     }

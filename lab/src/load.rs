@@ -1,0 +1,30 @@
+//! Loading scenarios the way every command does: the scenario language's load with the
+//! registry's check of policy parameters, so a misspelt or out-of-range policy parameter is
+//! reported at its file, line and column before anything runs.
+
+use safegpt_dsl::{Diagnostics, Loaded};
+use std::path::Path;
+
+/// Reads `path` with `--set` overrides and `--sweep` axes, checking every policy block the
+/// load builds (the sweep's runs included) against [`safegpt_policies::params::check`].
+/// `shared_policies`: the parameters will serve several policies (`compare`, or `sweep
+/// --policies`), so a key is accepted when any policy takes it.
+pub fn load_scenario(
+    path: &Path,
+    sets: &[String],
+    axes: &[String],
+    shared_policies: bool,
+) -> Result<Loaded, Diagnostics> {
+    safegpt_dsl::load_file_checked(
+        path,
+        sets,
+        axes,
+        Some(safegpt_policies::params::check),
+        shared_policies,
+    )
+}
+
+/// [`load_scenario`] for text held in memory, called `name` in diagnostics.
+pub fn load_scenario_str(name: &str, text: &str, sets: &[String]) -> Result<Loaded, Diagnostics> {
+    safegpt_dsl::load_str_checked(name, text, sets, safegpt_policies::params::check)
+}

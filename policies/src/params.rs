@@ -1,0 +1,182 @@
+//! Each policy's parameters, typed: which keys a `policy { }` block may hold for it, with
+//! their units, ranges and defaults, and the check `safegpt check` runs on them.
+
+use safegpt_engine::scenario::{ParamProblem, PolicySpec};
+use safegpt_llm::params::{LlmParams, invalid, parse_all};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Parameters of the learned layer (`safegpt`, `rl_only`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearnedParams {
+    /// A checkpoint file (JSON, from `safegpt train`), relative to the scenario's folder.
+    /// Default: the policy's built-in checkpoint, trained on `scenarios/paper.scn`.
+    pub checkpoint: Option<String>,
+    /// The learned override's threshold `b` on the summed cost-to-go `Q_c`, ≥ 0, in cost
+    /// units. Default: the checkpoint's.
+    pub override_threshold: Option<f64>,
+}
+
+/// The keys of [`LearnedParams`].
+pub const LEARNED_KEYS: [&str; 2] = ["checkpoint", "override_threshold"];
+
+impl LearnedParams {
+    fn range_problems(&self) -> Vec<ParamProblem> {
+        match self.override_threshold {
+            Some(b) if !(b.is_finite() && b >= 0.0) => vec![invalid(
+                &["override_threshold"],
+                format!("threshold {b} is not a finite number ≥ 0"),
+                "the override fires when the critic's cost-to-go exceeds it",
+            )],
+            _ => Vec::new(),
+        }
+    }
+}
+
+/// A policy without parameters.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoParams {}
+
+/// Which parameter families a policy takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ParamFamilies {
+    /// None: any key is an error.
+    None,
+    /// The LLM tiers' ([`LlmParams`]).
+    Llm,
+    /// The learned layer's ([`LearnedParams`]).
+    Learned,
+    /// Both.
+    LlmAndLearned,
+}
+
+impl ParamFamilies {
+    fn llm(self) -> bool {
+        matches!(self, ParamFamilies::Llm | ParamFamilies::LlmAndLearned)
+    }
+
+    fn learned(self) -> bool {
+        matches!(self, ParamFamilies::Learned | ParamFamilies::LlmAndLearned)
+    }
+}
+
+/// The parameters of one policy, checked and typed.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PolicyParams {
+    /// The LLM tiers' (all absent for a policy without them).
+    pub llm: LlmParams,
+    /// The learned layer's (all absent for a policy without one).
+    pub learned: LearnedParams,
+}
+
+/// The learned keys of `params` and the rest.
+fn split(
+    params: &BTreeMap<String, serde_json::Value>,
+) -> (
+    BTreeMap<String, serde_json::Value>,
+    BTreeMap<String, serde_json::Value>,
+) {
+    params
+        .clone()
+        .into_iter()
+        .partition(|(k, _)| LEARNED_KEYS.contains(&k.as_str()))
+}
+
+/// Parses and checks `params` for a policy taking `families`; every problem is returned.
+pub fn parse(
+    policy: &str,
+    families: ParamFamilies,
+    params: &BTreeMap<String, serde_json::Value>,
+) -> Result<PolicyParams, Vec<ParamProblem>> {
+    let (learned_map, llm_map) = if families.learned() {
+        split(params)
+    } else {
+        (BTreeMap::new(), params.clone())
+    };
+    let mut problems = Vec::new();
+    let mut out = PolicyParams::default();
+    if families.learned() {
+        match parse_all::<LearnedParams>(&learned_map) {
+            Ok(p) => {
+                problems.extend(p.range_problems());
+                out.learned = p;
+            }
+            Err(p) => problems.extend(p),
+        }
+    }
+    if families.llm() {
+        match parse_all::<LlmParams>(&llm_map) {
+            Ok(p) => {
+                problems.extend(p.range_problems());
+                out.llm = p;
+            }
+            Err(mut p) => {
+                for x in &mut p {
+                    if x.unknown_key && x.path.len() == 1 && families.learned() {
+                        x.expected.extend(LEARNED_KEYS.map(String::from));
+                    }
+                }
+                problems.extend(p)
+            }
+        }
+    } else if let Err(mut p) = parse_all::<NoParams>(&llm_map) {
+        for x in &mut p {
+            if families.learned() {
+                x.expected = LEARNED_KEYS.map(String::from).to_vec();
+            } else {
+                x.help = Some(format!(
+                    "`{policy}` takes no parameters; remove it, or name a policy that takes it"
+                ));
+            }
+        }
+        problems.extend(p);
+    }
+    problems.sort_by(|a, b| a.path.cmp(&b.path));
+    if problems.is_empty() {
+        Ok(out)
+    } else {
+        Err(problems)
+    }
+}
+
+/// The check `safegpt check` runs on a scenario's policy (a
+/// [`safegpt_engine::scenario::ParamCheck`]): against the policy's own parameters, or, when
+/// they are `shared` by several policies, against every policy's (typos and ranges are still
+/// errors; [`restrict`] then hands each policy its own). Unknown policy names are the scenario
+/// language's to report.
+pub fn check(spec: &PolicySpec, shared: bool) -> Vec<ParamProblem> {
+    match crate::descriptor(&spec.name) {
+        Some(d) => {
+            let families = if shared {
+                ParamFamilies::LlmAndLearned
+            } else {
+                d.params
+            };
+            parse(d.name, families, &spec.params)
+                .err()
+                .unwrap_or_default()
+        }
+        None => Vec::new(),
+    }
+}
+
+/// `params` reduced to the families `policy` takes, so one scenario can serve every policy
+/// of a comparison (the LLM rates of `gpt_only` are not an error for `greedy` there).
+pub fn restrict(
+    policy: &str,
+    params: &BTreeMap<String, serde_json::Value>,
+) -> BTreeMap<String, serde_json::Value> {
+    let Some(d) = crate::descriptor(policy) else {
+        return params.clone();
+    };
+    params
+        .iter()
+        .filter(|(k, _)| {
+            let learned = LEARNED_KEYS.contains(&k.as_str());
+            (learned && d.params.learned()) || (!learned && d.params.llm())
+        })
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect()
+}
