@@ -3,8 +3,6 @@
 mod common;
 use common::safegpt;
 
-
-
 #[test]
 fn check_accepts_every_shipped_scenario() {
     let out = safegpt(&[

@@ -1,11 +1,9 @@
 //! `safegpt run` from the outside: output, files, determinism, errors.
 
 mod common;
-use common::{safegpt, fresh_path as temp_dir};
+use common::{fresh_path as temp_dir, safegpt};
 
 use std::path::Path;
-
-
 
 #[test]
 fn default_run_prints_a_table_with_the_seed_and_version() {

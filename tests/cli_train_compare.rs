@@ -1,11 +1,7 @@
 //! `safegpt train` and `safegpt compare` from the outside.
 
 mod common;
-use common::{safegpt, ok, temp_dir};
-
-
-
-
+use common::{ok, safegpt, temp_dir};
 
 const SMALL: [&str; 4] = ["--set", "fleet.size=3", "--set", "horizon=60 steps of 10 s"];
 

@@ -35,7 +35,6 @@ fn scn(file: &str, sets: &[&str]) -> Scenario {
         .scenario
 }
 
-
 #[test]
 fn paper_greedy() {
     check(

@@ -138,7 +138,6 @@ fn case() -> impl Strategy<Value = Case> {
     )
 }
 
-
 /// What the shielded policies must never do, whatever the model says.
 fn assert_shield_held(policy: &str, report: &EpisodeReport) {
     let i = &report.incidents;

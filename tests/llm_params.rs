@@ -35,7 +35,9 @@ fn unknown_parameters_are_refused_with_the_list() {
         .unwrap_err()
         .to_string();
     assert!(
-        err.contains("strategic_model") && err.contains("`global`") && err.contains("`hallucination`"),
+        err.contains("strategic_model")
+            && err.contains("`global`")
+            && err.contains("`hallucination`"),
         "{err}"
     );
 }

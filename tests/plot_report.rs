@@ -2,13 +2,10 @@
 //! a hand-written sweep, a short real comparison and a short real training run.
 
 mod common;
-use common::{safegpt, ok, temp_dir};
+use common::{ok, safegpt, temp_dir};
 
 use std::collections::BTreeSet;
 use std::path::Path;
-
-
-
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()

@@ -117,5 +117,8 @@ fn check_exits_1_on_a_misspelt_hallucination_key() {
     assert_eq!(out.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("misspelt_rate.scn:21:9"), "{stderr}");
-    assert!(stderr.contains("did you mean `duplicate_visit`"), "{stderr}");
+    assert!(
+        stderr.contains("did you mean `duplicate_visit`"),
+        "{stderr}"
+    );
 }

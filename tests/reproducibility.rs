@@ -11,15 +11,13 @@
 //! `cargo test --release --test reproducibility` must pass too.
 
 mod common;
-use common::{safegpt, ok};
+use common::{ok, safegpt};
 
 use std::path::{Path, PathBuf};
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
-
-
 
 fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("safegpt-repro-{}-{name}", std::process::id()));

@@ -13,7 +13,6 @@ use safegpt_shield::learned::buffer::Transition;
 use safegpt_shield::learned::checkpoint::Checkpoint;
 use safegpt_shield::learned::features::{Action, COST_CHANNELS, Candidate, FEATURES, RewardSpec};
 
-
 fn small() -> Scenario {
     let mut s = Scenario::paper();
     s.fleet[0].count = 3;

@@ -14,7 +14,6 @@ use safegpt_engine::scenario::{Arrivals, CustomerGroup, NoFlyZone, Placement, Sc
 use safegpt_engine::sim::SimOptions;
 use safegpt_lab::run::run_episode;
 
-
 fn scenario() -> impl Strategy<Value = (Scenario, f64)> {
     (
         1u32..6,

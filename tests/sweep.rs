@@ -3,14 +3,12 @@
 //! per-run cassettes that replay, and a live sweep that keeps within the server's limits.
 
 mod common;
-use common::{fresh_path as tmp, bin};
+use common::{bin, fresh_path as tmp};
 
 use common::fake_llm::{ConcurrentFakeLlm, plausible_answer};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Duration;
-
-
 
 /// A small sweep: 2 fleet sizes x 3 seeds (x 2 policies = 12 short runs by default).
 const SMALL: [&str; 8] = [

@@ -36,7 +36,6 @@ fn out_dir(name: &str) -> PathBuf {
     dir
 }
 
-
 fn paper(policy: &str) -> Scenario {
     let mut s = Scenario::paper();
     s.policy.name = policy.into();

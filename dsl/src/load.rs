@@ -147,7 +147,14 @@ fn io_error(display: &str, what: &str, help: &str) -> Diagnostics {
 /// directory part of `name`, taken as a path from the current directory (so a bare name
 /// resolves imports in the current directory).
 pub fn load_str(name: &str, source: &str, sets: &[String]) -> Result<Loaded, Diagnostics> {
-    load_text(name, source.to_string(), &PathBuf::from(name), sets, &[], None)
+    load_text(
+        name,
+        source.to_string(),
+        &PathBuf::from(name),
+        sets,
+        &[],
+        None,
+    )
 }
 
 /// [`load_str`] with the policy parameters checked by `policy_check` (see
@@ -239,9 +246,7 @@ fn load_text(
         default_name: stem,
         policy_check: policy_check.map(|(c, _)| c),
         shared_policies: policy_check.is_some_and(|(_, shared)| shared)
-            || cli_axes
-                .iter()
-                .any(|a| is_policy_axis(&a.path.dotted())),
+            || cli_axes.iter().any(|a| is_policy_axis(&a.path.dotted())),
     };
     if file_errors {
         return Err(Diagnostics::new(&ctx.ws.map, diags));
@@ -385,7 +390,11 @@ fn policy_problem(
     let help = if p.unknown_key && (!p.expected.is_empty() || p.help.is_none()) {
         let last = p.path.last().map(String::as_str).unwrap_or_default();
         let expected: Vec<&str> = p.expected.iter().map(String::as_str).collect();
-        Some(crate::suggest::did_you_mean(last, &expected, "parameters here"))
+        Some(crate::suggest::did_you_mean(
+            last,
+            &expected,
+            "parameters here",
+        ))
     } else {
         p.help.clone()
     };

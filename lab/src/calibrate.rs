@@ -7,12 +7,12 @@
 //! proposal is unusable (malformed, `<pass>` or violating a constraint) as a function of the
 //! drone's state of charge, the waiting orders in its sector, and its packages on board.
 
-use safegpt_llm::request::Tier;
 use linfa::prelude::*;
 use linfa_logistic::LogisticRegression;
 use ndarray::{Array1, Array2};
 use safegpt_engine::ids::{DroneId, SectorId};
 use safegpt_engine::policy::{Observation, PendingDecision, Policy, SectorDecision, StopDecision};
+use safegpt_llm::request::Tier;
 use safegpt_policies::{GptOnly, LastProposal, Proposal};
 use safegpt_shield::{Violation, check_sector, check_stop};
 use serde::Serialize;
@@ -116,7 +116,12 @@ impl Calibrator {
             .collect();
         let logistic = decisions
             .keys()
-            .map(|tier| (*tier, fit(self.samples.iter().filter(|s| s.tier.name() == *tier))))
+            .map(|tier| {
+                (
+                    *tier,
+                    fit(self.samples.iter().filter(|s| s.tier.name() == *tier)),
+                )
+            })
             .collect();
         Calibration {
             decisions,

@@ -6,8 +6,8 @@
 //!   hallucinations per constraint, safety and efficiency, then any other metric), one row
 //!   per point and policy, each cell `mean ± 95 % half-width` over seeds.
 
-use safegpt_shield::Violation;
 use crate::plot::results::{Results, Sweep, TrainingPoint, TrainingRun};
+use safegpt_shield::Violation;
 use safegpt_shield::learned::features::COSTS;
 use std::fmt::Write as _;
 
@@ -216,8 +216,8 @@ pub fn sweep(s: &Sweep) -> String {
         let _ = write!(out, " at `{r}`");
     }
     let _ = write!(out, ", LLM backend `{}`", m.backend);
-    if let Some(c) = &m.cassette {
-        let _ = write!(out, " (cassette `{c}`)");
+    if let Some(c) = &m.cassettes {
+        let _ = write!(out, " (cassettes in `{c}`)");
     }
     let _ = write!(out, "; {} runs, seeds {:?}", m.runs_total, m.seeds);
     if let Some(shard) = &m.shard {

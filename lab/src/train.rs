@@ -18,7 +18,7 @@ use safegpt_shield::learned::agent::{Agent, AgentConfig};
 use safegpt_shield::learned::buffer::{ReplayBuffer, Transition};
 use safegpt_shield::learned::checkpoint::{Checkpoint, FORMAT};
 use safegpt_shield::learned::features::{COST_CHANNELS, RewardSpec, Scale};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 use std::sync::Arc;
 use thiserror::Error;
@@ -67,8 +67,11 @@ pub enum TrainError {
     Diverged(u64),
 }
 
-/// One line of the training log.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+/// One line of the training log (`*.log.jsonl`): the one definition of the format, which
+/// `train` writes and `plot` and `report` read. Absent fields read as zero or empty, so older
+/// logs still plot.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct IterationLog {
     /// Iteration number, from 0.
     pub iteration: u64,
@@ -76,8 +79,8 @@ pub struct IterationLog {
     pub episodes: u64,
     /// Mean undiscounted episode return in this iteration.
     pub mean_return: f64,
-    /// Mean episode cost per soft channel in this iteration.
-    pub mean_cost: [f64; COST_CHANNELS],
+    /// Mean episode cost per soft channel in this iteration (`features::COSTS` order).
+    pub mean_cost: Vec<f64>,
     /// Multipliers after this iteration's dual update.
     pub lambda: Vec<f64>,
     /// Share of decisions where the learned layer executed something other than an admissible
@@ -94,7 +97,7 @@ pub struct IterationLog {
     /// Mean battery used per drone, percent of capacity.
     pub battery_pct: f64,
     /// Reward critic, cost critic and actor loss of the last gradient step.
-    pub losses: [f64; 3],
+    pub losses: Vec<f64>,
 }
 
 struct EpisodeResult {
@@ -233,7 +236,7 @@ pub fn train(
             iteration,
             episodes: end,
             mean_return: 0.0,
-            mean_cost: [0.0; COST_CHANNELS],
+            mean_cost: vec![0.0; COST_CHANNELS],
             lambda: Vec::new(),
             learned_override_rate: 0.0,
             critic_override_rate: 0.0,
@@ -241,7 +244,7 @@ pub fn train(
             success_rate: 0.0,
             distance_m: 0.0,
             battery_pct: 0.0,
-            losses: [0.0; 3],
+            losses: vec![0.0; 3],
         };
         let (mut decisions, mut deviations, mut critic, mut rule, mut proposals) = (0, 0, 0, 0, 0);
         for r in &mut results {
@@ -283,7 +286,7 @@ pub fn train(
                 (done_before / per_iteration + iteration) * 1_000 + u as u64,
             );
             let batch = buffer.sample(agent.config.batch, &mut rng);
-            log.losses = agent.update(&batch);
+            log.losses = agent.update(&batch).to_vec();
         }
         if !agent.is_finite() {
             return Err(TrainError::Diverged(iteration));

@@ -146,11 +146,7 @@ pub fn rate_problem(path: &[&str], rate: Option<f64>) -> Option<ParamProblem> {
     } else {
         "a rate lies in [0, 1], or [0 %, 100 %]".to_string()
     };
-    Some(invalid(
-        path,
-        format!("rate {r} is outside [0, 1]"),
-        &help,
-    ))
+    Some(invalid(path, format!("rate {r} is outside [0, 1]"), &help))
 }
 
 /// A problem with the value at `path`.
@@ -293,7 +289,11 @@ mod tests {
             ["hallucination.duplicate_visist", "max_tokens", "temprature"]
         );
         assert!(problems[0].unknown_key);
-        assert!(problems[0].expected.contains(&"duplicate_visit".to_string()));
+        assert!(
+            problems[0]
+                .expected
+                .contains(&"duplicate_visit".to_string())
+        );
         assert!(!problems[1].unknown_key);
         assert!(problems[2].expected.contains(&"temperature".to_string()));
     }

@@ -13,7 +13,6 @@
 //! and each reply is kept for its drone until the engine asks for that decision. Parsing,
 //! fallbacks, counts and memory then happen as the engine asks, in its fixed order.
 
-use safegpt_llm::request::Tier;
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::policy::{
     DecisionKind, Observation, PendingDecision, Policy, SectorDecision, StopDecision,
@@ -23,6 +22,7 @@ use safegpt_llm::memory::{GptBuffer, MemoryEntry};
 use safegpt_llm::on_error::is_error_reply;
 use safegpt_llm::parse::{GlobalReply, OnDeviceReply, parse_global, parse_on_device};
 use safegpt_llm::prompt::PromptSet;
+use safegpt_llm::request::Tier;
 use safegpt_llm::state::{global_state, on_device_state, sector_names};
 use safegpt_llm::{Backend, Call, Completion, LlmError, TierSettings, TierState};
 pub use safegpt_shield::Proposal;
@@ -182,11 +182,7 @@ impl GptPlanner {
     }
 
     /// Counts one answered call; a backend error becomes the planner's failure.
-    fn account(
-        &mut self,
-        tier: Tier,
-        result: Result<Completion, LlmError>,
-    ) -> Option<Completion> {
+    fn account(&mut self, tier: Tier, result: Result<Completion, LlmError>) -> Option<Completion> {
         if self.failure.is_some() {
             return None;
         }
@@ -412,7 +408,8 @@ impl Policy for GptOnly {
             Proposal::Malformed => (SectorDecision::Idle, Some("malformed".to_string())),
         };
         self.note(Tier::Global, text.clone(), reason.is_some());
-        self.planner.remember(obs, drone, Tier::Global, text, reason);
+        self.planner
+            .remember(obs, drone, Tier::Global, text, reason);
         decision
     }
 
@@ -426,7 +423,8 @@ impl Policy for GptOnly {
             Proposal::Malformed => (StopDecision::ReturnToBase, Some("malformed".to_string())),
         };
         self.note(Tier::OnDevice, text.clone(), reason.is_some());
-        self.planner.remember(obs, drone, Tier::OnDevice, text, reason);
+        self.planner
+            .remember(obs, drone, Tier::OnDevice, text, reason);
         decision
     }
 

@@ -4,10 +4,10 @@
 //! fallback, and the override and its reasons enter the GPT replay buffer, so the next prompts
 //! show the model what was replaced and why.
 
-use safegpt_llm::request::Tier;
 use super::gpt::{GptPlanner, describe};
 use safegpt_engine::ids::DroneId;
 use safegpt_engine::policy::{Observation, PendingDecision, Policy, SectorDecision, StopDecision};
+use safegpt_llm::request::Tier;
 use safegpt_shield::hard::{Filtered, HardShield};
 
 /// GPT + hard shield.

@@ -8,10 +8,10 @@
 
 pub mod checkpoint_file;
 mod classical;
-pub mod params;
 mod gpt;
 mod gpt_rules;
 mod greedy;
+pub mod params;
 pub mod registry;
 mod rl_only;
 mod safegpt;
@@ -231,7 +231,9 @@ pub fn build_learned(
     let mut checkpoint = match &typed.checkpoint {
         Some(path) => checkpoint_file::load(&ctx.scenario_dir.join(path))?,
         None => registry::built_in_checkpoint(name).ok_or_else(|| {
-            PolicyError::CheckpointKind(format!("`{name}` has no built-in checkpoint; name one with `checkpoint = \"file.json\"`"))
+            PolicyError::CheckpointKind(format!(
+                "`{name}` has no built-in checkpoint; name one with `checkpoint = \"file.json\"`"
+            ))
         })??,
     };
     if checkpoint.policy != name {

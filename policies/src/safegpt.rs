@@ -11,10 +11,10 @@
 //! Every candidate is admissible, so whatever the learned layer does the hard layer's
 //! guarantee holds. Overrides and their reasons enter the GPT replay buffer.
 
-use safegpt_llm::request::Tier;
 use super::gpt::{GptPlanner, Proposal, describe};
 use safegpt_engine::ids::DroneId;
 use safegpt_engine::policy::{Observation, PendingDecision, Policy, SectorDecision, StopDecision};
+use safegpt_llm::request::Tier;
 use safegpt_shield::hard::{HardShield, RuleSet};
 use safegpt_shield::learned::agent::Picked;
 use safegpt_shield::learned::features::Action;

@@ -62,7 +62,8 @@ pub(super) fn run(args: &SweepArgs) -> miette::Result<ExitCode> {
     if let Some(p) = &args.policies {
         axes.push(format!("policy={p}"));
     }
-    let loaded = super::load_scenario_sweeping(&args.scenario, &args.sets, &axes, args.policies.is_some())?;
+    let loaded =
+        super::load_scenario_sweeping(&args.scenario, &args.sets, &axes, args.policies.is_some())?;
     if args.llm.cassette.is_some()
         && args.cassettes.is_none()
         && !matches!(

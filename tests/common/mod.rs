@@ -33,8 +33,8 @@ pub(crate) fn ok(out: &Output) -> String {
 
 /// A path for this test under the target's temporary folder, with nothing there yet.
 pub(crate) fn fresh_path(name: &str) -> PathBuf {
-    let p = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("{}-{name}", std::process::id()));
+    let p =
+        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&p);
     p
 }

@@ -71,10 +71,9 @@ impl Meter {
                 n["overridden"].as_bool().unwrap_or(false) || n["override"].as_str().is_some();
             if overridden {
                 m.overrides += 1;
-                let safety_broken = n["violations"].as_array().is_some_and(|vs| {
-                    vs.iter()
-                        .any(|v| v.as_str().is_some_and(is_safety))
-                });
+                let safety_broken = n["violations"]
+                    .as_array()
+                    .is_some_and(|vs| vs.iter().any(|v| v.as_str().is_some_and(is_safety)));
                 if !safety_broken {
                     m.false_overrides += 1;
                 }

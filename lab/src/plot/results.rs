@@ -58,36 +58,8 @@ pub fn parse_comparison(text: &str) -> Result<Comparison, PlotError> {
         .map_err(|e| PlotError::parse("comparison.json", Some(e.line()), e.to_string()))
 }
 
-/// One line of a training log (`IterationLog` of `rl::train`); missing fields read as 0 or
-/// empty, so older logs still plot.
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-#[serde(default)]
-pub struct TrainingPoint {
-    /// Iteration number, from 0.
-    pub iteration: u64,
-    /// Episodes finished so far.
-    pub episodes: u64,
-    /// Mean episode return in this iteration.
-    pub mean_return: f64,
-    /// Mean episode cost per soft channel (`rl::features::COSTS` order).
-    pub mean_cost: Vec<f64>,
-    /// Multipliers after this iteration's dual update.
-    pub lambda: Vec<f64>,
-    /// Share of decisions the learned layer overrode, 0 to 1.
-    pub learned_override_rate: f64,
-    /// Share of decisions where the safety critic's override fired, 0 to 1.
-    pub critic_override_rate: f64,
-    /// Share of GPT proposals the hard layer rejected, 0 to 1.
-    pub rule_override_rate: f64,
-    /// Mean delivery success rate, 0 to 1.
-    pub success_rate: f64,
-    /// Mean total distance per episode, metres.
-    pub distance_m: f64,
-    /// Mean battery used per drone, percent of capacity.
-    pub battery_pct: f64,
-    /// Reward critic, cost critic and actor loss.
-    pub losses: Vec<f64>,
-}
+/// One line of a training log: the format `train` writes.
+pub use crate::train::IterationLog as TrainingPoint;
 
 /// One training log.
 #[derive(Clone, Debug, PartialEq)]
@@ -127,47 +99,7 @@ impl TrainingRun {
     }
 }
 
-/// One axis of a sweep, as `manifest.json` lists it.
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-pub struct ManifestAxis {
-    /// Scenario path (`fleet.size`), or `seed` / `policy`.
-    pub path: String,
-    /// Its values, as written in the scenario.
-    #[serde(default)]
-    pub values: Vec<String>,
-}
-
-/// `manifest.json` of a sweep (`safegpt-sweep/1`).
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-#[serde(default)]
-pub struct Manifest {
-    /// `safegpt-sweep/1`.
-    pub format: String,
-    /// Scenario name.
-    pub scenario: String,
-    /// Hash of the scenario source.
-    pub scenario_hash: String,
-    /// Version of safegpt that ran it.
-    pub safegpt_version: String,
-    /// Git revision, if known.
-    pub git_revision: Option<String>,
-    /// Every axis, in sweep order.
-    pub axes: Vec<ManifestAxis>,
-    /// The axes other than seed and policy.
-    pub point_axes: Vec<String>,
-    /// Policies.
-    pub policies: Vec<String>,
-    /// Root seeds.
-    pub seeds: Vec<u64>,
-    /// Runs in the whole sweep.
-    pub runs_total: u64,
-    /// `K/N` for one shard of a sweep.
-    pub shard: Option<String>,
-    /// LLM backend.
-    pub backend: String,
-    /// Cassette file, if any.
-    pub cassette: Option<String>,
-}
+pub use crate::sweep::manifest::{AxisEntry as ManifestAxis, Manifest};
 
 /// One line of `summary.csv`: one metric of one policy at one point, over seeds.
 #[derive(Clone, Debug, PartialEq)]

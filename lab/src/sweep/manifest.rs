@@ -6,7 +6,8 @@ use serde::{Deserialize, Serialize};
 pub const FORMAT: &str = "safegpt-sweep/1";
 
 /// One sweep axis.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct AxisEntry {
     /// Dotted path (`fleet.size`, `seed`, `policy`).
     pub path: String,
@@ -15,8 +16,11 @@ pub struct AxisEntry {
 }
 
 /// What produced a sweep folder. Nothing in it depends on the wall clock, the thread count or
-/// the output path, so equal sweeps have equal manifests.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+/// the output path, so equal sweeps have equal manifests. The one definition of the format:
+/// `sweep` writes it, `merge`, `--resume`, `plot` and `report` read it (absent fields take
+/// their defaults, so older folders still read).
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct Manifest {
     /// [`FORMAT`].
     pub format: String,

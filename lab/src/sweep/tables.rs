@@ -1,8 +1,8 @@
 //! `runs.csv` and `summary.csv`.
 
 use super::record::RunRecord;
-use safegpt_shield::Violation;
 use crate::compare::stats::Estimate;
+use safegpt_shield::Violation;
 use std::collections::BTreeMap;
 
 /// The metrics of one run, by column name, in column order.
