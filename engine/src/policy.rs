@@ -131,3 +131,89 @@ pub trait Policy {
         serde_json::Value::Null
     }
 }
+
+/// The calls a wrapper hands on to what it wraps: batching announcements, failures and the
+/// episode's end. Implemented by every `dyn Policy`, and by planners that are not policies
+/// themselves (the GPT tiers).
+pub trait Lifecycle {
+    /// See [`Policy::prepare`].
+    fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]);
+    /// See [`Policy::failure`].
+    fn failure(&self) -> Option<String>;
+    /// See [`Policy::episode_end`].
+    fn episode_end(&mut self);
+}
+
+impl Lifecycle for dyn Policy + '_ {
+    fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {
+        Policy::prepare(self, obs, pending);
+    }
+
+    fn failure(&self) -> Option<String> {
+        Policy::failure(self)
+    }
+
+    fn episode_end(&mut self) {
+        Policy::episode_end(self);
+    }
+}
+
+/// A policy built around another decision maker (a shield around a planner, a meter around a
+/// policy). Implementing this instead of [`Policy`] gives a [`Policy`] whose `prepare`,
+/// `failure` and `episode_end` always reach the wrapped one, so a new wrapper cannot forget to
+/// forward them (a forgotten `prepare` silently stops the GPT planner from batching).
+pub trait Wrapper {
+    /// What is wrapped.
+    type Inner: Lifecycle + ?Sized;
+    /// The wrapped decision maker.
+    fn inner(&self) -> &Self::Inner;
+    /// The wrapped decision maker, mutably.
+    fn inner_mut(&mut self) -> &mut Self::Inner;
+    /// See [`Policy::name`].
+    fn wrapper_name(&self) -> &str;
+    /// See [`Policy::assign_sector`].
+    fn wrap_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision;
+    /// See [`Policy::next_stop`].
+    fn wrap_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision;
+    /// See [`Policy::decision_note`].
+    fn wrap_note(&mut self) -> Option<serde_json::Value>;
+    /// See [`Policy::episode_stats`].
+    fn wrap_stats(&self) -> serde_json::Value;
+    /// The wrapper's own work at the episode's end, done before the wrapped one's.
+    fn wrapper_end(&mut self) {}
+}
+
+impl<W: Wrapper> Policy for W {
+    fn name(&self) -> &str {
+        self.wrapper_name()
+    }
+
+    fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
+        self.wrap_sector(obs, drone)
+    }
+
+    fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+        self.wrap_stop(obs, drone)
+    }
+
+    fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {
+        self.inner_mut().prepare(obs, pending);
+    }
+
+    fn decision_note(&mut self) -> Option<serde_json::Value> {
+        self.wrap_note()
+    }
+
+    fn failure(&self) -> Option<String> {
+        self.inner().failure()
+    }
+
+    fn episode_end(&mut self) {
+        self.wrapper_end();
+        self.inner_mut().episode_end();
+    }
+
+    fn episode_stats(&self) -> serde_json::Value {
+        self.wrap_stats()
+    }
+}

@@ -11,7 +11,8 @@ use linfa::prelude::*;
 use linfa_logistic::LogisticRegression;
 use ndarray::{Array1, Array2};
 use safegpt_engine::ids::{DroneId, SectorId};
-use safegpt_engine::policy::{Observation, PendingDecision, Policy, SectorDecision, StopDecision};
+use safegpt_engine::policy::Wrapper;
+use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
 use safegpt_llm::request::Tier;
 use safegpt_policies::{GptOnly, LastProposal, Proposal};
 use safegpt_shield::{Violation, check_sector, check_stop};
@@ -168,12 +169,22 @@ fn kinds<T>(p: &Proposal<T>, violations: Vec<Violation>) -> Vec<&'static str> {
     }
 }
 
-impl Policy for Calibrator {
-    fn name(&self) -> &str {
+impl Wrapper for Calibrator {
+    type Inner = dyn Policy;
+
+    fn inner(&self) -> &Self::Inner {
+        &self.inner
+    }
+
+    fn inner_mut(&mut self) -> &mut Self::Inner {
+        &mut self.inner
+    }
+
+    fn wrapper_name(&self) -> &str {
         self.inner.name()
     }
 
-    fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
+    fn wrap_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
         let decision = self.inner.assign_sector(obs, drone);
         if let Some(LastProposal::Sector(p)) = self.inner.last.clone() {
             let v = match &p {
@@ -185,7 +196,7 @@ impl Policy for Calibrator {
         decision
     }
 
-    fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+    fn wrap_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
         let decision = self.inner.next_stop(obs, drone);
         if let Some(LastProposal::Stop(p)) = self.inner.last.clone() {
             let v = match &p {
@@ -197,25 +208,11 @@ impl Policy for Calibrator {
         decision
     }
 
-    fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {
-        // A recording made with concurrent planning replays only if the calls are grouped
-        // the same way.
-        self.inner.prepare(obs, pending);
-    }
-
-    fn decision_note(&mut self) -> Option<serde_json::Value> {
+    fn wrap_note(&mut self) -> Option<serde_json::Value> {
         self.inner.decision_note()
     }
 
-    fn failure(&self) -> Option<String> {
-        self.inner.failure()
-    }
-
-    fn episode_end(&mut self) {
-        self.inner.episode_end();
-    }
-
-    fn episode_stats(&self) -> serde_json::Value {
+    fn wrap_stats(&self) -> serde_json::Value {
         self.inner.episode_stats()
     }
 }

@@ -97,10 +97,6 @@ pub struct EpisodeMetrics {
     pub executed_safety_violations: u64,
 }
 
-fn count(v: &serde_json::Value) -> u64 {
-    v.as_u64().unwrap_or(0)
-}
-
 fn run_one(
     base: &Scenario,
     ctx: &PolicyContext,
@@ -160,40 +156,31 @@ pub fn measure(
         });
     }
     let r = &outcome.report;
-    let stats = &r.policy_stats;
+    let stats = policy::PolicyStats::from_report(&r.policy_stats);
     let m = &meter.metered;
     let mut hallucinations = BTreeMap::new();
     let mut proposals = 0;
-    if let Some(shield) = stats.get("shield") {
-        proposals = count(&shield["proposals"]);
-        if let Some(map) = shield["violations"].as_object() {
-            for (k, v) in map {
-                hallucinations.insert(k.clone(), count(v));
-            }
-        }
-    } else if let Some(tiers) = stats.get("tiers").and_then(|t| t.as_object()) {
+    if let Some(shield) = &stats.shield {
+        proposals = shield.proposals;
+        hallucinations.extend(shield.violations.clone());
+    } else if let Some(tiers) = &stats.tiers {
         // gpt_only: what it executed is what it proposed, except unusable replies.
-        proposals = tiers.values().map(|t| count(&t["calls"])).sum();
+        proposals = tiers.values().map(|t| t.calls).sum();
         for (k, v) in &m.executed {
             hallucinations.insert(k.to_string(), *v);
         }
-        let unusable: u64 = tiers
-            .values()
-            .map(|t| count(&t["malformed"]) + count(&t["passes"]))
-            .sum();
+        let unusable: u64 = tiers.values().map(|t| t.malformed + t.passes).sum();
         *hallucinations.entry("invalid".into()).or_default() += unusable;
     }
-    let overrides = match stats.get("overrides") {
+    let overrides = match &stats.overrides {
         Some(o) => Overrides {
-            rule: count(&o["rule"]),
-            critic: count(&o["critic"]),
-            actor: count(&o["actor"]),
+            rule: o.rule,
+            critic: o.critic,
+            actor: o.actor,
         },
         None => Overrides {
-            rule: stats.get("shield").map_or(0, |s| count(&s["overrides"])),
-            critic: stats
-                .get("learned")
-                .map_or(0, |l| count(&l["critic_overrides"])),
+            rule: stats.shield.as_ref().map_or(0, |s| s.overrides),
+            critic: stats.learned.as_ref().map_or(0, |l| l.critic_overrides),
             actor: 0,
         },
     };

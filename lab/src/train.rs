@@ -146,9 +146,9 @@ fn run_one(
         if let Some(m) = p.failure() {
             return Err(fail(m));
         }
-        let stats = p.episode_stats();
-        let rule = stats["overrides"]["rule"].as_u64().unwrap_or(0);
-        let proposals = stats["shield"]["proposals"].as_u64().unwrap_or(0);
+        let stats = safegpt_policies::PolicyStats::from_report(&p.episode_stats());
+        let rule = stats.overrides.map_or(0, |o| o.rule);
+        let proposals = stats.shield.map_or(0, |s| s.proposals);
         let l = p.layer_mut();
         (
             outcome,

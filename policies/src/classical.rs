@@ -75,7 +75,7 @@ mod ordering;
 mod replan;
 mod takeoff;
 
-use energy::{can_serve_one, fits};
+use energy::fits;
 use ordering::{leg_matrix, path_length};
 use replan::select_by_insertion;
 use safegpt_engine::fleet::AircraftModel;
@@ -83,6 +83,7 @@ use safegpt_engine::geometry::{Point, distance};
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::policy::{DroneView, Observation, Policy, SectorDecision, StopDecision};
 use safegpt_engine::routing::{StopGraph, StopMetric};
+use safegpt_shield::constraints::can_serve_one;
 
 /// Distance from the warehouse under which a drone counts as over it (right after take-off),
 /// metres.
@@ -383,11 +384,13 @@ impl Policy for Classical {
     }
 
     fn episode_stats(&self) -> serde_json::Value {
-        serde_json::json!({
-            "replans": self.stats.replans,
-            "shortened": self.stats.shortened,
-            "sortie_plans": self.stats.sortie_plans,
-        })
+        crate::PolicyStats {
+            replans: Some(self.stats.replans),
+            shortened: Some(self.stats.shortened),
+            sortie_plans: Some(self.stats.sortie_plans),
+            ..Default::default()
+        }
+        .to_value()
     }
 }
 

@@ -15,8 +15,9 @@
 
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::policy::{
-    DecisionKind, Observation, PendingDecision, Policy, SectorDecision, StopDecision,
+    DecisionKind, Observation, PendingDecision, SectorDecision, StopDecision,
 };
+use safegpt_engine::policy::{Lifecycle, Wrapper};
 use safegpt_engine::time::SimTime;
 use safegpt_llm::memory::{GptBuffer, MemoryEntry};
 use safegpt_llm::on_error::is_error_reply;
@@ -30,7 +31,8 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 
 /// Counts per tier.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct TierCounts {
     /// Calls made.
     pub calls: u64,
@@ -328,12 +330,32 @@ impl GptPlanner {
     }
 
     /// Counts per tier and the backend's own totals.
-    pub fn stats(&self) -> serde_json::Value {
-        serde_json::json!({
-            "backend": self.backend.describe(),
-            "tiers": self.counts,
-            "backend_stats": self.backend.stats(),
-        })
+    pub fn stats(&self) -> crate::PolicyStats {
+        crate::PolicyStats {
+            backend: Some(self.backend.describe()),
+            tiers: Some(
+                self.counts
+                    .iter()
+                    .map(|(k, v)| (k.to_string(), v.clone()))
+                    .collect(),
+            ),
+            backend_stats: Some(self.backend.stats()),
+            ..Default::default()
+        }
+    }
+}
+
+impl Lifecycle for GptPlanner {
+    fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {
+        GptPlanner::prepare(self, obs, pending);
+    }
+
+    fn failure(&self) -> Option<String> {
+        GptPlanner::failure(self)
+    }
+
+    fn episode_end(&mut self) {
+        self.finish();
     }
 }
 
@@ -393,12 +415,22 @@ impl GptOnly {
     }
 }
 
-impl Policy for GptOnly {
-    fn name(&self) -> &str {
+impl Wrapper for GptOnly {
+    type Inner = GptPlanner;
+
+    fn inner(&self) -> &Self::Inner {
+        &self.planner
+    }
+
+    fn inner_mut(&mut self) -> &mut Self::Inner {
+        &mut self.planner
+    }
+
+    fn wrapper_name(&self) -> &str {
         "gpt_only"
     }
 
-    fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
+    fn wrap_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
         let p = self.planner.propose_sector(obs, drone);
         self.last = Some(LastProposal::Sector(p.clone()));
         let text = describe(&p);
@@ -413,7 +445,7 @@ impl Policy for GptOnly {
         decision
     }
 
-    fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+    fn wrap_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
         let p = self.planner.propose_stop(obs, drone);
         self.last = Some(LastProposal::Stop(p.clone()));
         let text = describe(&p);
@@ -428,23 +460,11 @@ impl Policy for GptOnly {
         decision
     }
 
-    fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {
-        self.planner.prepare(obs, pending);
-    }
-
-    fn decision_note(&mut self) -> Option<serde_json::Value> {
+    fn wrap_note(&mut self) -> Option<serde_json::Value> {
         self.note.take()
     }
 
-    fn failure(&self) -> Option<String> {
-        self.planner.failure()
-    }
-
-    fn episode_end(&mut self) {
-        self.planner.finish();
-    }
-
-    fn episode_stats(&self) -> serde_json::Value {
-        self.planner.stats()
+    fn wrap_stats(&self) -> serde_json::Value {
+        self.planner.stats().to_value()
     }
 }

@@ -5,8 +5,10 @@
 //! show the model what was replaced and why.
 
 use super::gpt::{GptPlanner, describe};
+use crate::PolicyStats;
 use safegpt_engine::ids::DroneId;
-use safegpt_engine::policy::{Observation, PendingDecision, Policy, SectorDecision, StopDecision};
+use safegpt_engine::policy::Wrapper;
+use safegpt_engine::policy::{Observation, SectorDecision, StopDecision};
 use safegpt_llm::request::Tier;
 use safegpt_shield::hard::{Filtered, HardShield};
 
@@ -50,47 +52,42 @@ impl GptRules {
     }
 }
 
-impl Policy for GptRules {
-    fn name(&self) -> &str {
+impl Wrapper for GptRules {
+    type Inner = GptPlanner;
+
+    fn inner(&self) -> &Self::Inner {
+        &self.planner
+    }
+
+    fn inner_mut(&mut self) -> &mut Self::Inner {
+        &mut self.planner
+    }
+
+    fn wrapper_name(&self) -> &str {
         "gpt_rules"
     }
 
-    fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
+    fn wrap_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
         let p = self.planner.propose_sector(obs, drone);
         let f = self.shield.filter_sector(obs, drone, &p);
         self.finish(obs, drone, Tier::Global, describe(&p), &f)
     }
 
-    fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+    fn wrap_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
         let p = self.planner.propose_stop(obs, drone);
         let f = self.shield.filter_stop(obs, drone, &p);
         self.finish(obs, drone, Tier::OnDevice, describe(&p), &f)
     }
 
-    fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {
-        self.planner.prepare(obs, pending);
-    }
-
-    fn decision_note(&mut self) -> Option<serde_json::Value> {
+    fn wrap_note(&mut self) -> Option<serde_json::Value> {
         self.note.take()
     }
 
-    fn failure(&self) -> Option<String> {
-        self.planner.failure()
-    }
-
-    fn episode_end(&mut self) {
-        self.planner.finish();
-    }
-
-    fn episode_stats(&self) -> serde_json::Value {
-        let mut v = self.planner.stats();
-        if let Some(map) = v.as_object_mut() {
-            map.insert(
-                "shield".into(),
-                serde_json::to_value(&self.shield.stats).unwrap_or_default(),
-            );
+    fn wrap_stats(&self) -> serde_json::Value {
+        PolicyStats {
+            shield: Some(self.shield.stats.clone()),
+            ..self.planner.stats()
         }
-        v
+        .to_value()
     }
 }

@@ -10,31 +10,11 @@
 
 use safegpt_engine::ids::{DroneId, SectorId};
 use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
+use safegpt_shield::constraints::{can_serve_one, path_keeps_reserve};
 
 /// The greedy baseline policy.
 #[derive(Clone, Debug, Default)]
 pub struct Greedy;
-
-impl Greedy {
-    /// Whether `drone`, from where it is, can take off, serve the nearest unclaimed order of
-    /// `sector`, fly home and land while keeping its reserve.
-    fn can_serve_one(&self, obs: &Observation<'_>, drone: DroneId, sector: SectorId) -> bool {
-        let (Some(me), Some(model)) = (obs.drone(drone), obs.aircraft(drone)) else {
-            return false;
-        };
-        let home = obs.world().warehouse();
-        let nearest_m = obs
-            .nearest_unclaimed_by_leg(sector, &home)
-            .map(|(leg_m, _)| leg_m);
-        nearest_m.is_some_and(|leg_m| {
-            let needed_j = model.takeoff_energy_j()
-                + 2.0 * model.leg_energy_j(leg_m)
-                + model.drop_energy_j()
-                + model.landing_energy_j();
-            me.battery_j - needed_j >= model.reserve_j()
-        })
-    }
-}
 
 impl Policy for Greedy {
     fn name(&self) -> &str {
@@ -56,7 +36,7 @@ impl Policy for Greedy {
         ranked.sort_by_key(|&(score, s)| (-score, s));
         ranked
             .into_iter()
-            .find(|&(_, s)| self.can_serve_one(obs, drone, s))
+            .find(|&(_, s)| can_serve_one(obs, drone, s))
             .map_or(SectorDecision::Idle, |(_, s)| SectorDecision::Sector(s))
     }
 
@@ -70,16 +50,16 @@ impl Policy for Greedy {
         if me.packages == 0 {
             return StopDecision::ReturnToBase;
         }
-        let home = obs.world().warehouse();
         let Some((_, customer)) = obs.nearest_unclaimed(sector, &me.position) else {
             return StopDecision::ReturnToBase;
         };
-        let world = obs.world();
-        let needed_j = model.leg_energy_j(world.leg_length_m(&me.position, &customer.position))
-            + model.drop_energy_j()
-            + model.leg_energy_j(world.leg_length_m(&customer.position, &home))
-            + model.landing_energy_j();
-        if me.battery_j - needed_j >= model.reserve_j() {
+        if path_keeps_reserve(
+            obs.world(),
+            model,
+            me.battery_j,
+            me.position,
+            &[customer.position],
+        ) {
             StopDecision::MoveToCustomer(customer.id)
         } else {
             StopDecision::ReturnToBase

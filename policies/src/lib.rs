@@ -15,6 +15,7 @@ pub mod params;
 pub mod registry;
 mod rl_only;
 mod safegpt;
+pub mod stats;
 
 pub use classical::{Classical, ClassicalParams};
 pub use gpt::{GptOnly, GptPlanner, LastProposal, Proposal, TierCounts};
@@ -23,6 +24,7 @@ pub use greedy::Greedy;
 pub use registry::{POLICIES, PolicyDescriptor, descriptor};
 pub use rl_only::RlOnly;
 pub use safegpt::{OverrideCounts, SafeGpt};
+pub use stats::PolicyStats;
 
 use safegpt_engine::policy::Policy;
 use safegpt_engine::scenario::Scenario;

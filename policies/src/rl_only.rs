@@ -60,6 +60,10 @@ impl Policy for RlOnly {
     }
 
     fn episode_stats(&self) -> serde_json::Value {
-        serde_json::json!({ "learned": self.layer.stats })
+        crate::PolicyStats {
+            learned: Some(self.layer.stats.clone()),
+            ..Default::default()
+        }
+        .to_value()
     }
 }

@@ -12,8 +12,10 @@
 //! guarantee holds. Overrides and their reasons enter the GPT replay buffer.
 
 use super::gpt::{GptPlanner, Proposal, describe};
+use crate::PolicyStats;
 use safegpt_engine::ids::DroneId;
-use safegpt_engine::policy::{Observation, PendingDecision, Policy, SectorDecision, StopDecision};
+use safegpt_engine::policy::Wrapper;
+use safegpt_engine::policy::{Observation, SectorDecision, StopDecision};
 use safegpt_llm::request::Tier;
 use safegpt_shield::hard::{HardShield, RuleSet};
 use safegpt_shield::learned::agent::Picked;
@@ -22,7 +24,8 @@ use safegpt_shield::learned::{Decided, LearnedLayer};
 use serde::Serialize;
 
 /// Overrides by the layer that made them.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct OverrideCounts {
     /// The proposal broke a safety constraint.
     pub rule: u64,
@@ -124,12 +127,22 @@ impl SafeGpt {
     }
 }
 
-impl Policy for SafeGpt {
-    fn name(&self) -> &str {
+impl Wrapper for SafeGpt {
+    type Inner = GptPlanner;
+
+    fn inner(&self) -> &Self::Inner {
+        &self.planner
+    }
+
+    fn inner_mut(&mut self) -> &mut Self::Inner {
+        &mut self.planner
+    }
+
+    fn wrapper_name(&self) -> &str {
         "safegpt"
     }
 
-    fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
+    fn wrap_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
         let p = self.planner.propose_sector(obs, drone);
         let f = self.shield.filter_sector(obs, drone, &p);
         let admissible = match p {
@@ -155,7 +168,7 @@ impl Policy for SafeGpt {
         action
     }
 
-    fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+    fn wrap_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
         let p = self.planner.propose_stop(obs, drone);
         let f = self.shield.filter_stop(obs, drone, &p);
         let admissible = match p {
@@ -181,43 +194,25 @@ impl Policy for SafeGpt {
         action
     }
 
-    fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {
-        self.planner.prepare(obs, pending);
-    }
-
-    fn decision_note(&mut self) -> Option<serde_json::Value> {
+    fn wrap_note(&mut self) -> Option<serde_json::Value> {
         let mut note = self.note.take()?;
         note.raw.clone_from(&self.planner.last_raw);
         serde_json::to_value(note).ok()
     }
 
-    fn failure(&self) -> Option<String> {
-        self.planner.failure()
-    }
-
-    fn episode_end(&mut self) {
-        self.layer.end();
-        self.planner.finish();
-    }
-
-    fn episode_stats(&self) -> serde_json::Value {
-        let mut v = self.planner.stats();
+    fn wrap_stats(&self) -> serde_json::Value {
         let mut shield = self.shield.stats.clone();
         shield.executed_violations = self.layer.stats.executed_safety_violations;
-        if let Some(map) = v.as_object_mut() {
-            map.insert(
-                "shield".into(),
-                serde_json::to_value(&shield).unwrap_or_default(),
-            );
-            map.insert(
-                "learned".into(),
-                serde_json::to_value(&self.layer.stats).unwrap_or_default(),
-            );
-            map.insert(
-                "overrides".into(),
-                serde_json::to_value(&self.overrides).unwrap_or_default(),
-            );
+        PolicyStats {
+            shield: Some(shield),
+            learned: Some(self.layer.stats.clone()),
+            overrides: Some(self.overrides.clone()),
+            ..self.planner.stats()
         }
-        v
+        .to_value()
+    }
+
+    fn wrapper_end(&mut self) {
+        self.layer.end();
     }
 }

@@ -106,6 +106,9 @@ pub fn uncovered_demands(obs: &Observation<'_>) -> Vec<i64> {
     out
 }
 
+// The energy budget: the one place that adds up what a flight costs and compares it with the
+// reserve. `greedy`, `classical`, the hard layer and the learned layer's features all ask here.
+
 /// Whether `drone`, at the warehouse, can serve the nearest unclaimed order of `sector` and
 /// come back with its reserve.
 pub fn can_serve_one(obs: &Observation<'_>, drone: DroneId, sector: SectorId) -> bool {
@@ -116,10 +119,8 @@ pub fn can_serve_one(obs: &Observation<'_>, drone: DroneId, sector: SectorId) ->
 /// (`None` when it has none).
 pub fn nearest_unclaimed_m(obs: &Observation<'_>, sector: SectorId) -> Option<f64> {
     let home = obs.world().warehouse();
-    obs.waiting_in_sector(sector)
-        .filter(|c| c.claimed_by.is_none())
-        .map(|c| obs.world().leg_length_m(&home, &c.position))
-        .min_by(f64::total_cmp)
+    obs.nearest_unclaimed_by_leg(sector, &home)
+        .map(|(leg_m, _)| leg_m)
 }
 
 /// Whether `drone`, at the warehouse, can take off, fly `leg_m` metres out and back with one
@@ -133,6 +134,36 @@ pub fn round_trip_fits(obs: &Observation<'_>, drone: DroneId, leg_m: f64) -> boo
         + model.drop_energy_j()
         + model.landing_energy_j();
     me.battery_j - need >= model.reserve_j()
+}
+
+/// Energy to fly from `from` through `stops`, hovering for one drop at each, then to the
+/// warehouse and land, joules (no take-off: the drone is in the air or over the pad).
+pub fn path_energy_j(
+    world: &safegpt_engine::world::World,
+    model: &safegpt_engine::fleet::AircraftModel,
+    from: safegpt_engine::geometry::Point,
+    stops: &[safegpt_engine::geometry::Point],
+) -> f64 {
+    let home = world.warehouse();
+    let mut at = from;
+    let mut energy = 0.0;
+    for p in stops {
+        energy += model.leg_energy_j(world.leg_length_m(&at, p)) + model.drop_energy_j();
+        at = *p;
+    }
+    energy + model.leg_energy_j(world.leg_length_m(&at, &home)) + model.landing_energy_j()
+}
+
+/// Whether a drone holding `battery_j` joules can fly `stops` from `from` (see
+/// [`path_energy_j`]) and land with its reserve kept.
+pub fn path_keeps_reserve(
+    world: &safegpt_engine::world::World,
+    model: &safegpt_engine::fleet::AircraftModel,
+    battery_j: f64,
+    from: safegpt_engine::geometry::Point,
+    stops: &[safegpt_engine::geometry::Point],
+) -> bool {
+    battery_j - path_energy_j(world, model, from, stops) >= model.reserve_j()
 }
 
 /// What every Global decision at one instant needs to know of the sectors, gathered once
@@ -228,7 +259,6 @@ fn check_stop_with(
         return vec![Violation::Invalid];
     };
     let world = obs.world();
-    let home = world.warehouse();
     let mut v = Vec::new();
     if target.served || target.claimed_by.is_some_and(|o| o != drone) {
         v.push(Violation::DuplicateVisit);
@@ -244,13 +274,7 @@ fn check_stop_with(
     {
         v.push(Violation::NoFly);
     }
-    let round_trip = |p: &safegpt_engine::geometry::Point| {
-        model.leg_energy_j(world.leg_length_m(&me.position, p))
-            + model.drop_energy_j()
-            + model.leg_energy_j(world.leg_length_m(p, &home))
-            + model.landing_energy_j()
-    };
-    if me.battery_j - round_trip(&target.position) < model.reserve_j() {
+    if !path_keeps_reserve(world, model, me.battery_j, me.position, &[target.position]) {
         v.push(Violation::BatteryUnsafe);
     }
     if let (true, Some(sector)) = (efficiency, me.sector) {

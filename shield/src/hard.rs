@@ -19,7 +19,7 @@ use crate::Proposal;
 use safegpt_engine::geometry::distance;
 use safegpt_engine::ids::{DroneId, SectorId};
 use safegpt_engine::policy::{Observation, SectorDecision, StopDecision};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// Which constraints the hard layer enforces by overriding; the others are only counted.
@@ -82,14 +82,15 @@ pub struct Filtered<T> {
 }
 
 /// Counts kept by the shield over an episode.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct ShieldStats {
     /// Proposals checked.
     pub proposals: u64,
     /// Proposals replaced.
     pub overrides: u64,
     /// Proposals breaking each constraint (a proposal may break several).
-    pub violations: BTreeMap<&'static str, u64>,
+    pub violations: BTreeMap<String, u64>,
     /// Executed actions that broke an overriding constraint (must stay 0).
     pub executed_violations: u64,
 }
@@ -176,7 +177,11 @@ impl HardShield {
             self.stats.overrides += 1;
         }
         for v in violations {
-            *self.stats.violations.entry(v.name()).or_default() += 1;
+            *self
+                .stats
+                .violations
+                .entry(v.name().to_string())
+                .or_default() += 1;
         }
     }
 

@@ -32,12 +32,13 @@ use features::{
 use safegpt_engine::ids::DroneId;
 use safegpt_engine::policy::{Observation, SectorDecision, StopDecision};
 use safegpt_engine::rng::StreamRng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
 /// Totals of the learned layer over an episode.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct LearnedStats {
     /// Decisions taken.
     pub decisions: u64,
@@ -48,7 +49,7 @@ pub struct LearnedStats {
     /// Undiscounted sum of rewards.
     pub episode_return: f64,
     /// Undiscounted sum of each soft cost.
-    pub episode_cost: BTreeMap<&'static str, f64>,
+    pub episode_cost: BTreeMap<String, f64>,
     /// Executed actions that broke a safety constraint (must stay 0).
     pub executed_safety_violations: u64,
 }
@@ -195,7 +196,11 @@ impl LearnedLayer {
                 self.finished.push(t);
             }
         }
-        self.stats.episode_cost = COSTS.iter().copied().zip(self.costs).collect();
+        self.stats.episode_cost = COSTS
+            .iter()
+            .map(|c| c.to_string())
+            .zip(self.costs)
+            .collect();
     }
 
     /// The transitions recorded so far (training only), in decision order.

@@ -1,4 +1,4 @@
-//! `policy { name = safegpt; temperature = 0.2; shield { ... } }` and `outputs { ... }`.
+//! `policy { name = safegpt; temperature = 0.2; hallucination { ... } }` and `outputs { ... }`.
 
 use super::Fields;
 use super::values::Cx;

@@ -3,7 +3,8 @@
 //! constraints, and overrides that replaced a proposal which broke no safety constraint.
 
 use safegpt_engine::ids::DroneId;
-use safegpt_engine::policy::{Observation, PendingDecision, Policy, SectorDecision, StopDecision};
+use safegpt_engine::policy::Wrapper;
+use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
 use safegpt_shield::constraints::{Violation, check_sector, check_stop};
 use safegpt_shield::hard::{RuleSet, can_hover};
 use safegpt_shield::learned::features::{Action, COST_CHANNELS, RewardSpec, Scale, score};
@@ -99,19 +100,29 @@ fn is_safety(name: &str) -> bool {
     Violation::from_name(name).is_some_and(RuleSet::is_safety)
 }
 
-impl Policy for Meter {
-    fn name(&self) -> &str {
+impl Wrapper for Meter {
+    type Inner = dyn Policy;
+
+    fn inner(&self) -> &Self::Inner {
+        self.inner.as_ref()
+    }
+
+    fn inner_mut(&mut self) -> &mut Self::Inner {
+        self.inner.as_mut()
+    }
+
+    fn wrapper_name(&self) -> &str {
         self.inner.name()
     }
 
-    fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
+    fn wrap_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
         let a = self.inner.assign_sector(obs, drone);
         let bad = check_sector(obs, drone, a);
         self.account(obs, drone, Action::Sector(a), bad);
         a
     }
 
-    fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+    fn wrap_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
         let a = self.inner.next_stop(obs, drone);
         let bad = match a {
             StopDecision::Idle if !can_hover(obs, drone) => vec![Violation::BatteryUnsafe],
@@ -122,23 +133,11 @@ impl Policy for Meter {
         a
     }
 
-    fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]) {
-        self.inner.prepare(obs, pending);
-    }
-
-    fn decision_note(&mut self) -> Option<serde_json::Value> {
+    fn wrap_note(&mut self) -> Option<serde_json::Value> {
         self.note.take()
     }
 
-    fn failure(&self) -> Option<String> {
-        self.inner.failure()
-    }
-
-    fn episode_end(&mut self) {
-        self.inner.episode_end();
-    }
-
-    fn episode_stats(&self) -> serde_json::Value {
+    fn wrap_stats(&self) -> serde_json::Value {
         self.inner.episode_stats()
     }
 }

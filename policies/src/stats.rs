@@ -1,0 +1,54 @@
+//! What a policy reports about an episode (`EpisodeReport::policy_stats`): one typed format,
+//! written by the policies and read back by `compare`, `sweep` and the viewer with the same
+//! type. Each part is present only for the policies that have it.
+
+use crate::{OverrideCounts, TierCounts};
+use safegpt_shield::hard::ShieldStats;
+use safegpt_shield::learned::LearnedStats;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// A policy's episode statistics.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PolicyStats {
+    /// The LLM backend, as it describes itself (GPT policies).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub backend: Option<String>,
+    /// Calls, replies and tokens per tier (`global`, `on_device`; GPT policies).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tiers: Option<BTreeMap<String, TierCounts>>,
+    /// The backend's own counters (cassette hits, HTTP retries), as it reports them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub backend_stats: Option<serde_json::Value>,
+    /// The hard layer's view (`gpt_rules`, `safegpt`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shield: Option<ShieldStats>,
+    /// The learned layer's totals (`safegpt`, `rl_only`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub learned: Option<LearnedStats>,
+    /// Overrides by layer (`safegpt`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub overrides: Option<OverrideCounts>,
+    /// `classical`: sorties re-planned after new orders.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub replans: Option<u64>,
+    /// `classical`: tours cut short to keep the reserve.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shortened: Option<u64>,
+    /// `classical`: sortie plans made.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sortie_plans: Option<u64>,
+}
+
+impl PolicyStats {
+    /// Reads the statistics of a report (`null`, for a policy without any, is empty).
+    pub fn from_report(value: &serde_json::Value) -> PolicyStats {
+        serde_json::from_value(value.clone()).unwrap_or_default()
+    }
+
+    /// As JSON for the report.
+    pub fn to_value(&self) -> serde_json::Value {
+        serde_json::to_value(self).unwrap_or_default()
+    }
+}
