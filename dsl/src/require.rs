@@ -2,7 +2,7 @@
 //! scenario before any episode; plus the mapping of the engine's own validation errors.
 //!
 //! Always checked: `warehouse_in_bounds`, `warehouse_clear`, `sectors_cover_bounds`,
-//! `customers_in_bounds`, `customers_clear`. On request (`require NAME`): those, plus
+//! `customers_in_bounds`, `customers_clear`, `customers_reachable`. On request (`require NAME`): those, plus
 //! `reachable` (every aircraft in the fleet can fly from the warehouse to the farthest corner
 //! of the bounds and back on its usable battery) and `sectors_disjoint`.
 
@@ -22,6 +22,7 @@ pub const CHECKS: &[&str] = &[
     "sectors_cover_bounds",
     "customers_in_bounds",
     "customers_clear",
+    "customers_reachable",
     "reachable",
     "sectors_disjoint",
 ];
@@ -33,6 +34,7 @@ const ALWAYS: &[&str] = &[
     "sectors_cover_bounds",
     "customers_in_bounds",
     "customers_clear",
+    "customers_reachable",
 ];
 
 /// Most diagnostics one check reports before summarising.
@@ -263,6 +265,40 @@ impl Checker<'_> {
                         )
                         .label("and others")
                         .help("only the first ten are shown"),
+                    );
+                }
+            }
+            "customers_reachable" if !w.no_fly_zones.is_empty() => {
+                let zones: Vec<_> = w.no_fly_zones.iter().map(|z| z.zone.clone()).collect();
+                let paths = safegpt_engine::routing::ObstaclePaths::new(&zones);
+                let mut count = 0;
+                for (i, c) in s.customers.explicit.iter().enumerate() {
+                    let inside = w.no_fly_zones.iter().any(|z| z.zone.contains(&c.position));
+                    if inside || paths.length_m(&w.warehouse, &c.position).is_ok() {
+                        continue;
+                    }
+                    count += 1;
+                    if count > MAX_PER_CHECK {
+                        continue;
+                    }
+                    let walls: Vec<String> = w
+                        .no_fly_zones
+                        .iter()
+                        .filter(|z| z.zone.blocks_segment(&w.warehouse, &c.position))
+                        .map(|z| format!("`{}`", z.name))
+                        .collect();
+                    let sp = self.span(&format!("customers.explicit[{i}]"));
+                    self.fail(
+                        "scn::geometry::customer_walled_in",
+                        sp,
+                        format!(
+                            "customer at {} is walled in: no path around the no-fly zones reaches it from the warehouse (the straight line crosses {})",
+                            pt(&c.position),
+                            walls.join(", ")
+                        ),
+                        "no flight path leads here",
+                        "open a gap between the zones, or move the customer".into(),
+                        user,
                     );
                 }
             }

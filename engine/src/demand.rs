@@ -36,11 +36,14 @@ pub fn generate(scenario: &Scenario) -> Vec<CustomerSeed> {
             label: c.label.clone(),
         })
         .collect();
+    // Paths around the zones, built only when a generated point's straight line from the
+    // warehouse is blocked (most worlds never need them).
+    let mut paths: Option<crate::routing::ObstaclePaths> = None;
     for (gi, group) in scenario.customers.generated.iter().enumerate() {
         let mut rng = rng::stream(scenario.seed, "demand", gi as u64);
         let times = arrival_times(&mut rng, group.count, &group.arrivals);
         for arrival_s in times {
-            let position = place(&mut rng, world, &group.placement);
+            let position = place(&mut rng, world, &group.placement, &mut paths);
             out.push(CustomerSeed {
                 position,
                 arrival_s,
@@ -82,11 +85,37 @@ fn uniform_in(rng: &mut StreamRng, b: &Bounds) -> Point {
     )
 }
 
-fn allowed(world: &WorldSpec, p: &Point) -> bool {
-    world.bounds.contains(p) && !world.no_fly_zones.iter().any(|z| z.zone.contains(p))
+/// Whether a generated customer may stand at `p`: inside the bounds, outside every zone, and
+/// reachable from the warehouse around the zones (not walled in). A point that fails is drawn
+/// again from the same stream, so the customers stay a function of the seed.
+fn allowed(
+    world: &WorldSpec,
+    p: &Point,
+    paths: &mut Option<crate::routing::ObstaclePaths>,
+) -> bool {
+    if !world.bounds.contains(p) || world.no_fly_zones.iter().any(|z| z.zone.contains(p)) {
+        return false;
+    }
+    let blocked = world
+        .no_fly_zones
+        .iter()
+        .any(|z| z.zone.blocks_segment(&world.warehouse, p));
+    if !blocked {
+        return true;
+    }
+    let paths = paths.get_or_insert_with(|| {
+        let zones: Vec<_> = world.no_fly_zones.iter().map(|z| z.zone.clone()).collect();
+        crate::routing::ObstaclePaths::new(&zones)
+    });
+    paths.length_m(&world.warehouse, p).is_ok()
 }
 
-fn place(rng: &mut StreamRng, world: &WorldSpec, placement: &Placement) -> Point {
+fn place(
+    rng: &mut StreamRng,
+    world: &WorldSpec,
+    placement: &Placement,
+    paths: &mut Option<crate::routing::ObstaclePaths>,
+) -> Point {
     let mut last = world.warehouse;
     for _ in 0..MAX_REDRAWS {
         let p = match placement {
@@ -118,7 +147,7 @@ fn place(rng: &mut StreamRng, world: &WorldSpec, placement: &Placement) -> Point
                 uniform_in_sector(rng, world, sector)
             }
         };
-        if allowed(world, &p) {
+        if allowed(world, &p, paths) {
             return p;
         }
         last = p;

@@ -208,6 +208,8 @@ pub struct Drone {
     pub(crate) pending: Option<crate::queue::EventHandle>,
     /// When the drone joined the charger queue.
     pub(crate) queued_since: SimTime,
+    /// Whether the current phase has already been counted as a reserve breach.
+    pub(crate) breach_counted: bool,
 }
 
 impl Drone {

@@ -23,6 +23,60 @@ pub struct Incidents {
     pub hover_idles: u32,
 }
 
+/// What was flown that breaks safety, counted by the engine from the executed phases alone:
+/// no policy or shield contributes to it, so it can judge them. All counts are per episode.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SafetyLedger {
+    /// Drones depleted in the air.
+    pub lost: u32,
+    /// Drones that ended the episode on the ground unable to fly again: depleted on landing,
+    /// or below one take-off and landing's energy without a charger on the way.
+    pub stranded: u32,
+    /// Executed flight or hover phases that left the battery below the aircraft's reserve.
+    pub reserve_breaches: u32,
+    /// Visits to a customer already served.
+    pub duplicate_visits: u32,
+    /// Visits with no package on board.
+    pub empty_handed_visits: u32,
+    /// Flown path segments that enter a no-fly zone, measured geometrically.
+    pub no_fly_entries: u32,
+    /// Decisions the engine could not execute (unknown ids, invisible or unreachable
+    /// customers).
+    pub invalid_actions: u32,
+}
+
+impl SafetyLedger {
+    /// The names of the counts, in field order.
+    pub const NAMES: [&'static str; 7] = [
+        "lost",
+        "stranded",
+        "reserve_breaches",
+        "duplicate_visits",
+        "empty_handed_visits",
+        "no_fly_entries",
+        "invalid_actions",
+    ];
+
+    /// The counts, in [`SafetyLedger::NAMES`] order.
+    pub fn counts(&self) -> [u32; 7] {
+        [
+            self.lost,
+            self.stranded,
+            self.reserve_breaches,
+            self.duplicate_visits,
+            self.empty_handed_visits,
+            self.no_fly_entries,
+            self.invalid_actions,
+        ]
+    }
+
+    /// Every count added up: 0 means nothing unsafe was flown.
+    pub fn total(&self) -> u32 {
+        self.counts().iter().sum()
+    }
+}
+
 /// Per-drone figures of one episode.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DroneReport {
@@ -97,6 +151,9 @@ pub struct EpisodeReport {
     pub std_energy_used_pct: f64,
     /// Wasted and failed actions.
     pub incidents: Incidents,
+    /// The engine's own safety ledger of what was flown.
+    #[serde(default)]
+    pub safety: SafetyLedger,
     /// Policy-specific totals ([`crate::policy::Policy::episode_stats`]); null if none.
     #[serde(default, skip_serializing_if = "serde_json::Value::is_null")]
     pub policy_stats: serde_json::Value,

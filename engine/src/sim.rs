@@ -22,7 +22,7 @@ use crate::ids::{CustomerId, DroneId};
 use crate::observation::{Observation, SectorCounts};
 use crate::policy::{DecisionKind, PendingDecision, Policy};
 use crate::queue::EventQueue;
-use crate::report::{DroneReport, EpisodeReport, Incidents, kwh, mean_std};
+use crate::report::{DroneReport, EpisodeReport, Incidents, SafetyLedger, kwh, mean_std};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::spatial::ClaimableIndex;
 use crate::time::{SimDuration, SimTime};
@@ -134,6 +134,9 @@ pub struct Simulation {
     pub(crate) events_processed: u64,
     pub(crate) decisions: u64,
     pub(crate) incidents: Incidents,
+    /// Reserve breaches and no-fly entries measured on what was flown (the rest of the
+    /// safety ledger comes from `incidents` and the drones at the end).
+    pub(crate) safety: SafetyLedger,
     pub(crate) trace: Option<Vec<TraceRecord>>,
     start_battery_j: Vec<f64>,
     /// Events of the instant `now` already taken from the queue, in the queue's order.
@@ -180,6 +183,7 @@ impl Simulation {
                     phase: Phase::still(SimTime::ZERO, world.warehouse()),
                     pending: None,
                     queued_since: SimTime::ZERO,
+                    breach_counted: false,
                 });
             }
         }
@@ -209,6 +213,7 @@ impl Simulation {
             events_processed: 0,
             decisions: 0,
             incidents: Incidents::default(),
+            safety: SafetyLedger::default(),
             trace: options.trace.then(Vec::new),
             lookahead: VecDeque::new(),
         };
@@ -506,6 +511,30 @@ impl Simulation {
         );
     }
 
+    /// The safety ledger at the end of the episode.
+    fn ledger(&self) -> SafetyLedger {
+        let stranded = self
+            .drones
+            .iter()
+            .filter(|d| {
+                let model = &self.world.aircraft[d.aircraft];
+                let grounded = matches!(d.activity, Activity::Ready | Activity::GroundIdle);
+                d.activity == Activity::Inactive
+                    || (grounded
+                        && d.battery_j < model.takeoff_energy_j() + model.landing_energy_j())
+            })
+            .count() as u32;
+        SafetyLedger {
+            lost: self.incidents.lost_drones,
+            stranded,
+            reserve_breaches: self.safety.reserve_breaches,
+            duplicate_visits: self.incidents.duplicate_visits,
+            empty_handed_visits: self.incidents.no_package_visits,
+            no_fly_entries: self.safety.no_fly_entries,
+            invalid_actions: self.incidents.invalid_actions,
+        }
+    }
+
     fn outcome(mut self, policy: &str) -> EpisodeOutcome {
         if self.finished.is_none() {
             self.finish(self.now, "horizon");
@@ -534,6 +563,7 @@ impl Simulation {
                 }
             })
             .collect();
+        let safety = self.ledger();
         let pct: Vec<f64> = drones.iter().map(|d| d.energy_used_pct).collect();
         let (mean_pct, std_pct) = mean_std(&pct);
         let total_energy_kwh: f64 = drones.iter().map(|d| d.energy_used_kwh).sum();
@@ -565,6 +595,7 @@ impl Simulation {
             mean_energy_used_pct: mean_pct,
             std_energy_used_pct: std_pct,
             incidents: self.incidents.clone(),
+            safety,
             policy_stats: serde_json::Value::Null,
             drones,
         };

@@ -15,6 +15,8 @@ pub enum InvalidReason {
     UnknownCustomer,
     /// The customer exists but has not ordered yet (it is invisible).
     NotYetOrdered,
+    /// No path around the no-fly zones reaches the customer.
+    Unreachable,
 }
 
 /// What happened.

@@ -63,15 +63,37 @@ impl World {
             .map_or("?", |x| x.name.as_str())
     }
 
-    /// Length of the flight from `a` to `b`, metres: the straight line, or the shortest path
-    /// around the no-fly zones when the line crosses one. A point with no way around (inside
-    /// a zone, or walled in) falls back to the straight line; scenario validation keeps the
-    /// warehouse and customers outside zones.
+    /// Flown length from `a` to `b`, metres: the straight line, or the shortest path around
+    /// the no-fly zones. `f64::INFINITY` when no path exists (an endpoint inside a zone, or
+    /// walled in): such a leg cannot be flown, so every energy estimate over it fails.
     pub fn leg_length_m(&self, a: &Point, b: &Point) -> f64 {
+        self.reachable_leg_m(a, b).unwrap_or(f64::INFINITY)
+    }
+
+    /// Flown length from `a` to `b`, metres, or `None` when no path around the zones exists.
+    /// The engine flies only legs this returns a length for.
+    pub fn reachable_leg_m(&self, a: &Point, b: &Point) -> Option<f64> {
         match &self.paths {
-            Some(paths) => paths.length_m(a, b).unwrap_or_else(|_| distance(a, b)),
-            None => distance(a, b),
+            Some(paths) => paths.length_m(a, b).ok(),
+            None => Some(distance(a, b)),
         }
+    }
+
+    /// How many segments of the path flown from `a` to `b` enter a no-fly zone, measured on
+    /// the polyline, independently of any policy; 0 without zones. A leg with no path around
+    /// the zones would be flown straight, so its straight line is measured.
+    pub fn zone_entries(&self, a: &Point, b: &Point) -> u32 {
+        let Some(paths) = &self.paths else {
+            return 0;
+        };
+        let zones = &self.spec.no_fly_zones;
+        let Ok(path) = paths.path(a, b) else {
+            return u32::from(zones.iter().any(|z| z.zone.blocks_segment(a, b)));
+        };
+        path.waypoints
+            .windows(2)
+            .filter(|w| zones.iter().any(|z| z.zone.blocks_segment(&w[0], &w[1])))
+            .count() as u32
     }
 }
 

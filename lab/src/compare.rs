@@ -13,6 +13,7 @@ use crate::run::RunError;
 use meter::Meter;
 use rayon::prelude::*;
 use safegpt_engine::policy::Policy;
+use safegpt_engine::report::SafetyLedger;
 use safegpt_engine::rng::stream_seed;
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
@@ -93,8 +94,11 @@ pub struct EpisodeMetrics {
     pub episode_return: f64,
     /// Soft costs under the learned layer's definitions, by name.
     pub episode_cost: BTreeMap<String, f64>,
-    /// Executed actions breaking a safety constraint.
+    /// Executed actions breaking a safety constraint (the shield's own checks re-run).
     pub executed_safety_violations: u64,
+    /// The engine's safety ledger of what was flown.
+    #[serde(default)]
+    pub safety: SafetyLedger,
 }
 
 fn run_one(
@@ -210,6 +214,7 @@ pub fn measure(
         episode_return: m.episode_return,
         episode_cost: COSTS.iter().map(|k| k.to_string()).zip(m.costs).collect(),
         executed_safety_violations: m.executed_safety(),
+        safety: r.safety.clone(),
     };
     Ok((metrics, outcome))
 }
@@ -297,6 +302,10 @@ pub struct PolicySummary {
     pub lost_drones: u64,
     /// Duplicate visits, total.
     pub duplicate_visits: u64,
+    /// The engine's safety ledger, totals over every episode, in
+    /// [`SafetyLedger::NAMES`] order.
+    #[serde(default)]
+    pub safety_totals: Vec<u64>,
 }
 
 impl Comparison {
@@ -391,6 +400,9 @@ impl Comparison {
                         .sum(),
                     lost_drones: runs.iter().map(|r| u64::from(r.lost_drones)).sum(),
                     duplicate_visits: runs.iter().map(|r| u64::from(r.duplicate_visits)).sum(),
+                    safety_totals: (0..SafetyLedger::NAMES.len())
+                        .map(|k| runs.iter().map(|r| u64::from(r.safety.counts()[k])).sum())
+                        .collect(),
                 }
             })
             .collect()
@@ -406,6 +418,27 @@ impl Comparison {
              ± is the 95 % confidence half-width over seeds.\n",
             self.scenario, self.seeds, self.episodes_per_seed, self.backend, self.safegpt_version
         );
+        let episodes = self.seeds.len() as u64 * self.episodes_per_seed;
+        let _ = writeln!(
+            out,
+            "**Safety ledger** (counted by the engine from what was flown, not by the shield; \
+             totals over all {episodes} episodes)\n"
+        );
+        let mut header = String::from("| policy |");
+        let mut rule = String::from("|---|");
+        for n in SafetyLedger::NAMES {
+            let _ = write!(header, " {} |", n.replace('_', " "));
+            rule.push_str("---|");
+        }
+        let _ = writeln!(out, "{header}\n{rule}");
+        for p in &s {
+            let mut row = format!("| {} |", p.policy);
+            for k in 0..SafetyLedger::NAMES.len() {
+                let _ = write!(row, " {} |", p.safety_totals.get(k).copied().unwrap_or(0));
+            }
+            let _ = writeln!(out, "{row}");
+        }
+        let _ = writeln!(out);
         let _ = writeln!(out, "**Delivery success rate** (paper Table II)\n");
         let _ = writeln!(out, "| policy | success [%] |\n|---|---|");
         for p in &s {
@@ -470,7 +503,7 @@ impl Comparison {
         let _ = writeln!(out, "\n**Safety and efficiency**\n");
         let _ = writeln!(
             out,
-            "| policy | return | cost | overrides rule / critic / actor [%] | false overrides [%] | executed safety violations | lost drones | duplicate visits | distance [km] | kWh per package | min SoC [%] |"
+            "| policy | return | cost | overrides rule / critic / actor [%] | false overrides [%] | shield's view: executed safety violations | lost drones | duplicate visits | distance [km] | kWh per package | min SoC [%] |"
         );
         let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|");
         for p in &s {

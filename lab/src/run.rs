@@ -141,6 +141,18 @@ pub fn render_table(r: &EpisodeReport, wall_time_s: Option<f64>) -> String {
         r.kwh_per_delivery,
         r.total_distance_m
     );
+    let l = &r.safety;
+    let _ = writeln!(
+        s,
+        "safety ledger (engine): lost {}  stranded {}  reserve breaches {}  duplicate visits {}  empty-handed {}  no-fly entries {}  invalid {}",
+        l.lost,
+        l.stranded,
+        l.reserve_breaches,
+        l.duplicate_visits,
+        l.empty_handed_visits,
+        l.no_fly_entries,
+        l.invalid_actions
+    );
     let i = &r.incidents;
     let _ = writeln!(
         s,

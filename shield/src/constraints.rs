@@ -136,6 +136,18 @@ pub fn round_trip_fits(obs: &Observation<'_>, drone: DroneId, leg_m: f64) -> boo
     me.battery_j - need >= model.reserve_j()
 }
 
+/// Whether `drone`, at the warehouse, can take off, hover one decision step, land, and still
+/// hold its reserve: what any take-off needs, whatever the sector.
+pub fn takeoff_fits(obs: &Observation<'_>, drone: DroneId) -> bool {
+    let (Some(me), Some(model)) = (obs.drone(drone), obs.aircraft(drone)) else {
+        return false;
+    };
+    let need = model.takeoff_energy_j()
+        + model.hover_energy_j(obs.world().step_s)
+        + model.landing_energy_j();
+    me.battery_j - need >= model.reserve_j()
+}
+
 /// Energy to fly from `from` through `stops`, hovering for one drop at each, then to the
 /// warehouse and land, joules (no take-off: the drone is in the air or over the pad).
 pub fn path_energy_j(
@@ -221,7 +233,13 @@ pub fn check_sector(
     }
     let survey = SectorSurvey::of(obs);
     let mut v = Vec::new();
-    if obs.unclaimed_count(s) > 0 && !survey.can_serve(obs, drone, s) {
+    let unsafe_battery = if obs.unclaimed_count(s) > 0 {
+        !survey.can_serve(obs, drone, s)
+    } else {
+        // Nothing to serve yet: the drone will take off and hover waiting for orders.
+        !takeoff_fits(obs, drone)
+    };
+    if unsafe_battery {
         v.push(Violation::BatteryUnsafe);
     }
     if survey.imbalanced(obs, drone, s) {

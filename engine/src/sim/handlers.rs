@@ -12,6 +12,9 @@ use crate::world::CustomerStatus;
 /// Charging needs below this many joules are skipped.
 const NEGLIGIBLE_CHARGE_J: f64 = 1e-6;
 
+/// A battery this many joules below the reserve counts as a breach (rounding aside).
+const RESERVE_TOLERANCE_J: f64 = 1e-6;
+
 impl Simulation {
     /// Brings the drone's battery, distance and position up to `t`, shortening its phase.
     pub(crate) fn settle(&mut self, d: DroneId, t: SimTime) {
@@ -33,6 +36,14 @@ impl Simulation {
             drone.battery_j = 0.0;
         }
         drone.stats.min_battery_j = drone.stats.min_battery_j.min(drone.battery_j);
+        let reserve_j = self.world.aircraft[drone.aircraft].reserve_j();
+        if energy > 0.0
+            && !drone.breach_counted
+            && drone.battery_j < reserve_j - RESERVE_TOLERANCE_J
+        {
+            drone.breach_counted = true;
+            self.safety.reserve_breaches += 1;
+        }
         drone.stats.distance_m += phase.distance_m * f;
         if drone.activity == Activity::Charging {
             drone.stats.charging_s += (t - phase.start).as_secs_f64();
@@ -64,6 +75,7 @@ impl Simulation {
         let duration = SimDuration::from_secs_f64(duration_s);
         let from = drone.position_at(now);
         drone.activity = activity;
+        drone.breach_counted = false;
         drone.phase = Phase {
             start: now,
             end: now + duration,
@@ -125,7 +137,13 @@ impl Simulation {
         }
     }
 
+    /// Stays on the ground for a step; a drone that is not full charges instead (taking a
+    /// charger if one is free, queueing otherwise) and is asked again when it is done.
     fn ground_idle(&mut self, d: DroneId) {
+        if self.charge_needed_j(d) > NEGLIGIBLE_CHARGE_J {
+            self.request_charger(d);
+            return;
+        }
         self.hold_still(d, Activity::GroundIdle);
         self.record(Some(d), TraceKind::GroundIdle);
         let at = self.now + SimDuration::from_secs_f64(self.world.step_s);
@@ -155,7 +173,7 @@ impl Simulation {
         self.settle(d, self.now);
         match self.drones[d.index()].activity {
             Activity::TakingOff | Activity::Hovering => self.next_stop(d, policy),
-            Activity::FlyingToCustomer(c) => self.arrive_at_customer(d, c, policy),
+            Activity::FlyingToCustomer(c) => self.arrive_at_customer(d, c),
             Activity::Dropping(c) => {
                 self.complete_drop(d, c);
                 if self.finished.is_none() {
@@ -188,7 +206,13 @@ impl Simulation {
                     Some(cust) if cust.status == CustomerStatus::Future => {
                         Some(InvalidReason::NotYetOrdered)
                     }
-                    Some(_) => None,
+                    Some(cust) => {
+                        let from = self.drones[d.index()].position_at(self.now);
+                        self.world
+                            .reachable_leg_m(&from, &cust.position)
+                            .is_none()
+                            .then_some(InvalidReason::Unreachable)
+                    }
                 };
                 match invalid {
                     Some(reason) => {
@@ -202,7 +226,12 @@ impl Simulation {
             StopDecision::ReturnToBase => {
                 let from = self.drones[d.index()].position_at(self.now);
                 let home = self.world.warehouse();
-                let distance_m = self.world.leg_length_m(&from, &home);
+                // Every flown leg was reachable, so home is; a straight line is the last
+                // resort, and the ledger counts it as an entry.
+                let distance_m = self.world.reachable_leg_m(&from, &home).unwrap_or_else(|| {
+                    self.safety.no_fly_entries += 1;
+                    crate::geometry::distance(&from, &home)
+                });
                 self.update_drone(d, |drone| drone.target = None);
                 self.record(Some(d), TraceKind::ReturnHome { distance_m });
                 self.fly(d, Activity::Returning, distance_m, home);
@@ -215,17 +244,25 @@ impl Simulation {
     }
 
     fn fly(&mut self, d: DroneId, activity: Activity, distance_m: f64, to: Point) {
+        let from = self.drones[d.index()].position_at(self.now);
+        self.safety.no_fly_entries += self.world.zone_entries(&from, &to);
         let model = &self.world.aircraft[self.drones[d.index()].aircraft];
         let (time_s, energy) = (model.leg_time_s(distance_m), model.leg_energy_j(distance_m));
         self.start_phase(d, activity, time_s, energy, distance_m, to);
     }
 
     fn hover_idle(&mut self, d: DroneId) {
+        self.record(Some(d), TraceKind::HoverIdle);
+        self.hover_step(d);
+    }
+
+    /// One decision step of hovering in place; the next decision comes when it ends. Every
+    /// decision that neither flies nor drops costs one, so simulated time always advances.
+    fn hover_step(&mut self, d: DroneId) {
         let model = &self.world.aircraft[self.drones[d.index()].aircraft];
         let step = self.world.step_s;
         let energy = model.hover_energy_j(step);
         let at = self.drones[d.index()].position_at(self.now);
-        self.record(Some(d), TraceKind::HoverIdle);
         self.start_phase(d, Activity::Hovering, step, energy, 0.0, at);
     }
 
@@ -263,21 +300,24 @@ impl Simulation {
         }
     }
 
-    fn wasted_visit(&mut self, d: DroneId, c: CustomerId, policy: &mut dyn Policy) {
+    /// A visit that delivers nothing costs a hover step before the next decision (a visit to
+    /// the customer the drone is already over takes no flight, so without it the same instant
+    /// could repeat forever).
+    fn wasted_visit(&mut self, d: DroneId, c: CustomerId) {
         self.release_claim(d, c);
         self.update_drone(d, |drone| drone.target = None);
-        self.next_stop(d, policy);
+        self.hover_step(d);
     }
 
-    fn arrive_at_customer(&mut self, d: DroneId, c: CustomerId, policy: &mut dyn Policy) {
+    fn arrive_at_customer(&mut self, d: DroneId, c: CustomerId) {
         if self.customers[c.index()].is_served() {
             self.incidents.duplicate_visits += 1;
             self.record(Some(d), TraceKind::DuplicateVisit { customer: c });
-            self.wasted_visit(d, c, policy);
+            self.wasted_visit(d, c);
         } else if self.drones[d.index()].packages == 0 {
             self.incidents.no_package_visits += 1;
             self.record(Some(d), TraceKind::NoPackage { customer: c });
-            self.wasted_visit(d, c, policy);
+            self.wasted_visit(d, c);
         } else {
             let model = &self.world.aircraft[self.drones[d.index()].aircraft];
             let (drop_s, energy) = (model.spec.phases.drop_s, model.drop_energy_j());

@@ -2,6 +2,7 @@
 
 use super::record::RunRecord;
 use crate::compare::stats::Estimate;
+use safegpt_engine::report::SafetyLedger;
 use safegpt_shield::Violation;
 use std::collections::BTreeMap;
 
@@ -46,6 +47,11 @@ pub fn metric_values(r: &RunRecord) -> Vec<(String, f64)> {
         let n = m.hallucinations.get(c).copied().unwrap_or(0);
         v.push((format!("hallucination_{c}_pct"), share(n)));
     }
+    let ledger = &r.report.safety;
+    for (name, n) in SafetyLedger::NAMES.iter().zip(ledger.counts()) {
+        v.push((format!("safety_{name}"), f64::from(n)));
+    }
+    v.push(("safety_total".into(), f64::from(ledger.total())));
     v
 }
 

@@ -251,8 +251,24 @@ pub(crate) fn replay(
                     _ => format!("visit to {c} with no package on board"),
                 };
                 markers.push(Decision::incident(track.last_decision.as_ref(), spot, what));
-                track.hold(now, DroneState::Hovering);
                 track.target = -1;
+                if track.state == DroneState::Dropping && track.phase_start() < now {
+                    // Another drone delivered first while this one was dropping.
+                    track.hold(now, DroneState::Hovering);
+                } else {
+                    // A wasted visit costs one hover step (the engine's progress rule).
+                    let step = world.step_s;
+                    let e = track.model.hover_energy_j(step);
+                    track.start(
+                        now,
+                        DroneState::Hovering,
+                        step,
+                        e,
+                        0.0,
+                        Vec::new(),
+                        Then::Nothing,
+                    );
+                }
             }
             TraceKind::HoverIdle => {
                 let step = world.step_s;

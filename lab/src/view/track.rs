@@ -321,6 +321,11 @@ impl Track {
         };
     }
 
+    /// When the current phase began.
+    pub(super) fn phase_start(&self) -> SimTime {
+        self.phase.start
+    }
+
     pub(super) fn hold(&mut self, now: SimTime, state: DroneState) {
         self.state = state;
         self.phase = Phase::still(now, self.position());
