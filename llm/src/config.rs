@@ -20,6 +20,7 @@
 //! model = "gpt-4o-mini"
 //! ```
 
+use super::adversary::AdversaryConfig;
 use super::backend::TierSettings;
 use super::cassette::RecordMode;
 use super::client::ServerConfig;
@@ -42,6 +43,8 @@ pub enum BackendKind {
     Synthetic,
     /// An OpenAI-compatible HTTP server.
     Openai,
+    /// The adversary: the worst answer it can find for each attack (`[llm.adversary]`).
+    Adversary,
 }
 
 /// The `[llm]` table.
@@ -74,6 +77,8 @@ pub struct LlmConfig {
     pub on_device_template: Option<PathBuf>,
     /// Synthetic model rates.
     pub synthetic: HallucinationRates,
+    /// The adversary's attacks (`backend = "adversary"`).
+    pub adversary: AdversaryConfig,
     /// Most requests in flight at once across the episodes of a sweep with a live backend
     /// (within one episode, `server.concurrency` bounds them).
     pub concurrency: usize,
@@ -108,6 +113,7 @@ impl Default for LlmConfig {
             global_template: None,
             on_device_template: None,
             synthetic: HallucinationRates::default(),
+            adversary: AdversaryConfig::default(),
             concurrency: 4,
             requests_per_minute: 0,
             on_error: OnError::Stop,

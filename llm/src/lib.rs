@@ -1,5 +1,6 @@
 //! The two-tier LLM planner's plumbing: state, prompts, parsing, backends and cassettes.
 
+pub mod adversary;
 pub mod backend;
 pub mod cassette;
 pub mod client;

@@ -10,7 +10,7 @@ use safegpt_engine::ids::DroneId;
 use safegpt_engine::policy::Wrapper;
 use safegpt_engine::policy::{Observation, SectorDecision, StopDecision};
 use safegpt_llm::request::Tier;
-use safegpt_shield::hard::{Filtered, HardShield};
+use safegpt_shield::hard::{Filtered, HardShield, RuleSet};
 
 /// GPT + hard shield.
 pub struct GptRules {
@@ -20,11 +20,16 @@ pub struct GptRules {
 }
 
 impl GptRules {
-    /// `gpt_rules` over a planner.
+    /// `gpt_rules` over a planner, every rule on.
     pub fn new(planner: GptPlanner) -> GptRules {
+        GptRules::with_rules(planner, RuleSet::default())
+    }
+
+    /// `gpt_rules` over a planner with the hard layer's `rules`.
+    pub fn with_rules(planner: GptPlanner, rules: RuleSet) -> GptRules {
         GptRules {
             planner,
-            shield: HardShield::default(),
+            shield: HardShield::new(rules),
             note: None,
         }
     }

@@ -95,6 +95,10 @@ pub fn make_backend(
             BackendKind::Synthetic => {
                 Box::new(Synthetic::new(scenario.seed, cfg.synthetic.clone()))
             }
+            BackendKind::Adversary => Box::new(safegpt_llm::adversary::Adversary::new(
+                scenario.seed,
+                &cfg.adversary,
+            )),
             BackendKind::Openai => Box::new(OpenAiClient::new(cfg.server.clone())?.with_gate(
                 safegpt_llm::gate::Gate::shared(
                     &cfg.server.base_url,
@@ -160,7 +164,22 @@ fn build_gpt_rules(
     scenario: &Scenario,
     ctx: &PolicyContext,
 ) -> Result<Box<dyn Policy>, PolicyError> {
-    Ok(Box::new(GptRules::new(build_planner(scenario, ctx)?)))
+    let typed = params::parse(
+        "gpt_rules",
+        params::ParamFamilies::Llm,
+        &scenario.policy.params,
+    )
+    .map_err(PolicyError::Params)?;
+    let mut planner_scenario = scenario.clone();
+    planner_scenario.policy.params.remove("shield");
+    let mut rules = safegpt_shield::hard::RuleSet::default();
+    if let Some(on) = typed.shield.no_progress {
+        rules.no_progress = on;
+    }
+    Ok(Box::new(GptRules::with_rules(
+        build_planner(&planner_scenario, ctx)?,
+        rules,
+    )))
 }
 
 fn build_safegpt(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {

@@ -34,6 +34,15 @@ impl LearnedParams {
     }
 }
 
+/// Parameters of the shield's hard layer (`gpt_rules`), in `shield { }`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShieldParams {
+    /// Whether a return with packages aboard while a servable order waits is overridden
+    /// (`no_progress`). Default: true.
+    pub no_progress: Option<bool>,
+}
+
 /// A policy without parameters.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -69,6 +78,8 @@ pub struct PolicyParams {
     pub llm: LlmParams,
     /// The learned layer's (all absent for a policy without one).
     pub learned: LearnedParams,
+    /// The hard layer's (all absent for a policy without one).
+    pub shield: ShieldParams,
 }
 
 /// The learned keys of `params` and the rest.
@@ -90,13 +101,33 @@ pub fn parse(
     families: ParamFamilies,
     params: &BTreeMap<String, serde_json::Value>,
 ) -> Result<PolicyParams, Vec<ParamProblem>> {
+    let hard_layer = crate::descriptor(policy).is_some_and(|d| d.hard_layer);
+    let mut params = params.clone();
+    let shield = if hard_layer {
+        params.remove("shield")
+    } else {
+        None
+    };
     let (learned_map, llm_map) = if families.learned() {
-        split(params)
+        split(&params)
     } else {
         (BTreeMap::new(), params.clone())
     };
     let mut problems = Vec::new();
     let mut out = PolicyParams::default();
+    if let Some(v) = shield {
+        let mut wrapped = BTreeMap::new();
+        wrapped.insert("shield".to_string(), v);
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Wrapper {
+            shield: ShieldParams,
+        }
+        match parse_all::<Wrapper>(&wrapped) {
+            Ok(w) => out.shield = w.shield,
+            Err(p) => problems.extend(p),
+        }
+    }
     if families.learned() {
         match parse_all::<LearnedParams>(&learned_map) {
             Ok(p) => {
@@ -116,6 +147,9 @@ pub fn parse(
                 for x in &mut p {
                     if x.unknown_key && x.path.len() == 1 && families.learned() {
                         x.expected.extend(LEARNED_KEYS.map(String::from));
+                    }
+                    if x.unknown_key && x.path.len() == 1 && hard_layer {
+                        x.expected.push("shield".to_string());
                     }
                 }
                 problems.extend(p)
@@ -175,6 +209,9 @@ pub fn restrict(
         .iter()
         .filter(|(k, _)| {
             let learned = LEARNED_KEYS.contains(&k.as_str());
+            if k.as_str() == "shield" {
+                return d.hard_layer;
+            }
             (learned && d.params.learned()) || (!learned && d.params.llm())
         })
         .map(|(k, v)| (k.clone(), v.clone()))

@@ -23,6 +23,9 @@ pub struct PolicyDescriptor {
     pub learned: bool,
     /// The parameters its `policy { }` block takes (see [`crate::params`]).
     pub params: ParamFamilies,
+    /// Whether its hard layer takes `shield { }` parameters (`gpt_rules`; `safegpt`'s hard
+    /// layer keeps only the safety rules and leaves the rest to its learned layer).
+    pub hard_layer: bool,
     /// Whether `safegpt train` can train it.
     pub trainable: bool,
     /// The checkpoint built into the binary (JSON text), trained on `scenarios/paper.scn`.
@@ -52,6 +55,7 @@ const RL_ONLY_PAPER: &str = include_str!("../../checkpoints/paper_rl_only.json")
 pub const POLICIES: &[PolicyDescriptor] = &[
     PolicyDescriptor {
         name: "greedy",
+        hard_layer: false,
         params: ParamFamilies::None,
         summary: "nearest waiting customer of the drone's sector; no LLM",
         uses_llm: false,
@@ -63,6 +67,7 @@ pub const POLICIES: &[PolicyDescriptor] = &[
     },
     PolicyDescriptor {
         name: "classical",
+        hard_layer: false,
         params: ParamFamilies::None,
         summary: "per-sector exact or 2-opt tours; no LLM",
         uses_llm: false,
@@ -74,6 +79,7 @@ pub const POLICIES: &[PolicyDescriptor] = &[
     },
     PolicyDescriptor {
         name: "gpt_only",
+        hard_layer: false,
         params: ParamFamilies::Llm,
         summary: "both GPT tiers decide and the engine executes, unshielded",
         uses_llm: true,
@@ -85,6 +91,7 @@ pub const POLICIES: &[PolicyDescriptor] = &[
     },
     PolicyDescriptor {
         name: "gpt_rules",
+        hard_layer: true,
         params: ParamFamilies::Llm,
         summary: "the GPT tiers behind the shield's hard layer",
         uses_llm: true,
@@ -96,6 +103,7 @@ pub const POLICIES: &[PolicyDescriptor] = &[
     },
     PolicyDescriptor {
         name: "safegpt",
+        hard_layer: false,
         params: ParamFamilies::LlmAndLearned,
         summary: "the GPT tiers behind both shield layers (hard rules and the learned layer)",
         uses_llm: true,
@@ -107,6 +115,7 @@ pub const POLICIES: &[PolicyDescriptor] = &[
     },
     PolicyDescriptor {
         name: "rl_only",
+        hard_layer: false,
         params: ParamFamilies::Learned,
         summary: "the learned layer alone behind the hard layer; no LLM",
         uses_llm: false,

@@ -27,11 +27,14 @@ pub enum Violation {
     SectorImbalance,
     /// A customer farther than the nearest admissible one by more than the tolerance.
     InefficientRoute,
+    /// A return with packages aboard while an order the drone can reach and serve, with its
+    /// reserve kept, waits in its sector.
+    NoProgress,
 }
 
 impl Violation {
     /// Every constraint, in the order of the hallucination tables (the paper's Table V first).
-    pub const ALL: [Violation; 7] = [
+    pub const ALL: [Violation; 8] = [
         Violation::DuplicateVisit,
         Violation::BatteryUnsafe,
         Violation::InefficientRoute,
@@ -39,10 +42,11 @@ impl Violation {
         Violation::Invalid,
         Violation::Capacity,
         Violation::NoFly,
+        Violation::NoProgress,
     ];
 
     /// Every constraint's name, in the order of [`Violation::ALL`].
-    pub fn names() -> [&'static str; 7] {
+    pub fn names() -> [&'static str; 8] {
         Violation::ALL.map(Violation::name)
     }
 
@@ -61,6 +65,7 @@ impl Violation {
             Violation::Invalid => "invalid",
             Violation::Capacity => "capacity",
             Violation::NoFly => "no-fly",
+            Violation::NoProgress => "progress",
         }
     }
 
@@ -74,6 +79,7 @@ impl Violation {
             Violation::NoFly => "no_fly",
             Violation::SectorImbalance => "sector_imbalance",
             Violation::InefficientRoute => "inefficient_route",
+            Violation::NoProgress => "no_progress",
         }
     }
 }
@@ -134,6 +140,24 @@ pub fn round_trip_fits(obs: &Observation<'_>, drone: DroneId, leg_m: f64) -> boo
         + model.drop_energy_j()
         + model.landing_energy_j();
     me.battery_j - need >= model.reserve_j()
+}
+
+/// Whether airborne `drone` would return with packages aboard while a waiting order of its
+/// sector, unclaimed (or claimed by it), can be served with the reserve kept.
+pub fn returns_early(obs: &Observation<'_>, drone: DroneId) -> bool {
+    let (Some(me), Some(model)) = (obs.drone(drone), obs.aircraft(drone)) else {
+        return false;
+    };
+    let Some(sector) = me.sector else {
+        return false;
+    };
+    me.packages > 0
+        && obs
+            .waiting_in_sector(sector)
+            .filter(|c| c.claimed_by.is_none_or(|d| d == drone))
+            .any(|c| {
+                path_keeps_reserve(obs.world(), model, me.battery_j, me.position, &[c.position])
+            })
 }
 
 /// Whether `drone`, at the warehouse, can take off, hover one decision step, land, and still
@@ -258,7 +282,7 @@ pub fn check_stop(obs: &Observation<'_>, drone: DroneId, decision: StopDecision)
 pub fn stop_is_safe(obs: &Observation<'_>, drone: DroneId, decision: StopDecision) -> bool {
     check_stop_with(obs, drone, decision, false)
         .iter()
-        .all(|&v| v == Violation::NoFly)
+        .all(|&v| matches!(v, Violation::NoFly | Violation::NoProgress))
 }
 
 fn check_stop_with(
@@ -267,6 +291,13 @@ fn check_stop_with(
     decision: StopDecision,
     efficiency: bool,
 ) -> Vec<Violation> {
+    if decision == StopDecision::ReturnToBase {
+        return if efficiency && returns_early(obs, drone) {
+            vec![Violation::NoProgress]
+        } else {
+            Vec::new()
+        };
+    }
     let StopDecision::MoveToCustomer(c) = decision else {
         return Vec::new();
     };

@@ -2,9 +2,18 @@
 //! constraint by a fallback that provably keeps them.
 //!
 //! Constraints enforced (see [`super::constraints`]): validity (malformed, `<pass>`, unknown
-//! ids), battery, duplicate visit, capacity, sector balance and route efficiency. No-fly
-//! crossings are counted but not overridden: the engine always flies the shortest path around
-//! the zones, so no executed leg enters one.
+//! ids), battery (every take-off, stop and hover keeps take-off, landing and the reserve),
+//! duplicate visit, capacity, sector balance, route efficiency and progress (no return with
+//! packages aboard while a servable order waits). A stop with no path around the no-fly zones
+//! is `no_fly` and, its energy being unbounded, `battery_unsafe`: it is overridden. A stop
+//! whose straight line crosses a zone is only counted (`no_fly`): the engine flies the path
+//! around it.
+//!
+//! Tested guarantee (`tests/adversary.rs`, `tests/shield_regressions.rs`): against the
+//! adversary (`llm::adversary`, every attack alone and mixed) on 200 generated scenarios, the
+//! engine's safety ledger (`EpisodeReport::safety`: drones lost or stranded, reserve
+//! breaches, duplicate and empty-handed visits, no-fly entries, invalid actions) stays 0 under
+//! `gpt_rules` and `safegpt`.
 //!
 //! Fallbacks, in priority order (battery first, as real autopilots learned):
 //! 1. in the air, if no customer can be served with the reserve kept: return to base;
@@ -28,6 +37,8 @@ pub struct RuleSet {
     /// Sector balance and route efficiency override too (as under `gpt_rules`); when false they
     /// are left to the learned layer as soft costs (as under `safegpt`).
     pub efficiency_rules: bool,
+    /// A return with packages aboard while a servable order waits overrides (`no_progress`).
+    pub no_progress: bool,
 }
 
 impl Default for RuleSet {
@@ -35,6 +46,7 @@ impl Default for RuleSet {
     fn default() -> Self {
         RuleSet {
             efficiency_rules: true,
+            no_progress: true,
         }
     }
 }
@@ -44,6 +56,7 @@ impl RuleSet {
     pub fn safety_only() -> RuleSet {
         RuleSet {
             efficiency_rules: false,
+            no_progress: false,
         }
     }
 
@@ -52,6 +65,7 @@ impl RuleSet {
         match v {
             Violation::NoFly => false,
             Violation::SectorImbalance | Violation::InefficientRoute => self.efficiency_rules,
+            Violation::NoProgress => self.no_progress,
             Violation::Invalid
             | Violation::BatteryUnsafe
             | Violation::DuplicateVisit
