@@ -16,8 +16,11 @@
 //! `gpt_rules` and `safegpt`.
 //!
 //! Fallbacks, in priority order (battery first, as real autopilots learned):
-//! 1. in the air, if no customer can be served with the reserve kept: return to base;
-//! 2. the nearest unclaimed waiting customer of the drone's sector that passes every check;
+//! 1. the next stop of the drone's planned tour ([`crate::route`]: the routing module's
+//!    tour through the customers it can still serve, battery-feasible by construction), if
+//!    it passes every check;
+//! 2. as a last resort, the nearest unclaimed waiting customer of the drone's sector that
+//!    passes every check;
 //! 3. otherwise return to base (in the air) or stay on the ground (at the warehouse).
 //!
 //! At the warehouse the fallback is the sector with the most uncovered demand that
@@ -25,6 +28,7 @@
 
 use super::constraints::{Violation, can_serve_one, check_sector, check_stop, uncovered_demands};
 use crate::Proposal;
+use crate::route::Routes;
 use safegpt_engine::geometry::distance;
 use safegpt_engine::ids::{DroneId, SectorId};
 use safegpt_engine::policy::{Observation, SectorDecision, StopDecision};
@@ -105,7 +109,8 @@ pub struct ShieldStats {
     pub overrides: u64,
     /// Proposals breaking each constraint (a proposal may break several).
     pub violations: BTreeMap<String, u64>,
-    /// Executed actions that broke an overriding constraint (must stay 0).
+    /// Executed actions that broke a safety constraint by the shield's own checks (must stay
+    /// 0; the engine's `safety` ledger is the independent count).
     pub executed_violations: u64,
 }
 
@@ -116,6 +121,8 @@ pub struct HardShield {
     pub stats: ShieldStats,
     /// What overrides.
     pub rules: RuleSet,
+    /// The planned tours its fallback follows.
+    pub routes: Routes,
 }
 
 /// The hard layer's replacement for a rejected Global proposal.
@@ -177,11 +184,30 @@ pub fn can_hover(obs: &Observation<'_>, drone: DroneId) -> bool {
 }
 
 impl HardShield {
+    /// The replacement for a rejected On-Device proposal: the next stop of the drone's planned
+    /// tour ([`crate::route`]) if it keeps every safety constraint, else [`fallback_stop`]
+    /// (the nearest admissible customer, or home). The route-efficiency rule, which measures
+    /// against the nearest customer, does not veto the tour's own order.
+    pub fn fallback_along_tour(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+        let next = self.routes.tour(obs, drone).first().copied();
+        if let Some(c) = next {
+            let d = StopDecision::MoveToCustomer(c);
+            if !check_stop(obs, drone, d)
+                .iter()
+                .any(|&v| RuleSet::is_safety(v))
+            {
+                return d;
+            }
+        }
+        fallback_stop(obs, drone, self.rules)
+    }
+
     /// A shield enforcing `rules`.
     pub fn new(rules: RuleSet) -> HardShield {
         HardShield {
             stats: ShieldStats::default(),
             rules,
+            routes: Routes::default(),
         }
     }
 
@@ -246,13 +272,15 @@ impl HardShield {
         let overridden = violations.iter().any(|&v| self.rules.overrides(v));
         let action = match proposal {
             Proposal::Action(a) if !overridden => *a,
-            _ => fallback_stop(obs, drone, self.rules),
+            _ => self.fallback_along_tour(obs, drone),
         };
+        // The guarantee is about safety: the fallback tour may break the nearest-customer
+        // efficiency rule by design.
         let executed_bad = match action {
             StopDecision::Idle => !can_hover(obs, drone),
             other => check_stop(obs, drone, other)
                 .iter()
-                .any(|&v| self.rules.overrides(v)),
+                .any(|&v| RuleSet::is_safety(v)),
         };
         if executed_bad {
             self.stats.executed_violations += 1;

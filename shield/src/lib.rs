@@ -13,6 +13,7 @@ pub mod constraints;
 pub mod hard;
 pub mod learned;
 pub mod proposal;
+pub mod route;
 
 pub use constraints::{Violation, check_sector, check_stop};
 pub use proposal::Proposal;
