@@ -4,7 +4,8 @@
 //! A sweep folder holds:
 //! - `runs/<id>.json`: one [`RunRecord`] per finished run (labels, metrics, report), written
 //!   atomically as each run ends, so an interrupted sweep keeps what it finished and
-//!   `--resume` runs only the rest;
+//!   `--resume` runs only the rest; or, with [`RecordFormat::Chunks`], the same records as
+//!   lines of `runs/chunk-00000.jsonl` files of [`store::CHUNK_RUNS`] runs (see [`store`]);
 //! - `runs.csv`: one row per run, every axis, the policy, the seed and every metric;
 //! - `summary.csv`: mean, standard deviation and 95 % confidence half-width over seeds of
 //!   each metric, per point (the axes other than `seed` and `policy`) and policy;
@@ -19,12 +20,14 @@ pub mod manifest;
 pub mod merge;
 pub mod plan;
 pub mod record;
+pub mod store;
 pub mod tables;
 
 pub use manifest::Manifest;
 pub use merge::{MergeError, merge};
 pub use plan::{PlannedRun, Shard, SweepPlan};
 pub use record::RunRecord;
+pub use store::RecordFormat;
 
 use crate::compare::{for_policy, measure};
 use rayon::prelude::*;
@@ -47,6 +50,17 @@ pub struct SweepOptions {
     pub checkpoints: BTreeMap<String, PathBuf>,
     /// Folder of per-run cassettes (`<id>.jsonl`); `None` runs without cassettes.
     pub cassettes: Option<PathBuf>,
+    /// How the records are stored.
+    pub records: RecordFormat,
+}
+
+/// What [`run_sweep`] did.
+#[derive(Clone, Debug)]
+pub struct SweepOutcome {
+    /// Every record of the slice, sorted by run index.
+    pub records: Vec<RunRecord>,
+    /// How many of them were already in the folder (kept by `--resume`, not run again).
+    pub kept: usize,
 }
 
 /// Why a sweep failed.
@@ -87,23 +101,23 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
 
 /// Runs the plan's runs (its shard's, under `opts.shard`) on the current rayon pool into
 /// `out`, calling `progress` after each run with the number finished. Returns the records
-/// of the slice, sorted by run index. The folder's tables are then written by
-/// [`write_outputs`].
+/// of the slice, sorted by run index. The folder's tables are then written (and chunked
+/// records sealed) by [`write_outputs`].
 pub fn run_sweep(
     plan: &SweepPlan,
     ctx: &PolicyContext,
     opts: &SweepOptions,
     out: &Path,
     progress: impl Fn(usize) + Sync,
-) -> Result<Vec<RunRecord>, SweepError> {
+) -> Result<SweepOutcome, SweepError> {
     let runs_dir = out.join("runs");
     std::fs::create_dir_all(&runs_dir).map_err(|e| SweepError::Write {
         path: runs_dir.display().to_string(),
         message: e.to_string(),
     })?;
-    let manifest = plan.manifest(opts.shard, ctx, opts.cassettes.as_deref());
+    let manifest = plan.manifest(opts.shard, ctx, opts.cassettes.as_deref(), opts.records);
     let manifest_path = out.join("manifest.json");
-    let existing = record::read_dir(&runs_dir)?;
+    let existing = store::read_records(&runs_dir)?;
     if !existing.is_empty() {
         if !opts.resume {
             return Err(SweepError::Folder(format!(
@@ -134,11 +148,16 @@ pub fn run_sweep(
         .slice(opts.shard)
         .filter(|r| !done.contains_key(&r.index))
         .collect();
-    let finished = std::sync::atomic::AtomicUsize::new(done.len());
+    let kept = done.len();
+    let sink = store::RecordSink::open(&runs_dir, opts.records).map_err(|e| SweepError::Write {
+        path: runs_dir.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let finished = std::sync::atomic::AtomicUsize::new(kept);
     let fresh: Vec<Result<RunRecord, SweepError>> = todo
         .par_iter()
         .map(|run| {
-            let rec = run_one(run, ctx, opts, &runs_dir)?;
+            let rec = run_one(run, ctx, opts, &runs_dir, &sink)?;
             let n = finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             progress(n);
             Ok(rec)
@@ -149,7 +168,10 @@ pub fn run_sweep(
         let r = r?;
         all.insert(r.index, r);
     }
-    Ok(all.into_values().collect())
+    Ok(SweepOutcome {
+        records: all.into_values().collect(),
+        kept,
+    })
 }
 
 fn run_one(
@@ -157,6 +179,7 @@ fn run_one(
     ctx: &PolicyContext,
     opts: &SweepOptions,
     runs_dir: &Path,
+    sink: &store::RecordSink,
 ) -> Result<RunRecord, SweepError> {
     let scenario = for_policy(&run.scenario, &run.policy, &opts.checkpoints);
     let mut ctx = ctx.clone();
@@ -190,28 +213,64 @@ fn run_one(
         metrics,
         report: outcome.report,
     };
-    write(
-        &runs_dir.join(format!("{}.json", run.id)),
-        rec.to_json().as_bytes(),
-    )?;
+    sink.put(&rec).map_err(|e| SweepError::Write {
+        path: runs_dir.join(&rec.id).display().to_string(),
+        message: e.to_string(),
+    })?;
     Ok(rec)
 }
 
+/// Wall time spent by [`write_outputs`] on each part, in seconds.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct OutputTimes {
+    /// Rewriting chunked records as chunk files (0 for per-run files), in s.
+    pub seal_s: f64,
+    /// Building and writing `runs.csv`, in s.
+    pub runs_csv_s: f64,
+    /// Building and writing `summary.csv`, in s.
+    pub summary_csv_s: f64,
+}
+
 /// Writes `runs.csv` and `summary.csv` of `records` (sorted by index) into `out`, and the
-/// manifest with the number of runs it covers.
+/// manifest with the number of runs it covers; in a chunked folder, first rewrites `records`
+/// as its chunk files (see [`store::seal`]). Returns how long each part took.
 pub fn write_outputs(
     out: &Path,
     manifest: &Manifest,
     records: &[RunRecord],
-) -> Result<(), SweepError> {
+) -> Result<OutputTimes, SweepError> {
+    let clock = std::time::Instant::now();
+    let runs_dir = out.join("runs");
+    store::seal(&runs_dir, manifest.records, records).map_err(|e| SweepError::Write {
+        path: runs_dir.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let seal_s = clock.elapsed().as_secs_f64();
     write(&out.join("manifest.json"), manifest.to_json().as_bytes())?;
+    let clock = std::time::Instant::now();
     write(
         &out.join("runs.csv"),
         tables::runs_csv(&manifest.point_axes, records).as_bytes(),
     )?;
+    let runs_csv_s = clock.elapsed().as_secs_f64();
+    let clock = std::time::Instant::now();
     write(
         &out.join("summary.csv"),
         tables::summary_csv(&manifest.point_axes, &manifest.policies, records).as_bytes(),
     )?;
-    Ok(())
+    Ok(OutputTimes {
+        seal_s,
+        runs_csv_s,
+        summary_csv_s: clock.elapsed().as_secs_f64(),
+    })
+}
+
+impl std::fmt::Display for OutputTimes {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "chunks {:.2} s, runs.csv {:.2} s, summary.csv {:.2} s",
+            self.seal_s, self.runs_csv_s, self.summary_csv_s
+        )
+    }
 }

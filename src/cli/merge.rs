@@ -1,6 +1,7 @@
 //! `safegpt merge DIR... --out DIR`: joins shard folders into one sweep folder.
 
 use miette::IntoDiagnostic;
+use safegpt_lab::sweep::store::per_run_files;
 use safegpt_lab::sweep::{merge, write_outputs};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -21,22 +22,20 @@ pub(super) fn run(args: &MergeArgs) -> miette::Result<ExitCode> {
     let (manifest, records) = merge(&args.dirs).into_diagnostic()?;
     let runs = args.out.join("runs");
     std::fs::create_dir_all(&runs).into_diagnostic()?;
+    // Per-run records and traces are copied as they are; chunked records are written anew
+    // from the records by `write_outputs`.
     for (rec, from) in &records {
-        for name in [
-            format!("{}.json", rec.id),
-            format!("{}.trace.jsonl", rec.id),
-        ] {
-            let src = from.join("runs").join(&name);
-            if src.exists() {
+        for src in per_run_files(from, &rec.id) {
+            if let Some(name) = src.file_name() {
                 let bytes = std::fs::read(&src).into_diagnostic()?;
-                super::write_atomic(&runs.join(&name), &bytes)?;
+                super::write_atomic(&runs.join(name), &bytes)?;
             }
         }
     }
     let records: Vec<_> = records.into_iter().map(|(r, _)| r).collect();
-    write_outputs(&args.out, &manifest, &records).into_diagnostic()?;
+    let times = write_outputs(&args.out, &manifest, &records).into_diagnostic()?;
     eprintln!(
-        "merged {} run(s) from {} folder(s) into {}",
+        "merged {} run(s) from {} folder(s) into {} (tables: {times})",
         records.len(),
         args.dirs.len(),
         args.out.display()

@@ -2,7 +2,7 @@
 
 use indicatif::{ProgressBar, ProgressStyle};
 use miette::IntoDiagnostic;
-use safegpt_lab::sweep::{Shard, SweepOptions, SweepPlan, run_sweep, write_outputs};
+use safegpt_lab::sweep::{RecordFormat, Shard, SweepOptions, SweepPlan, run_sweep, write_outputs};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -36,6 +36,10 @@ pub(super) struct SweepArgs {
     /// Also write every run's trace as JSON lines.
     #[arg(long)]
     pub traces: bool,
+    /// How run records are stored: `files` (`runs/run-00012.json`, one per run) or `chunks`
+    /// (`runs/chunk-00000.jsonl`, 1,000 runs per file; for sweeps of many thousand runs).
+    #[arg(long, value_name = "FORMAT", default_value = "files")]
+    pub records: RecordFormat,
     /// Folder of per-run cassettes (`run-00012.jsonl`) to replay from or record into.
     #[arg(long)]
     pub cassettes: Option<PathBuf>,
@@ -96,6 +100,7 @@ pub(super) fn run(args: &SweepArgs) -> miette::Result<ExitCode> {
         resume: args.resume,
         checkpoints,
         cassettes: args.cassettes.clone(),
+        records: args.records,
     };
     let todo = plan.slice(args.shard).count() as u64;
     let bar = if args.quiet {
@@ -111,12 +116,13 @@ pub(super) fn run(args: &SweepArgs) -> miette::Result<ExitCode> {
         .num_threads(args.jobs.unwrap_or(0))
         .build()
         .into_diagnostic()?;
-    let records = pool
+    let outcome = pool
         .install(|| run_sweep(&plan, &ctx, &opts, &out, |n| bar.set_position(n as u64)))
         .into_diagnostic()?;
     bar.finish_and_clear();
-    let manifest = plan.manifest(args.shard, &ctx, args.cassettes.as_deref());
-    write_outputs(&out, &manifest, &records).into_diagnostic()?;
+    let records = outcome.records;
+    let manifest = plan.manifest(args.shard, &ctx, args.cassettes.as_deref(), args.records);
+    let times = write_outputs(&out, &manifest, &records).into_diagnostic()?;
     if let Some(dir) = &args.cassettes {
         if ctx.llm.mode != safegpt_llm::RecordMode::Replay {
             let n = safegpt_llm::cassette::merge_files(dir, &dir.join("sweep.jsonl"))
@@ -127,8 +133,18 @@ pub(super) fn run(args: &SweepArgs) -> miette::Result<ExitCode> {
             );
         }
     }
+    let kept = if outcome.kept > 0 {
+        format!(
+            "; {} kept from an earlier attempt, {} run now",
+            outcome.kept,
+            records.len() - outcome.kept
+        )
+    } else {
+        String::new()
+    };
     eprintln!(
-        "{} run(s) of {} ({}{}) in {}: runs.csv, summary.csv, manifest.json; safegpt {}",
+        "{} run(s) of {} ({}{}) in {}: runs.csv, summary.csv, manifest.json; safegpt {}{kept}\n\
+         tables: {times}",
         records.len(),
         plan.runs.len(),
         plan.scenario,

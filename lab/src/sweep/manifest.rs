@@ -1,5 +1,6 @@
 //! `manifest.json`: what produced a sweep folder.
 
+use super::store::RecordFormat;
 use serde::{Deserialize, Serialize};
 
 /// The manifest format tag.
@@ -52,6 +53,9 @@ pub struct Manifest {
     pub record_mode: Option<String>,
     /// Folder of the per-run cassettes, as given.
     pub cassettes: Option<String>,
+    /// How the run records are stored (left out for the default, one file per run).
+    #[serde(skip_serializing_if = "RecordFormat::is_files")]
+    pub records: RecordFormat,
 }
 
 impl Manifest {
@@ -70,6 +74,7 @@ impl Manifest {
             (self.runs_total != other.runs_total, "number of runs"),
             (self.backend != other.backend, "LLM backend"),
             (self.record_mode != other.record_mode, "cassette mode"),
+            (self.records != other.records, "record formats"),
             (
                 self.safegpt_version != other.safegpt_version,
                 "safegpt version",

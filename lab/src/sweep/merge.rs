@@ -2,7 +2,8 @@
 //! whole sweep would have written.
 
 use super::manifest::Manifest;
-use super::record::{RunRecord, read_dir};
+use super::record::RunRecord;
+use super::store::read_records;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -98,7 +99,7 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(Manifest, Vec<(RunRecord, PathBuf)>), 
             }
             None => manifest = Some((m, dir)),
         }
-        for r in read_dir(&dir.join("runs"))? {
+        for r in read_records(&dir.join("runs"))? {
             if let Some((old, from)) = records.get(&r.index) {
                 if *old != r {
                     return Err(MergeError::Conflict {

@@ -2,8 +2,10 @@
 
 use super::manifest::{AxisEntry, FORMAT, Manifest};
 use super::record::RunRecord;
+use super::store::RecordFormat;
 use safegpt_engine::scenario::Scenario;
 use safegpt_policies::PolicyContext;
+use sha2::{Digest, Sha256};
 use std::path::Path;
 
 /// One run of a sweep.
@@ -131,15 +133,22 @@ impl SweepPlan {
                 scenario: r.scenario,
             })
             .collect::<Vec<PlannedRun>>();
-        let mut all = Vec::new();
+        // Hashed as it is serialized, one scenario at a time: the whole text of 100,000
+        // runs would hold hundreds of MB.
+        let mut hasher = Sha256::new();
         for r in &runs {
-            all.extend(serde_json::to_vec(&r.scenario).unwrap_or_default());
-            all.push(b'\n');
+            hasher.update(serde_json::to_vec(&r.scenario).unwrap_or_default());
+            hasher.update(b"\n");
         }
+        let runs_hash: String = hasher
+            .finalize()
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect();
         Ok(SweepPlan {
             scenario: loaded.scenario.name.clone(),
             scenario_hash: loaded.source_hash.clone(),
-            runs_hash: safegpt_llm::request::sha256_hex(&all),
+            runs_hash,
             axes,
             runs,
             git_revision: git_revision(scenario_file),
@@ -169,20 +178,25 @@ impl SweepPlan {
         })
     }
 
-    /// The manifest of this plan run with `ctx` (its slice `shard`).
+    /// The manifest of this plan run with `ctx` (its slice `shard`), its records stored in
+    /// `records`.
     pub fn manifest(
         &self,
         shard: Option<Shard>,
         ctx: &PolicyContext,
         cassettes: Option<&Path>,
+        records: RecordFormat,
     ) -> Manifest {
+        // In order of first appearance; the sets keep this linear in the number of runs.
         let mut policies: Vec<String> = Vec::new();
         let mut seeds: Vec<u64> = Vec::new();
+        let mut seen_policies = std::collections::BTreeSet::new();
+        let mut seen_seeds = std::collections::BTreeSet::new();
         for r in &self.runs {
-            if !policies.contains(&r.policy) {
+            if seen_policies.insert(r.policy.as_str()) {
                 policies.push(r.policy.clone());
             }
-            if !seeds.contains(&r.seed) {
+            if seen_seeds.insert(r.seed) {
                 seeds.push(r.seed);
             }
         }
@@ -210,6 +224,7 @@ impl SweepPlan {
             record_mode: (uses_llm && cassettes.is_some())
                 .then(|| format!("{:?}", ctx.llm.mode).to_lowercase()),
             cassettes: cassettes.map(|p| p.display().to_string()),
+            records,
         }
     }
 }

@@ -84,15 +84,12 @@ pub fn runs_csv(point_axes: &[String], records: &[RunRecord]) -> String {
 /// point.
 pub fn summary_csv(point_axes: &[String], policies: &[String], records: &[RunRecord]) -> String {
     let mut groups: BTreeMap<(usize, usize), Vec<&RunRecord>> = BTreeMap::new();
-    let mut point_order: Vec<&Vec<(String, String)>> = Vec::new();
+    // Each point's position in the order of first appearance (a map, so that many points
+    // stay linear).
+    let mut point_order: BTreeMap<&[(String, String)], usize> = BTreeMap::new();
     for r in records {
-        let p = match point_order.iter().position(|p| **p == r.point) {
-            Some(i) => i,
-            None => {
-                point_order.push(&r.point);
-                point_order.len() - 1
-            }
-        };
+        let next = point_order.len();
+        let p = *point_order.entry(r.point.as_slice()).or_insert(next);
         let q = policies
             .iter()
             .position(|x| *x == r.policy)
