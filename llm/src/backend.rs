@@ -110,6 +110,19 @@ pub struct Completion {
     pub completion_tokens: u64,
 }
 
+impl Completion {
+    /// A complete reply of `content` from a backend that counts no tokens (the synthetic model,
+    /// the adversary).
+    pub fn without_usage(content: String) -> Completion {
+        Completion {
+            content,
+            finish_reason: "stop".into(),
+            prompt_tokens: 0,
+            completion_tokens: 0,
+        }
+    }
+}
+
 /// Why a backend could not answer.
 #[derive(Debug, Error)]
 pub enum LlmError {

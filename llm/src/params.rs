@@ -141,10 +141,12 @@ pub fn rate_problem(path: &[&str], rate: Option<f64>) -> Option<ParamProblem> {
     if (0.0..=1.0).contains(&r) {
         return None;
     }
-    let help = if r > 1.0 && r <= 100.0 {
-        format!("a rate is a fraction of decisions; for {r} percent write `{r} %`")
+    let help = if r > 1.0 && r <= 100.0 && r.fract() == 0.0 {
+        format!(
+            "a rate lies in [0, 1], that is 0 % to 100 %: a bare {r} means {r}00 %; for {r} percent write `{r} %`"
+        )
     } else {
-        "a rate lies in [0, 1], or [0 %, 100 %]".to_string()
+        "a rate lies in [0, 1], that is 0 % to 100 %".to_string()
     };
     Some(invalid(path, format!("rate {r} is outside [0, 1]"), &help))
 }

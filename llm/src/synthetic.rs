@@ -248,12 +248,7 @@ impl Backend for Synthetic {
             TierState::Global(s) => self.global(s),
             TierState::OnDevice(s) => self.on_device(s),
         };
-        Ok(Completion {
-            content,
-            finish_reason: "stop".into(),
-            prompt_tokens: 0,
-            completion_tokens: 0,
-        })
+        Ok(Completion::without_usage(content))
     }
 
     fn stats(&self) -> serde_json::Value {
