@@ -1,7 +1,7 @@
 //! Aircraft performance and the drones of the fleet.
 
 use crate::energy::JOULES_PER_KWH;
-use crate::geometry::Point;
+use crate::geometry::{Point, Polyline};
 use crate::ids::{CustomerId, DroneId, SectorId};
 use crate::scenario::AircraftSpec;
 use crate::time::SimTime;
@@ -130,7 +130,7 @@ impl Activity {
 }
 
 /// The energy and motion of the drone's current activity, from `start` to `end`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub(crate) struct Phase {
     pub start: SimTime,
     pub end: SimTime,
@@ -138,8 +138,9 @@ pub(crate) struct Phase {
     pub energy_j: f64,
     /// Distance covered over the whole phase, metres.
     pub distance_m: f64,
-    pub from: Point,
-    pub to: Point,
+    /// The way flown, start to end, corners around no-fly zones included; every position
+    /// the engine reports during the phase lies on it.
+    pub way: Polyline,
 }
 
 impl Phase {
@@ -149,8 +150,7 @@ impl Phase {
             end: at,
             energy_j: 0.0,
             distance_m: 0.0,
-            from: position,
-            to: position,
+            way: Polyline::straight(position, position),
         }
     }
 
@@ -218,10 +218,9 @@ impl Drone {
         (self.battery_j - self.phase.energy_j * self.phase.fraction_at(now)).max(0.0)
     }
 
-    /// Position at `now`, metres, interpolating the current phase.
+    /// Position at `now`, metres, along the way of the current phase.
     pub fn position_at(&self, now: SimTime) -> Point {
-        let f = self.phase.fraction_at(now);
-        self.phase.from + (self.phase.to - self.phase.from) * f
+        self.phase.way.at_fraction(self.phase.fraction_at(now))
     }
 
     /// Distance flown up to `now`, metres.
@@ -236,6 +235,11 @@ impl Drone {
 
     /// Where the current phase ends, metres.
     pub fn destination(&self) -> Point {
-        self.phase.to
+        self.phase.way.end()
+    }
+
+    /// The way of the current phase from its last settled point to its end, metres.
+    pub fn way(&self) -> &Polyline {
+        &self.phase.way
     }
 }

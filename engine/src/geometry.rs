@@ -5,6 +5,9 @@
 use nalgebra::{Point2, Vector2};
 use serde::{Deserialize, Serialize};
 
+mod polyline;
+pub use polyline::Polyline;
+
 /// A position in the world frame, metres.
 pub type Point = Point2<f64>;
 

@@ -2,7 +2,7 @@
 
 use crate::demand::CustomerSeed;
 use crate::fleet::AircraftModel;
-use crate::geometry::{Point, distance};
+use crate::geometry::{Point, Polyline, distance};
 use crate::ids::{CustomerId, DroneId, SectorId};
 use crate::scenario::{Scenario, WorldSpec};
 use crate::time::SimTime;
@@ -71,7 +71,6 @@ impl World {
     }
 
     /// Flown length from `a` to `b`, metres, or `None` when no path around the zones exists.
-    /// The engine flies only legs this returns a length for.
     pub fn reachable_leg_m(&self, a: &Point, b: &Point) -> Option<f64> {
         match &self.paths {
             Some(paths) => paths.length_m(a, b).ok(),
@@ -79,22 +78,42 @@ impl World {
         }
     }
 
-    /// How many segments of the path flown from `a` to `b` enter a no-fly zone, measured on
-    /// the polyline, independently of any policy; 0 without zones. A leg with no path around
-    /// the zones would be flown straight, so its straight line is measured.
-    pub fn zone_entries(&self, a: &Point, b: &Point) -> u32 {
-        let Some(paths) = &self.paths else {
-            return 0;
-        };
+    /// The leg from `a` to `b` as it would be flown: its way around the zones and its length
+    /// (the same length as [`Self::reachable_leg_m`]), or `None` when no path exists. The
+    /// engine flies only legs this returns.
+    pub fn leg(&self, a: &Point, b: &Point) -> Option<Leg> {
+        match &self.paths {
+            Some(paths) => paths.path(a, b).ok().map(|p| Leg {
+                way: Polyline::through(&p.waypoints),
+                length_m: p.length_m,
+            }),
+            None => Some(Leg {
+                way: Polyline::straight(*a, *b),
+                length_m: distance(a, b),
+            }),
+        }
+    }
+
+    /// How many straight pieces of `way` enter a no-fly zone, measured geometrically on what
+    /// is flown, independently of any policy; 0 without zones.
+    pub fn zone_entries(&self, way: &Polyline) -> u32 {
         let zones = &self.spec.no_fly_zones;
-        let Ok(path) = paths.path(a, b) else {
-            return u32::from(zones.iter().any(|z| z.zone.blocks_segment(a, b)));
-        };
-        path.waypoints
-            .windows(2)
-            .filter(|w| zones.iter().any(|z| z.zone.blocks_segment(&w[0], &w[1])))
+        if zones.is_empty() {
+            return 0;
+        }
+        way.segments()
+            .filter(|(a, b)| zones.iter().any(|z| z.zone.blocks_segment(a, b)))
             .count() as u32
     }
+}
+
+/// One leg as flown: the way and its length.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Leg {
+    /// Start, corners around the zones, end; metres.
+    pub way: Polyline,
+    /// Length of the way, metres (the path search's figure, used for time and energy).
+    pub length_m: f64,
 }
 
 /// Where a customer's order stands.

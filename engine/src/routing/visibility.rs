@@ -7,7 +7,8 @@
 //! zone, checked against the *true* zones with [`Zone::blocks_segment`], so every leg of every
 //! path is clear by construction. Shortest paths between waypoints are petgraph Dijkstra
 //! searches, precomputed for all pairs; a query links its two endpoints to the waypoints they
-//! see and takes the best combination (lengths), or runs petgraph A* (waypoints).
+//! see and takes the best combination; the corners of that path are read off the precomputed
+//! distances by walking the graph.
 //!
 //! Approximating a circle by `m` sides lengthens the part of a detour that follows the circle by
 //! at most a factor `1 / cos(π / m)` (0.48 % for the default 32 sides). Building costs about
@@ -16,6 +17,7 @@
 use super::costs::MatrixCosts;
 use crate::geometry::{Point, Zone, distance, point};
 use petgraph::graph::{NodeIndex, UnGraph};
+use petgraph::visit::EdgeRef;
 use std::f64::consts::PI;
 
 /// Why no path could be given.
@@ -52,6 +54,13 @@ pub struct ObstaclePath {
     pub waypoints: Vec<Point>,
     /// Total length, metres.
     pub length_m: f64,
+}
+
+/// The waypoints a shortest detour enters and leaves the visibility graph by.
+struct Link {
+    enter: usize,
+    leave: usize,
+    length_m: f64,
 }
 
 /// Axis-aligned box of a zone, for a quick rejection before the exact test.
@@ -185,61 +194,83 @@ impl ObstaclePaths {
 
     /// The length of the shortest zone-free path from `a` to `b`, metres.
     pub fn length_m(&self, a: &Point, b: &Point) -> Result<f64, PathError> {
-        self.check_endpoint(a)?;
-        self.check_endpoint(b)?;
-        if self.is_clear(a, b) {
-            return Ok(distance(a, b));
-        }
-        let (va, vb) = (self.visible_from(a), self.visible_from(b));
-        let v = self.graph.node_count();
-        let mut best = f64::INFINITY;
-        for &(u, du) in &va {
-            let row = &self.between[u * v..(u + 1) * v];
-            for &(w, dw) in &vb {
-                best = best.min(du + row[w] + dw);
-            }
-        }
-        if best.is_finite() {
-            Ok(best)
-        } else {
-            Err(Self::unreachable(a, b))
-        }
+        Ok(self
+            .best_link(a, b)?
+            .map_or_else(|| distance(a, b), |l| l.length_m))
     }
 
-    /// The shortest zone-free path from `a` to `b`, with its corners (petgraph A*).
+    /// The shortest zone-free path from `a` to `b`, with its corners.
+    ///
+    /// The same search as [`Self::length_m`], then the corners are read off the precomputed
+    /// waypoint distances by walking the visibility graph (no per-query graph search).
     pub fn path(&self, a: &Point, b: &Point) -> Result<ObstaclePath, PathError> {
-        self.check_endpoint(a)?;
-        self.check_endpoint(b)?;
-        if self.is_clear(a, b) {
+        let Some(link) = self.best_link(a, b)? else {
             return Ok(ObstaclePath {
                 waypoints: vec![*a, *b],
                 length_m: distance(a, b),
             });
+        };
+        let mut waypoints = vec![*a];
+        waypoints.extend(self.waypoint_walk(link.enter, link.leave));
+        waypoints.push(*b);
+        Ok(ObstaclePath {
+            waypoints,
+            length_m: link.length_m,
+        })
+    }
+
+    /// How the shortest path from `a` to `b` uses the waypoints: `None` when the straight
+    /// segment is clear, otherwise the first and last waypoint and the total length.
+    fn best_link(&self, a: &Point, b: &Point) -> Result<Option<Link>, PathError> {
+        self.check_endpoint(a)?;
+        self.check_endpoint(b)?;
+        if self.is_clear(a, b) {
+            return Ok(None);
         }
-        let mut g = self.graph.clone();
-        let na = g.add_node(*a);
-        let nb = g.add_node(*b);
-        for (u, du) in self.visible_from(a) {
-            g.add_edge(na, NodeIndex::new(u), du);
+        let (va, vb) = (self.visible_from(a), self.visible_from(b));
+        let v = self.graph.node_count();
+        let mut best: Option<Link> = None;
+        for &(u, du) in &va {
+            let row = &self.between[u * v..(u + 1) * v];
+            for &(w, dw) in &vb {
+                let length_m = du + row[w] + dw;
+                if length_m < best.as_ref().map_or(f64::INFINITY, |l| l.length_m) {
+                    best = Some(Link {
+                        enter: u,
+                        leave: w,
+                        length_m,
+                    });
+                }
+            }
         }
-        for (w, dw) in self.visible_from(b) {
-            g.add_edge(nb, NodeIndex::new(w), dw);
+        best.map(Some).ok_or_else(|| Self::unreachable(a, b))
+    }
+
+    /// The waypoints of a shortest graph path from `from` to `to`, both included: at each
+    /// step the neighbour whose edge plus remaining distance is least. Remaining distances
+    /// fall strictly (edge weights are positive), so the walk ends within `V` steps.
+    fn waypoint_walk(&self, from: usize, to: usize) -> Vec<Point> {
+        let v = self.graph.node_count();
+        let mut at = from;
+        let mut out = vec![self.graph[NodeIndex::new(at)]];
+        while at != to && out.len() <= v {
+            let next = self
+                .graph
+                .edges(NodeIndex::new(at))
+                .map(|e| {
+                    let y = if e.source().index() == at {
+                        e.target().index()
+                    } else {
+                        e.source().index()
+                    };
+                    (y, *e.weight() + self.between[y * v + to])
+                })
+                .min_by(|p, q| p.1.total_cmp(&q.1).then(p.0.cmp(&q.0)));
+            let Some((y, _)) = next else { break };
+            at = y;
+            out.push(self.graph[NodeIndex::new(at)]);
         }
-        let target = *b;
-        let found = petgraph::algo::astar(
-            &g,
-            na,
-            |n| n == nb,
-            |e| *e.weight(),
-            |n| distance(&g[n], &target),
-        );
-        match found {
-            Some((length_m, nodes)) => Ok(ObstaclePath {
-                waypoints: nodes.into_iter().map(|n| g[n]).collect(),
-                length_m,
-            }),
-            None => Err(Self::unreachable(a, b)),
-        }
+        out
     }
 
     /// Shortest zone-free lengths between all pairs of `points`, metres, as a cost matrix.

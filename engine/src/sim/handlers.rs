@@ -2,12 +2,12 @@
 
 use super::{Event, Simulation, class};
 use crate::fleet::{Activity, Drone, Phase};
-use crate::geometry::Point;
+use crate::geometry::{Point, Polyline};
 use crate::ids::{CustomerId, DroneId, SectorId};
 use crate::policy::{Policy, SectorDecision, StopDecision};
 use crate::time::{SimDuration, SimTime};
 use crate::trace::{InvalidReason, TraceKind};
-use crate::world::CustomerStatus;
+use crate::world::{CustomerStatus, Leg};
 
 /// Charging needs below this many joules are skipped.
 const NEGLIGIBLE_CHARGE_J: f64 = 1e-6;
@@ -19,7 +19,7 @@ impl Simulation {
     /// Brings the drone's battery, distance and position up to `t`, shortening its phase.
     pub(crate) fn settle(&mut self, d: DroneId, t: SimTime) {
         let drone = &mut self.drones[d.index()];
-        let phase = drone.phase;
+        let phase = &drone.phase;
         if t <= phase.start {
             return;
         }
@@ -36,6 +36,7 @@ impl Simulation {
             drone.battery_j = 0.0;
         }
         drone.stats.min_battery_j = drone.stats.min_battery_j.min(drone.battery_j);
+        let phase = drone.phase.clone();
         let reserve_j = self.world.aircraft[drone.aircraft].reserve_j();
         if energy > 0.0
             && !drone.breach_counted
@@ -48,19 +49,16 @@ impl Simulation {
         if drone.activity == Activity::Charging {
             drone.stats.charging_s += (t - phase.start).as_secs_f64();
         }
-        let position = phase.from + (phase.to - phase.from) * f;
         drone.phase = Phase {
             start: t,
             end: phase.end.max(t),
             energy_j: phase.energy_j - energy,
             distance_m: phase.distance_m * (1.0 - f),
-            from: position,
-            to: phase.to,
+            way: phase.way.remaining_after(f),
         };
     }
 
-    /// Starts a phase for `d` now. A phase that draws more than the battery holds ends in a
-    /// depletion event instead of completing.
+    /// Starts a phase for `d` now that moves in a straight line from where it is to `to`.
     fn start_phase(
         &mut self,
         d: DroneId,
@@ -70,10 +68,25 @@ impl Simulation {
         distance_m: f64,
         to: Point,
     ) {
+        let from = self.drones[d.index()].position_at(self.now);
+        let way = Polyline::straight(from, to);
+        self.start_phase_along(d, activity, duration_s, energy_j, distance_m, way);
+    }
+
+    /// Starts a phase for `d` now along `way`. A phase that draws more than the battery holds
+    /// ends in a depletion event instead of completing.
+    fn start_phase_along(
+        &mut self,
+        d: DroneId,
+        activity: Activity,
+        duration_s: f64,
+        energy_j: f64,
+        distance_m: f64,
+        way: Polyline,
+    ) {
         let now = self.now;
         let drone = &mut self.drones[d.index()];
         let duration = SimDuration::from_secs_f64(duration_s);
-        let from = drone.position_at(now);
         drone.activity = activity;
         drone.breach_counted = false;
         drone.phase = Phase {
@@ -81,8 +94,7 @@ impl Simulation {
             end: now + duration,
             energy_j,
             distance_m,
-            from,
-            to,
+            way,
         };
         let handle = if energy_j > drone.battery_j {
             let fraction = (drone.battery_j / energy_j).clamp(0.0, 1.0);
@@ -201,40 +213,39 @@ impl Simulation {
         }
         match decision {
             StopDecision::MoveToCustomer(c) => {
-                let invalid = match self.customers.get(c.index()) {
-                    None => Some(InvalidReason::UnknownCustomer),
+                let from = self.drones[d.index()].position_at(self.now);
+                let leg = match self.customers.get(c.index()) {
+                    None => Err(InvalidReason::UnknownCustomer),
                     Some(cust) if cust.status == CustomerStatus::Future => {
-                        Some(InvalidReason::NotYetOrdered)
+                        Err(InvalidReason::NotYetOrdered)
                     }
-                    Some(cust) => {
-                        let from = self.drones[d.index()].position_at(self.now);
-                        self.world
-                            .reachable_leg_m(&from, &cust.position)
-                            .is_none()
-                            .then_some(InvalidReason::Unreachable)
-                    }
+                    Some(cust) => self
+                        .world
+                        .leg(&from, &cust.position)
+                        .ok_or(InvalidReason::Unreachable),
                 };
-                match invalid {
-                    Some(reason) => {
+                match leg {
+                    Err(reason) => {
                         self.incidents.invalid_actions += 1;
                         self.record(Some(d), TraceKind::InvalidAction { reason });
                         self.hover_idle(d);
                     }
-                    None => self.fly_to_customer(d, c),
+                    Ok(leg) => self.fly_to_customer(d, c, leg),
                 }
             }
             StopDecision::ReturnToBase => {
                 let from = self.drones[d.index()].position_at(self.now);
                 let home = self.world.warehouse();
                 // Every flown leg was reachable, so home is; a straight line is the last
-                // resort, and the ledger counts it as an entry.
-                let distance_m = self.world.reachable_leg_m(&from, &home).unwrap_or_else(|| {
-                    self.safety.no_fly_entries += 1;
-                    crate::geometry::distance(&from, &home)
+                // resort, and the ledger counts its entries.
+                let leg = self.world.leg(&from, &home).unwrap_or_else(|| Leg {
+                    way: Polyline::straight(from, home),
+                    length_m: crate::geometry::distance(&from, &home),
                 });
                 self.update_drone(d, |drone| drone.target = None);
+                let distance_m = leg.length_m;
                 self.record(Some(d), TraceKind::ReturnHome { distance_m });
-                self.fly(d, Activity::Returning, distance_m, home);
+                self.fly(d, Activity::Returning, leg);
             }
             StopDecision::Idle => {
                 self.incidents.hover_idles += 1;
@@ -243,12 +254,13 @@ impl Simulation {
         }
     }
 
-    fn fly(&mut self, d: DroneId, activity: Activity, distance_m: f64, to: Point) {
-        let from = self.drones[d.index()].position_at(self.now);
-        self.safety.no_fly_entries += self.world.zone_entries(&from, &to);
+    /// Flies `leg`; the ledger counts every piece of it that enters a zone.
+    fn fly(&mut self, d: DroneId, activity: Activity, leg: Leg) {
+        self.safety.no_fly_entries += self.world.zone_entries(&leg.way);
         let model = &self.world.aircraft[self.drones[d.index()].aircraft];
+        let distance_m = leg.length_m;
         let (time_s, energy) = (model.leg_time_s(distance_m), model.leg_energy_j(distance_m));
-        self.start_phase(d, activity, time_s, energy, distance_m, to);
+        self.start_phase_along(d, activity, time_s, energy, distance_m, leg.way);
     }
 
     fn hover_idle(&mut self, d: DroneId) {
@@ -266,7 +278,7 @@ impl Simulation {
         self.start_phase(d, Activity::Hovering, step, energy, 0.0, at);
     }
 
-    fn fly_to_customer(&mut self, d: DroneId, c: CustomerId) {
+    fn fly_to_customer(&mut self, d: DroneId, c: CustomerId, leg: Leg) {
         let cust = &mut self.customers[c.index()];
         if cust.is_waiting() && cust.claimed_by.is_none() {
             cust.claimed_by = Some(d);
@@ -275,18 +287,15 @@ impl Simulation {
                 self.claimable.set_live(c, false);
             }
         }
-        let to = cust.position;
-        let from = self.drones[d.index()].position_at(self.now);
-        let distance_m = self.world.leg_length_m(&from, &to);
         self.update_drone(d, |drone| drone.target = Some(c));
         self.record(
             Some(d),
             TraceKind::Depart {
                 customer: c,
-                distance_m,
+                distance_m: leg.length_m,
             },
         );
-        self.fly(d, Activity::FlyingToCustomer(c), distance_m, to);
+        self.fly(d, Activity::FlyingToCustomer(c), leg);
     }
 
     fn release_claim(&mut self, d: DroneId, c: CustomerId) {
