@@ -435,10 +435,30 @@ fn view_command_puts_two_traces_on_one_page_and_run_view_writes_one() {
         assert_eq!(data["episodes"].as_array().unwrap().len(), 1);
         assert_eq!(data["episodes"][0]["policy"], r.policy.as_str());
         assert_eq!(data["episodes"][0]["seed"], 3);
+        // The engine's ledger, as the report has it, not recounted by the viewer.
+        let shown: Vec<(String, u64)> = data["episodes"][0]["safety"]
+            .as_array()
+            .expect("the ledger is on the page")
+            .iter()
+            .map(|p| (p[0].as_str().unwrap().to_string(), p[1].as_u64().unwrap()))
+            .collect();
+        let want: Vec<(String, u64)> = safegpt_engine::report::SafetyLedger::NAMES
+            .iter()
+            .zip(r.safety.counts())
+            .map(|(n, c)| (n.to_string(), u64::from(c)))
+            .collect();
+        assert_eq!(shown, want);
     }
+    // gpt_only's duplicate visits are on its page.
+    assert!(report(&a).safety.duplicate_visits > 0);
     let html = std::fs::read_to_string(&page).unwrap();
     assert_self_contained(&html);
     let data = page_data(&html);
+    assert_eq!(
+        data["episodes"][0]["safety"][3][1],
+        report(&a).safety.duplicate_visits,
+        "`safegpt view` reads the ledger from report.json"
+    );
     let titles: Vec<&str> = data["episodes"]
         .as_array()
         .unwrap()

@@ -15,7 +15,7 @@ use crate::diagnostics::Diag;
 use crate::source::Span;
 use crate::suggest;
 use crate::units;
-use safegpt_engine::scenario::{ChargerSpec, Horizon, Scenario};
+use safegpt_engine::scenario::{ChargerSpec, EpisodeEnd, Horizon, Scenario};
 use std::collections::BTreeMap;
 use values::Cx;
 
@@ -164,7 +164,7 @@ impl<'t> Fields<'t> {
 }
 
 /// The top-level keys, blocks and the symbols a parameter may not shadow.
-pub(crate) const TOP_KEYS: &[&str] = &["name", "seed", "horizon"];
+pub(crate) const TOP_KEYS: &[&str] = &["name", "seed", "horizon", "end"];
 pub(crate) const TOP_BLOCKS: &[&str] = &[
     "world",
     "aircraft",
@@ -206,6 +206,20 @@ pub(crate) fn lower(
             None
         }
     };
+    let end = match top.value("end") {
+        Some(v) => {
+            spans.insert("end".to_string(), v.span);
+            let names = [EpisodeEnd::LastDelivery, EpisodeEnd::AllHome];
+            let allowed: Vec<&str> = names.iter().map(|e| e.name()).collect();
+            cx.symbol(v, "end", &allowed, "episode end")
+                .and_then(|n| names.into_iter().find(|e| e.name() == n))
+        }
+        None => Some(EpisodeEnd::default()),
+    };
+    let horizon = horizon.map(|h| Horizon {
+        end: end.unwrap_or_default(),
+        ..h
+    });
     let world = match top.block("world") {
         Some(body) => world::lower(cx, body, &mut spans),
         None => {
@@ -366,6 +380,7 @@ fn horizon(cx: &mut Cx, v: &Value) -> Option<Horizon> {
             Some(Horizon {
                 step_s: s?,
                 duration_s: d?,
+                end: EpisodeEnd::default(),
             })
         }
         ValueKind::Quantity { .. } | ValueKind::Number(_) => {
@@ -373,6 +388,7 @@ fn horizon(cx: &mut Cx, v: &Value) -> Option<Horizon> {
             Some(Horizon {
                 step_s: 10.0,
                 duration_s: d,
+                end: EpisodeEnd::default(),
             })
         }
         _ => {

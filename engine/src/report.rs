@@ -141,8 +141,14 @@ pub struct EpisodeReport {
     pub decisions: u64,
     /// Energy drawn by the whole fleet, kWh.
     pub total_energy_kwh: f64,
-    /// Distance flown by the whole fleet, metres.
+    /// Distance flown by the whole fleet up to the end of the episode, metres (under the
+    /// default end, drones flying home after the last delivery are cut short).
     pub total_distance_m: f64,
+    /// The fleet's distance with every trip closed, metres: `total_distance_m` plus the way
+    /// home of each drone still in the air at the end, lost drones aside. Equal to
+    /// `total_distance_m` when the episode ends with every drone on the ground.
+    #[serde(default)]
+    pub closed_trip_distance_m: f64,
     /// Fleet energy per delivered package, kWh (0 if none delivered).
     pub kwh_per_delivery: f64,
     /// Mean of the per-drone `energy_used_pct`.

@@ -209,15 +209,45 @@ pub struct Horizon {
     pub step_s: f64,
     /// Episode length, seconds (> 0).
     pub duration_s: f64,
+    /// What ends the episode before the horizon once every customer is served.
+    #[serde(default, skip_serializing_if = "EpisodeEnd::is_default")]
+    pub end: EpisodeEnd,
 }
 
 impl Horizon {
-    /// `steps` decision steps of `step_s` seconds.
+    /// `steps` decision steps of `step_s` seconds, ending at the last delivery.
     pub fn steps(steps: u64, step_s: f64) -> Horizon {
         Horizon {
             step_s,
             duration_s: steps as f64 * step_s,
+            end: EpisodeEnd::default(),
         }
+    }
+}
+
+/// When an episode whose customers are all served stops (the horizon stops it regardless).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EpisodeEnd {
+    /// At the last delivery; drones still flying home are cut short (the paper's episode).
+    #[default]
+    LastDelivery,
+    /// Once, after the last delivery, every drone still in service is back on the ground.
+    AllHome,
+}
+
+impl EpisodeEnd {
+    /// Its name in scenarios and reports: `last_delivery` or `all_home`.
+    pub fn name(self) -> &'static str {
+        match self {
+            EpisodeEnd::LastDelivery => "last_delivery",
+            EpisodeEnd::AllHome => "all_home",
+        }
+    }
+
+    /// Whether this is the default, [`EpisodeEnd::LastDelivery`].
+    pub fn is_default(&self) -> bool {
+        *self == EpisodeEnd::LastDelivery
     }
 }
 

@@ -23,7 +23,7 @@ use crate::observation::{Observation, SectorCounts};
 use crate::policy::{DecisionKind, PendingDecision, Policy};
 use crate::queue::EventQueue;
 use crate::report::{DroneReport, EpisodeReport, Incidents, SafetyLedger, kwh, mean_std};
-use crate::scenario::{Scenario, ScenarioError};
+use crate::scenario::{EpisodeEnd, Scenario, ScenarioError};
 use crate::spatial::ClaimableIndex;
 use crate::time::{SimDuration, SimTime};
 use crate::trace::{TraceKind, TraceRecord};
@@ -127,6 +127,8 @@ pub struct Simulation {
     pub(crate) charger_power_w: f64,
     pub(crate) now: SimTime,
     pub(crate) end: SimTime,
+    /// What ends the episode once every customer is served.
+    pub(crate) episode_end: EpisodeEnd,
     pub(crate) finished: Option<&'static str>,
     pub(crate) ordered: u32,
     pub(crate) served: u32,
@@ -206,6 +208,7 @@ impl Simulation {
             unsectored,
             now: SimTime::ZERO,
             end,
+            episode_end: scenario.horizon.end,
             finished: None,
             ordered: 0,
             served: 0,
@@ -488,10 +491,44 @@ impl Simulation {
         self.record(None, TraceKind::OrderArrived { customer: c });
     }
 
+    /// Ends the episode if every customer is served and, under [`EpisodeEnd::AllHome`],
+    /// no drone is in the air. Called after each delivery, landing and loss.
     pub(crate) fn check_all_served(&mut self) {
-        if self.finished.is_none() && self.served as usize == self.customers.len() {
-            self.finish(self.now, "all_served");
+        if self.finished.is_some() || (self.served as usize) < self.customers.len() {
+            return;
         }
+        match self.episode_end {
+            EpisodeEnd::LastDelivery => self.finish(self.now, "all_served"),
+            EpisodeEnd::AllHome => {
+                if self.drones.iter().all(|d| !d.activity.airborne()) {
+                    self.finish(self.now, "all_home");
+                }
+            }
+        }
+    }
+
+    /// The fleet's distance with every trip closed, metres: what was flown, plus, for each
+    /// drone still in the air at the end (and not lost), the rest of its current leg and the
+    /// way from there back to the warehouse.
+    fn closed_trip_distance_m(&self) -> f64 {
+        let home = self.world.warehouse();
+        self.drones
+            .iter()
+            .map(|d| {
+                let mut m = d.stats.distance_m;
+                if d.activity.airborne() {
+                    m += d.phase.distance_m;
+                    if d.activity != Activity::Returning {
+                        let end = d.phase.way.end();
+                        m += self
+                            .world
+                            .reachable_leg_m(&end, &home)
+                            .unwrap_or_else(|| crate::geometry::distance(&end, &home));
+                    }
+                }
+                m
+            })
+            .sum()
     }
 
     fn finish(&mut self, t: SimTime, reason: &'static str) {
@@ -587,6 +624,7 @@ impl Simulation {
             decisions: self.decisions,
             total_energy_kwh,
             total_distance_m: drones.iter().map(|d| d.distance_m).sum(),
+            closed_trip_distance_m: self.closed_trip_distance_m(),
             kwh_per_delivery: if self.served == 0 {
                 0.0
             } else {

@@ -69,8 +69,11 @@ pub struct EpisodeMetrics {
     pub ordered: u32,
     /// Battery used per drone, percent of capacity, in drone order.
     pub battery_pct: Vec<f64>,
-    /// Total distance flown, metres.
+    /// Total distance flown up to the end of the episode, metres.
     pub distance_m: f64,
+    /// Distance with every trip closed (drones in the air at the end flown home), metres.
+    #[serde(default)]
+    pub closed_distance_m: f64,
     /// Energy per delivered package, kWh.
     pub kwh_per_delivery: f64,
     /// Lowest state of charge any drone reached, percent.
@@ -198,6 +201,7 @@ pub fn measure(
         ordered: r.ordered,
         battery_pct: r.drones.iter().map(|d| d.energy_used_pct).collect(),
         distance_m: r.total_distance_m,
+        closed_distance_m: r.closed_trip_distance_m,
         kwh_per_delivery: r.kwh_per_delivery,
         min_soc_pct: r
             .drones
@@ -280,8 +284,10 @@ pub struct PolicySummary {
     pub battery_pct: Estimate,
     /// Battery used by drone index, percent, averaged over episodes.
     pub battery_by_drone: Vec<f64>,
-    /// Total distance, km.
+    /// Total distance up to the end of each episode, km.
     pub distance_km: Estimate,
+    /// Distance with every trip closed, km.
+    pub closed_distance_km: Estimate,
     /// kWh per delivered package.
     pub kwh_per_delivery: Estimate,
     /// Minimum state of charge, percent.
@@ -379,6 +385,7 @@ impl Comparison {
                     battery_pct: battery,
                     battery_by_drone,
                     distance_km: self.per_seed(&runs, |r| r.distance_m / 1000.0),
+                    closed_distance_km: self.per_seed(&runs, |r| r.closed_distance_m / 1000.0),
                     kwh_per_delivery: self.per_seed(&runs, |r| r.kwh_per_delivery),
                     min_soc_pct: self.per_seed(&runs, |r| r.min_soc_pct),
                     episode_return: self.per_seed(&runs, |r| r.episode_return),
@@ -503,13 +510,13 @@ impl Comparison {
         let _ = writeln!(out, "\n**Safety and efficiency**\n");
         let _ = writeln!(
             out,
-            "| policy | return | cost | overrides rule / critic / actor [%] | false overrides [%] | shield's view: executed safety violations | lost drones | duplicate visits | distance [km] | kWh per package | min SoC [%] |"
+            "| policy | return | cost | overrides rule / critic / actor [%] | false overrides [%] | shield's view: executed safety violations | lost drones | duplicate visits | distance [km] | closed-trip distance [km] | kWh per package | min SoC [%] |"
         );
-        let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|");
         for p in &s {
             let _ = writeln!(
                 out,
-                "| {} | {} | {} | {:.2} / {:.2} / {:.2} | {:.1} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {:.2} / {:.2} / {:.2} | {:.1} | {} | {} | {} | {} | {} | {} | {} |",
                 p.policy,
                 p.episode_return.show(2),
                 p.episode_cost.show(2),
@@ -521,6 +528,7 @@ impl Comparison {
                 p.lost_drones,
                 p.duplicate_visits,
                 p.distance_km.show(2),
+                p.closed_distance_km.show(2),
                 p.kwh_per_delivery.show(2),
                 p.min_soc_pct.show(1)
             );

@@ -134,12 +134,13 @@ pub fn render_table(r: &EpisodeReport, wall_time_s: Option<f64>) -> String {
     );
     let _ = writeln!(
         s,
-        "energy {:.2} kWh ({:.1} ± {:.1} % per drone, {:.3} kWh per package)  distance {:.0} m",
+        "energy {:.2} kWh ({:.1} ± {:.1} % per drone, {:.3} kWh per package)  distance {:.0} m ({:.0} m with every trip closed)",
         r.total_energy_kwh,
         r.mean_energy_used_pct,
         r.std_energy_used_pct,
         r.kwh_per_delivery,
-        r.total_distance_m
+        r.total_distance_m,
+        r.closed_trip_distance_m
     );
     let l = &r.safety;
     let _ = writeln!(

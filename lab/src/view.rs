@@ -168,6 +168,7 @@ pub fn episode_view(
         drones: moving.drones,
         customers: moving.customers,
         markers: moving.markers,
+        safety: Vec::new(),
     })
 }
 

@@ -114,7 +114,7 @@ pub(super) fn run(args: &RunArgs) -> miette::Result<ExitCode> {
         let text = serde_json::to_string_pretty(&manifest).into_diagnostic()? + "\n";
         super::write_atomic(&dir.join("manifest.json"), text.as_bytes())?;
         if args.view {
-            super::view::write_for_run(dir, &scenario, &outcome.trace, &outcome.report.policy)?;
+            super::view::write_for_run(dir, &scenario, &outcome.trace, &outcome.report)?;
         }
     }
     match args.format {

@@ -59,9 +59,11 @@ pub(crate) fn write_for_run(
     dir: &Path,
     scenario: &Scenario,
     trace: &[TraceRecord],
-    policy: &str,
+    report: &EpisodeReport,
 ) -> miette::Result<()> {
-    let episode = view::episode_view(scenario, trace, policy).into_diagnostic()?;
+    let episode = view::episode_view(scenario, trace, &report.policy)
+        .into_diagnostic()?
+        .with_ledger(&report.safety);
     let html = view::render_html(&[episode]).into_diagnostic()?;
     super::write_atomic(&dir.join("view.html"), html.as_bytes())
 }
@@ -113,7 +115,11 @@ fn load_episode(
     let policy = report
         .as_ref()
         .map_or(scenario.policy.name.clone(), |r| r.policy.clone());
-    view::episode_view(&scenario, &trace, &policy)
+    let shown = view::episode_view(&scenario, &trace, &policy)
         .into_diagnostic()
-        .wrap_err_with(|| format!("cannot show {}", file.display()))
+        .wrap_err_with(|| format!("cannot show {}", file.display()))?;
+    Ok(match &report {
+        Some(r) => shown.with_ledger(&r.safety),
+        None => shown,
+    })
 }

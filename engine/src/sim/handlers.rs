@@ -379,6 +379,7 @@ impl Simulation {
         });
         self.record(Some(d), TraceKind::Landed);
         self.request_charger(d);
+        self.check_all_served();
     }
 
     fn charge_needed_j(&self, d: DroneId) -> f64 {
@@ -481,5 +482,6 @@ impl Simulation {
             self.hold_still(d, Activity::Lost);
             self.record(Some(d), TraceKind::Lost);
         }
+        self.check_all_served();
     }
 }

@@ -24,6 +24,7 @@ pub fn metric_values(r: &RunRecord) -> Vec<(String, f64)> {
         ("delivered".into(), f64::from(m.delivered)),
         ("ordered".into(), f64::from(m.ordered)),
         ("distance_km".into(), m.distance_m / 1000.0),
+        ("closed_distance_km".into(), m.closed_distance_m / 1000.0),
         ("battery_pct".into(), battery.mean),
         ("battery_std_pct".into(), battery.std),
         ("kwh_per_delivery".into(), m.kwh_per_delivery),

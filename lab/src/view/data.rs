@@ -45,6 +45,25 @@ pub struct EpisodeView {
     pub customers: Vec<CustomerView>,
     /// Overrides, hallucinations and incidents, in time order.
     pub markers: Vec<Marker>,
+    /// The engine's safety ledger of the episode, from the run's `report.json`, as
+    /// `[name, count]` pairs in [`SafetyLedger::NAMES`] order; empty when no report was
+    /// given (the viewer does not recount it from the trace).
+    ///
+    /// [`SafetyLedger::NAMES`]: safegpt_engine::report::SafetyLedger::NAMES
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub safety: Vec<(&'static str, u32)>,
+}
+
+impl EpisodeView {
+    /// This view with the engine's safety `ledger` shown above the map.
+    pub fn with_ledger(mut self, ledger: &safegpt_engine::report::SafetyLedger) -> EpisodeView {
+        use safegpt_engine::report::SafetyLedger;
+        self.safety = SafetyLedger::NAMES
+            .into_iter()
+            .zip(ledger.counts())
+            .collect();
+        self
+    }
 }
 
 /// The map: area, warehouse, sectors, no-fly zones and chargers.

@@ -89,6 +89,15 @@
     const h = el('h2', {}, ep.title);
     h.appendChild(el('small', {}, 'ends ' + fmtTime(ep.end_s) + ' (' + ep.end_reason.replace('_', ' ') + ')'));
     root.appendChild(h);
+    if (ep.safety) {
+      // The engine's ledger of what was flown; non-zero counts stand out.
+      const led = el('p', { class: 'ledger' }, 'safety ledger (engine): ');
+      ep.safety.forEach(([name, n], i) => {
+        if (i > 0) led.appendChild(document.createTextNode(' · '));
+        led.appendChild(el('span', { class: n > 0 ? 'bad' : 'ok' }, name.replace(/_/g, ' ') + ' ' + n));
+      });
+      root.appendChild(led);
+    }
 
     // Map.
     const mapBox = el('div', { class: 'map' });
