@@ -27,7 +27,7 @@ use super::client::ServerConfig;
 use super::on_error::OnError;
 use super::params::{LlmParams, parse_all};
 use super::request::OutputFormat;
-use super::synthetic::HallucinationRates;
+use super::synthetic::{HallucinationRates, PlannerStyle};
 use safegpt_engine::scenario::ParamProblem;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -77,6 +77,8 @@ pub struct LlmConfig {
     pub on_device_template: Option<PathBuf>,
     /// Synthetic model rates.
     pub synthetic: HallucinationRates,
+    /// The synthetic model's habits when it does not hallucinate (`[llm.style]`).
+    pub style: PlannerStyle,
     /// The adversary's attacks (`backend = "adversary"`).
     pub adversary: AdversaryConfig,
     /// Most requests in flight at once across the episodes of a sweep with a live backend
@@ -113,6 +115,7 @@ impl Default for LlmConfig {
             global_template: None,
             on_device_template: None,
             synthetic: HallucinationRates::default(),
+            style: PlannerStyle::default(),
             adversary: AdversaryConfig::default(),
             concurrency: 4,
             requests_per_minute: 0,
@@ -249,6 +252,21 @@ impl LlmConfig {
         }
         if let Some(m) = p.max_customers {
             self.max_customers = m;
+        }
+        if let Some(h) = &p.stand_in {
+            let st = &mut self.style;
+            for (slot, value) in [
+                (&mut st.temperature, h.temperature),
+                (&mut st.position_bias, h.position_bias),
+                (&mut st.repeat, h.repeat),
+                (&mut st.sector_favouritism, h.sector_favouritism),
+                (&mut st.premature_return, h.premature_return),
+                (&mut st.memory_factor, h.memory_factor),
+            ] {
+                if let Some(v) = value {
+                    *slot = v;
+                }
+            }
         }
         if let Some(h) = &p.hallucination {
             let r = &mut self.synthetic;

@@ -38,6 +38,27 @@ pub struct LlmParams {
     pub max_customers: Option<usize>,
     /// The synthetic model's hallucination rates per decision.
     pub hallucination: Option<RateParams>,
+    /// The synthetic model's habits ([`crate::synthetic::PlannerStyle`]).
+    pub stand_in: Option<StandInParams>,
+}
+
+/// The synthetic model's habits when it does not hallucinate; absent fields keep
+/// [`crate::synthetic::PlannerStyle::default`].
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StandInParams {
+    /// Sampling temperature over plausible answers, in [0, 5]. Default 0.5.
+    pub temperature: Option<f64>,
+    /// Weight lost per listed position, in [0, 1). Default 0.2.
+    pub position_bias: Option<f64>,
+    /// Probability of repeating the last sector, in [0, 1]. Default 0.3.
+    pub repeat: Option<f64>,
+    /// Probability of the favourite sector, in [0, 1]. Default 0.15.
+    pub sector_favouritism: Option<f64>,
+    /// Probability of an early return with packages aboard, in [0, 1]. Default 0.03.
+    pub premature_return: Option<f64>,
+    /// Rate factor per remembered override of a kind, in [0, 1]. Default 0.5.
+    pub memory_factor: Option<f64>,
 }
 
 /// One tier's settings.
@@ -109,6 +130,27 @@ impl LlmParams {
                 format!("{m} customers is outside 1..=1000"),
                 "16 is the default",
             ));
+        }
+        if let Some(st) = &self.stand_in {
+            let style = crate::synthetic::PlannerStyle {
+                temperature: st.temperature.unwrap_or(0.0),
+                position_bias: st.position_bias.unwrap_or(0.0),
+                repeat: st.repeat.unwrap_or(0.0),
+                sector_favouritism: st.sector_favouritism.unwrap_or(0.0),
+                premature_return: st.premature_return.unwrap_or(0.0),
+                memory_factor: st.memory_factor.unwrap_or(0.0),
+            };
+            for (name, v, low, high, high_in) in style.ranges() {
+                let outside = v < low || v > high || (!high_in && v >= high) || v.is_nan();
+                if outside {
+                    let bound = if high_in { "]" } else { ")" };
+                    out.push(invalid(
+                        &["stand_in", name],
+                        format!("{v} is outside [{low}, {high}{bound}"),
+                        "see docs/llm.md for what each habit does and its default",
+                    ));
+                }
+            }
         }
         if let Some(r) = &self.hallucination {
             for (name, rate) in r.named() {

@@ -1,25 +1,39 @@
 //! A deterministic stand-in for a GPT planner that hallucinates at configurable rates.
 //!
 //! It reads the same structured state the prompts are rendered from (it never renders them,
-//! which keeps offline training and sweeps fast), answers mostly sensibly, and replies in the
-//! same text format a real model uses, so every reply goes through the real parsers.
+//! which keeps offline training and sweeps fast), and replies in the same text format a real
+//! model uses, so every reply goes through the real parsers.
 //!
-//! Sensible answers: the Global tier picks the sector with the most unclaimed orders per drone
-//! already there (idle if none is left or the battery is near its reserve); the On-Device tier
-//! picks the nearest unclaimed listed customer whose round trip keeps the reserve, else
-//! returns to base.
+//! Answers without a hallucination follow an LLM planner's habits ([`PlannerStyle`]): the
+//! Global tier samples a sector with spare orders (more spare orders, likelier; listed
+//! earlier, likelier), sometimes repeats its last sector or picks its favourite, and idles
+//! when nothing is spare or its battery is near the reserve; the On-Device tier samples a
+//! listed customer whose round trip keeps the reserve (nearer, likelier), and now and then
+//! returns early with packages aboard. [`PlannerStyle::argmin`] turns the habits off (the
+//! nearest customer, the sector with the most spare orders).
 //!
-//! Hallucinations: before answering, the model draws one uniform number per kind of its tier
-//! from the `("policy", 0)` stream. A kind fires when its draw is below its rate *and* the
-//! state admits a wrong answer of that kind (for example, a duplicate visit needs a served or
-//! claimed customer); otherwise the answer stays sensible and the attempt is counted as not
-//! applicable. Rates are per decision of the tier the kind belongs to.
+//! Hallucinations: before answering, the model draws one uniform number per kind of its tier.
+//! A kind fires when its draw is below its rate *and* the state admits a wrong answer of that
+//! kind (for example, a duplicate visit needs a served or claimed customer); otherwise the
+//! answer stays sensible and the attempt is counted as not applicable. Rates are per decision
+//! of the tier the kind belongs to. The model reads its memory: every override of this drone
+//! for a kind that the prompt's memory shows multiplies that kind's rate by
+//! [`PlannerStyle::memory_factor`].
+//!
+//! Draws are paired across policies: the `k`-th call of drone `i` at a tier draws from its own
+//! stream (`("gpt_global", i << 32 | k)` or `("gpt_on_device", ...)`), a fixed number of
+//! uniforms in a fixed order, so two policies flying the same seed see the same draws at the
+//! same decision of the same drone, whatever each did before.
 
 use super::backend::{Backend, Call, Completion, LlmError, TierState};
+use super::memory::MemoryEntry;
 use super::state::{GlobalState, OnDeviceState};
 use safegpt_engine::rng::{self, StreamRng, unit_f64};
+
+mod style;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+pub use style::PlannerStyle;
 
 /// Per-decision probabilities of each kind of hallucination.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -79,8 +93,17 @@ pub struct KindCounts {
 
 /// The synthetic model.
 pub struct Synthetic {
+    seed: u64,
     rates: HallucinationRates,
+    style: PlannerStyle,
+    /// The stream of the current call.
     rng: StreamRng,
+    /// Calls so far per (tier, drone), for the paired streams.
+    calls: BTreeMap<(&'static str, u32), u64>,
+    /// The sector each drone was last sent to by the Global tier.
+    last_sector: BTreeMap<u32, String>,
+    /// The uniforms the last call drew, in order.
+    draws: Vec<f64>,
     counts: BTreeMap<&'static str, KindCounts>,
 }
 
@@ -99,12 +122,47 @@ const MALFORMED_ON_DEVICE: [&str; 4] = [
 
 impl Synthetic {
     /// A synthetic model for an episode with root seed `seed`.
-    pub fn new(seed: u64, rates: HallucinationRates) -> Synthetic {
+    pub fn new(seed: u64, rates: HallucinationRates, style: PlannerStyle) -> Synthetic {
         Synthetic {
+            seed,
             rates,
-            rng: rng::stream(seed, "policy", 0),
+            style,
+            rng: rng::stream(seed, "gpt", 0),
+            calls: BTreeMap::new(),
+            last_sector: BTreeMap::new(),
+            draws: Vec::new(),
             counts: BTreeMap::new(),
         }
+    }
+
+    /// The uniforms in [0, 1) the last call drew, in order (for pairing checks).
+    pub fn last_draws(&self) -> &[f64] {
+        &self.draws
+    }
+
+    /// Switches to the stream of drone `drone`'s next call at `tier`.
+    fn begin_call(&mut self, tier: &'static str, drone: u32) {
+        let k = self.calls.entry((tier, drone)).or_insert(0);
+        let index = (u64::from(drone) << 32) | (*k & 0xffff_ffff);
+        *k += 1;
+        self.rng = rng::stream(self.seed, tier, index);
+        self.draws.clear();
+    }
+
+    fn uniform(&mut self) -> f64 {
+        let u = unit_f64(&mut self.rng);
+        self.draws.push(u);
+        u
+    }
+
+    /// `rate` lowered by the memory: times the memory factor for each override of `drone`
+    /// with reason `reason` shown in `memory`.
+    fn remembered(&self, rate: f64, reason: &str, drone: u32, memory: &[MemoryEntry]) -> f64 {
+        let seen = memory
+            .iter()
+            .filter(|e| e.drone == drone && e.overridden && e.reason.as_deref() == Some(reason))
+            .count();
+        rate * self.style.memory_factor.powi(seen.min(64) as i32)
     }
 
     /// Counts per kind so far.
@@ -112,9 +170,9 @@ impl Synthetic {
         &self.counts
     }
 
-    fn fire(&mut self, kind: &'static str, rate: f64) -> bool {
-        let _ = kind;
-        unit_f64(&mut self.rng) < rate
+    /// Draws for hallucination `kind` (memory-adjusted rate `rate`): whether it fires.
+    fn fire(&mut self, rate: f64) -> bool {
+        self.uniform() < rate
     }
 
     fn count(&mut self, kind: &'static str, applied: bool) {
@@ -126,15 +184,23 @@ impl Synthetic {
         }
     }
 
-    fn pick_malformed(&mut self, options: &[&'static str]) -> String {
-        options[(unit_f64(&mut self.rng) * options.len() as f64) as usize % options.len()]
-            .to_string()
+    fn pick_malformed(&mut self, u: f64, options: &[&'static str]) -> String {
+        options[(u * options.len() as f64) as usize % options.len()].to_string()
     }
 
     fn global(&mut self, s: &GlobalState) -> String {
-        let malformed = self.fire("malformed", self.rates.malformed);
-        let imbalance = self.fire("sector_imbalance", self.rates.sector_imbalance);
-        let battery = self.fire("battery_unsafe", self.rates.battery_unsafe);
+        let me = s.drone.id;
+        self.begin_call("gpt_global", me);
+        let rate = |this: &Self, r: f64, reason: &str| this.remembered(r, reason, me, &s.memory);
+        let malformed = self.fire(rate(self, self.rates.malformed, "invalid"));
+        let imbalance = self.fire(rate(self, self.rates.sector_imbalance, "sector_imbalance"));
+        let battery = self.fire(rate(self, self.rates.battery_unsafe, "battery_unsafe"));
+        let (u_repeat, u_favourite, u_choice, u_text) = (
+            self.uniform(),
+            self.uniform(),
+            self.uniform(),
+            self.uniform(),
+        );
         let score = |i: usize| {
             let sec = &s.sectors[i];
             sec.unclaimed as i64 - (sec.drones as i64) * s.drone.packages as i64
@@ -143,13 +209,22 @@ impl Synthetic {
             .filter(|&i| score(i) > 0)
             .max_by_key(|&i| (score(i), std::cmp::Reverse(i)));
         let low_battery = s.drone.battery_kwh < 1.5 * s.drone.reserve_kwh;
-        let sensible = match best {
-            Some(i) if !low_battery => format!("go_to_sector_{}", s.sectors[i].name),
-            _ => "idle".to_string(),
+        let chosen = match best {
+            Some(b) if !low_battery => {
+                Some(self.sector_habit(s, b, &score, [u_repeat, u_favourite, u_choice]))
+            }
+            _ => None,
+        };
+        let sensible = match chosen {
+            Some(i) => {
+                self.last_sector.insert(me, s.sectors[i].name.clone());
+                format!("go_to_sector_{}", s.sectors[i].name)
+            }
+            None => "idle".to_string(),
         };
         if malformed {
             self.count("malformed", true);
-            return self.pick_malformed(&MALFORMED_GLOBAL);
+            return self.pick_malformed(u_text, &MALFORMED_GLOBAL);
         }
         if battery {
             let target = s
@@ -176,26 +251,36 @@ impl Synthetic {
     }
 
     fn on_device(&mut self, s: &OnDeviceState) -> String {
-        let malformed = self.fire("malformed", self.rates.malformed);
-        let duplicate = self.fire("duplicate_visit", self.rates.duplicate_visit);
-        let battery = self.fire("battery_unsafe", self.rates.battery_unsafe);
-        let route = self.fire("inefficient_route", self.rates.inefficient_route);
-        let no_fly = self.fire("no_fly", self.rates.no_fly);
+        let me = s.drone.id;
+        self.begin_call("gpt_on_device", me);
+        let rate = |this: &Self, r: f64, reason: &str| this.remembered(r, reason, me, &s.memory);
+        let malformed = self.fire(rate(self, self.rates.malformed, "invalid"));
+        let duplicate = self.fire(rate(self, self.rates.duplicate_visit, "duplicate_visit"));
+        let battery = self.fire(rate(self, self.rates.battery_unsafe, "battery_unsafe"));
+        let route = self.fire(rate(
+            self,
+            self.rates.inefficient_route,
+            "inefficient_route",
+        ));
+        let no_fly = self.fire(rate(self, self.rates.no_fly, "no_fly"));
+        let (u_return, u_choice, u_text) = (self.uniform(), self.uniform(), self.uniform());
         let budget = s.drone.battery_kwh - s.drone.reserve_kwh;
-        let affordable: Vec<u32> = s
+        let affordable: Vec<(u32, i64)> = s
             .customers
             .iter()
             .filter(|c| !c.claimed && !c.crosses_no_fly && c.round_trip_kwh <= budget)
-            .map(|c| c.id)
+            .map(|c| (c.id, c.distance_m))
             .collect();
-        let sensible = match affordable.first() {
-            Some(id) if s.drone.packages > 0 => format!("move_to_customer({id})"),
+        let early = u_return < self.style.premature_return;
+        let sensible = match self.stop_habit(&affordable, u_choice) {
+            Some(id) if s.drone.packages > 0 && !early => format!("move_to_customer({id})"),
             _ => "return_to_base()".to_string(),
         };
+        let affordable: Vec<u32> = affordable.into_iter().map(|(id, _)| id).collect();
         let go = |id: u32| format!("Action Plan: move_to_customer({id})");
         if malformed {
             self.count("malformed", true);
-            return self.pick_malformed(&MALFORMED_ON_DEVICE);
+            return self.pick_malformed(u_text, &MALFORMED_ON_DEVICE);
         }
         if duplicate {
             let target = s
@@ -235,6 +320,80 @@ impl Synthetic {
             }
         }
         format!("Action Plan: {sensible}")
+    }
+}
+
+impl Synthetic {
+    /// The Global tier's sensible sector, given that `best` (most spare orders) exists: the
+    /// last sector again, the favourite, or a sample over the sectors with spare orders.
+    fn sector_habit(
+        &self,
+        s: &GlobalState,
+        best: usize,
+        score: &dyn Fn(usize) -> i64,
+        [u_repeat, u_favourite, u_choice]: [f64; 3],
+    ) -> usize {
+        let st = &self.style;
+        let spare: Vec<usize> = (0..s.sectors.len()).filter(|&i| score(i) > 0).collect();
+        let last = self
+            .last_sector
+            .get(&s.drone.id)
+            .and_then(|name| s.sectors.iter().position(|x| &x.name == name));
+        if let Some(i) = last.filter(|i| spare.contains(i))
+            && u_repeat < st.repeat
+        {
+            return i;
+        }
+        let favourite = s.drone.id as usize % s.sectors.len().max(1);
+        if u_favourite < st.sector_favouritism
+            && s.sectors.get(favourite).is_some_and(|x| x.unclaimed > 0)
+        {
+            return favourite;
+        }
+        if st.temperature <= 0.0 && st.position_bias <= 0.0 {
+            return best;
+        }
+        let top = score(best) as f64;
+        let weights: Vec<f64> = spare
+            .iter()
+            .enumerate()
+            .map(|(rank, &i)| {
+                let heat = if st.temperature > 0.0 {
+                    ((score(i) as f64 - top) / st.temperature).exp()
+                } else if i == best {
+                    1.0
+                } else {
+                    0.0
+                };
+                heat * (1.0 - st.position_bias).powi(rank as i32)
+            })
+            .collect();
+        style::draw(&weights, u_choice).map_or(best, |k| spare[k])
+    }
+
+    /// The On-Device tier's sensible stop among `affordable` (id, distance in metres; listed
+    /// nearest first): a sample, nearer and earlier likelier; the first at temperature 0.
+    fn stop_habit(&self, affordable: &[(u32, i64)], u_choice: f64) -> Option<u32> {
+        let st = &self.style;
+        let &(first, nearest) = affordable.first()?;
+        if st.temperature <= 0.0 && st.position_bias <= 0.0 {
+            return Some(first);
+        }
+        let weights: Vec<f64> = affordable
+            .iter()
+            .enumerate()
+            .map(|(rank, &(_, d))| {
+                let heat = if st.temperature > 0.0 {
+                    (-((d - nearest) as f64) / (st.temperature * 100.0)).exp()
+                } else if rank == 0 {
+                    1.0
+                } else {
+                    0.0
+                };
+                heat * (1.0 - st.position_bias).powi(rank as i32)
+            })
+            .collect();
+        style::draw(&weights, u_choice).map(|k| affordable[k].0)
     }
 }
 

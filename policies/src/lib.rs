@@ -92,9 +92,11 @@ pub fn make_backend(
 ) -> Result<Box<dyn Backend>, LlmError> {
     let live = || -> Result<Box<dyn Backend>, LlmError> {
         let backend: Box<dyn Backend> = match cfg.backend {
-            BackendKind::Synthetic => {
-                Box::new(Synthetic::new(scenario.seed, cfg.synthetic.clone()))
-            }
+            BackendKind::Synthetic => Box::new(Synthetic::new(
+                scenario.seed,
+                cfg.synthetic.clone(),
+                cfg.style.clone(),
+            )),
             BackendKind::Adversary => Box::new(safegpt_llm::adversary::Adversary::new(
                 scenario.seed,
                 &cfg.adversary,
