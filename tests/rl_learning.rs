@@ -54,8 +54,19 @@ fn training_is_identical_at_any_thread_count() {
         let (b, log_b) = train_with_threads(2, policy);
         assert_eq!(a.to_json(), b.to_json(), "{policy}");
         assert_eq!(log_a, log_b, "{policy}");
-        let fresh = Agent::new(a.agent.config.clone(), &mut Pcg64Mcg::new(1));
-        assert_ne!(a.agent.actor, fresh.actor, "training moved the weights");
+        // The agent training started from: the same run with no episode.
+        let (start, _) = train(&small(), &ctx(0.1), &options(0, policy), |_| {}).unwrap();
+        assert_eq!(start.episodes, 0);
+        assert_ne!(
+            a.agent.actor.flat(),
+            start.agent.actor.flat(),
+            "{policy}: training moved the actor"
+        );
+        assert_ne!(
+            a.agent.q_reward.flat(),
+            start.agent.q_reward.flat(),
+            "{policy}: training moved the reward critic"
+        );
     }
 }
 
@@ -142,8 +153,15 @@ fn the_safety_critic_overrides_choices_above_b_and_only_those() {
     assert_eq!((c.index, c.picked), (1, Picked::CriticOverride));
 }
 
+/// A candidate whose only distinctive feature is column `tag` (0-7 are the drone's state).
+fn tagged(action: StopDecision, tag: usize, cost: f64, is_proposal: bool) -> Candidate {
+    let mut c = candidate(action, cost, is_proposal);
+    c.features[tag] = 1.0;
+    c
+}
+
 #[test]
-fn updates_fit_the_critics_to_a_fixed_batch() {
+fn updates_fit_the_reward_critic_to_a_fixed_batch() {
     let mut agent = Agent::new(AgentConfig::default(), &mut Pcg64Mcg::new(5));
     let mut batch = Vec::new();
     for i in 0..32 {
@@ -153,7 +171,6 @@ fn updates_fit_the_critics_to_a_fixed_batch() {
         ];
         let mut t = Transition::open(&cands, (i % 2) as usize);
         t.reward = if i % 2 == 0 { 1.0 } else { -1.0 };
-        t.costs = [f64::from(i % 2), 0.0, 0.0];
         t.done = true;
         batch.push(t);
     }
@@ -167,9 +184,70 @@ fn updates_fit_the_critics_to_a_fixed_batch() {
         last[0] < 0.1 * first[0],
         "reward critic {first:?} -> {last:?}"
     );
-    assert!(
-        last[1] <= first[1] + 1e-12,
-        "cost critic {first:?} -> {last:?}"
-    );
     assert_eq!(COST_CHANNELS, 3);
+}
+
+/// The cost critic learns the cost-to-go `G`: a stop that costs nothing now but leads to a
+/// state whose only action costs 1 gets `G ≈ γ_c`, and that learned `G` alone, with zero
+/// immediate cost, makes the override replace the GPT's proposal. Without the updates (the
+/// mechanism switched off) `G` stays near its initial value and the proposal stands.
+#[test]
+fn a_learned_cost_to_go_alone_triggers_the_override() {
+    use safegpt_engine::ids::CustomerId;
+    let fresh = Agent::new(AgentConfig::default(), &mut Pcg64Mcg::new(11));
+    let mut agent = fresh.clone();
+    let risky = tagged(StopDecision::MoveToCustomer(CustomerId(1)), 0, 0.0, true);
+    let calm = tagged(StopDecision::MoveToCustomer(CustomerId(2)), 1, 0.0, false);
+    let trap = tagged(StopDecision::ReturnToBase, 2, 1.0, false);
+    let mut batch = Vec::new();
+    for _ in 0..8 {
+        // risky -> a state whose only action costs 1.
+        let mut t = Transition::open(&[risky.clone(), calm.clone()], 0);
+        t.next_features = safegpt_shield::learned::buffer::rows(std::slice::from_ref(&trap));
+        batch.push(t);
+        // calm and the trap end the episode.
+        let mut t = Transition::open(&[risky.clone(), calm.clone()], 1);
+        t.done = true;
+        batch.push(t);
+        let mut t = Transition::open(std::slice::from_ref(&trap), 0);
+        t.done = true;
+        batch.push(t);
+    }
+    let refs: Vec<&Transition> = batch.iter().collect();
+    for _ in 0..600 {
+        agent.update(&refs);
+    }
+    let g = |a: &Agent, c: &Candidate| {
+        let x = ndarray::Array2::from_shape_vec((1, FEATURES), c.features.to_vec()).unwrap();
+        a.cost_values(x.view()).row(0).sum()
+    };
+    let gamma = agent.config.cost_gamma;
+    assert!(
+        (g(&agent, &risky) - gamma).abs() < 0.1,
+        "Q_c(risky) = {} should approach γ_c = {gamma}",
+        g(&agent, &risky)
+    );
+    assert!(g(&agent, &calm) < 0.2, "Q_c(calm) = {}", g(&agent, &calm));
+    // Only the trust prior speaks for the actor: it picks the GPT's proposal.
+    let mut trained = agent.clone();
+    trained.actor.w2.fill(0.0);
+    trained.config.override_threshold = 0.5;
+    let cands = [risky.clone(), calm.clone()];
+    let c = trained.choose(&cands, None);
+    assert_eq!(risky.costs, [0.0; COST_CHANNELS], "no immediate cost");
+    assert_eq!(
+        (c.index, c.picked),
+        (1, Picked::CriticOverride),
+        "G alone overrides"
+    );
+    let mut untrained = fresh;
+    untrained.actor.w2.fill(0.0);
+    untrained.config.override_threshold = 0.5;
+    let c = untrained.choose(&cands, None);
+    assert_eq!(
+        (c.index, c.picked),
+        (0, Picked::Actor),
+        "an untrained critic has learned no cost-to-go (Q_c = {})",
+        g(&untrained, &risky)
+    );
 }
