@@ -81,7 +81,7 @@ impl PlannerStyle {
 /// [0, 1); the last positive index if rounding leaves `u` past the total.
 pub(super) fn draw(weights: &[f64], u: f64) -> Option<usize> {
     let total: f64 = weights.iter().sum();
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         return None;
     }
     let mut left = u * total;
