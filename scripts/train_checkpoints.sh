@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Trains the checkpoints shipped in checkpoints/ (built into the binary as the defaults of
-# `safegpt` and `rl_only`): 10,000 episodes of scenarios/paper.scn each, synthetic backend.
+# Trains the checkpoints shipped in checkpoints/: 10,000 episodes each, synthetic backend.
+# The paper.scn pair is built into the binary as the defaults of `safegpt` and `rl_only`; the
+# paper_regime.scn pair is used with `--checkpoint safegpt=checkpoints/paper_regime_safegpt.json`.
 # The GPT is made noisier than the paper's Table V while training (5 % per kind, 2 %
 # malformed) so the learned layer sees enough hallucinations to learn from; evaluation uses
 # any rates. Deterministic: the same command gives the same files on any machine and thread
@@ -15,3 +16,7 @@ noisy=(--set policy.hallucination.duplicate_visit=0.05 --set policy.hallucinatio
   --out checkpoints/paper_safegpt.json --log checkpoints/paper_safegpt.log.jsonl "$@"
 ./target/release/safegpt train scenarios/paper.scn --episodes 10000 --policy rl_only \
   --out checkpoints/paper_rl_only.json --log checkpoints/paper_rl_only.log.jsonl "$@"
+./target/release/safegpt train scenarios/paper_regime.scn --episodes 10000 --policy safegpt "${noisy[@]}" \
+  --out checkpoints/paper_regime_safegpt.json --log checkpoints/paper_regime_safegpt.log.jsonl "$@"
+./target/release/safegpt train scenarios/paper_regime.scn --episodes 10000 --policy rl_only \
+  --out checkpoints/paper_regime_rl_only.json --log checkpoints/paper_regime_rl_only.log.jsonl "$@"

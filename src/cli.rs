@@ -188,6 +188,62 @@ impl CheckpointArgs {
     }
 }
 
+/// Parses a list of root seeds: single seeds and inclusive ranges, separated by commas or
+/// spaces (`1..10`, `1,2,3`, `1..3,7`, `"1 2 3"`). The same syntax as `sweep --seeds`.
+pub(crate) fn parse_seed_list(text: &str) -> Result<Vec<u64>, String> {
+    let mut seeds = Vec::new();
+    for part in text
+        .split([',', ' '])
+        .map(str::trim)
+        .filter(|p| !p.is_empty())
+    {
+        let number = |t: &str| {
+            t.trim()
+                .parse::<u64>()
+                .map_err(|_| format!("`{t}` is not a seed (a whole number >= 0) in `{text}`"))
+        };
+        match part.split_once("..") {
+            Some((a, b)) => {
+                let (a, b) = (number(a)?, number(b.trim_start_matches('='))?);
+                if b < a {
+                    return Err(format!(
+                        "the range `{part}` runs backwards; write `{b}..{a}`"
+                    ));
+                }
+                if b - a >= 1_000_000 {
+                    return Err(format!(
+                        "the range `{part}` holds more than a million seeds"
+                    ));
+                }
+                seeds.extend(a..=b);
+            }
+            None => seeds.push(number(part)?),
+        }
+    }
+    if seeds.is_empty() {
+        return Err("no seed given; write e.g. `1..10` or `1,2,3`".into());
+    }
+    Ok(seeds)
+}
+
+/// A list of seeds as one clap value (see [`parse_seed_list`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct SeedList(pub Vec<u64>);
+
+impl std::str::FromStr for SeedList {
+    type Err = String;
+    fn from_str(s: &str) -> Result<SeedList, String> {
+        parse_seed_list(s).map(SeedList)
+    }
+}
+
+impl std::fmt::Display for SeedList {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let text: Vec<String> = self.0.iter().map(u64::to_string).collect();
+        write!(f, "{}", text.join(","))
+    }
+}
+
 /// Parses one `POLICY=FILE`.
 fn parse_checkpoint(text: &str) -> Result<(String, std::path::PathBuf), String> {
     match text.split_once('=') {

@@ -47,7 +47,12 @@ fn train_writes_a_checkpoint_and_a_log_that_run_and_compare_load() {
     let c: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&ckpt).unwrap()).unwrap();
     assert_eq!(c["episodes"], 16);
-    assert_eq!(c["format"], "safegpt-checkpoint/1");
+    assert_eq!(c["format"], "safegpt-checkpoint/2");
+    assert!(
+        c["trained_on"]["customers"].is_string(),
+        "{}",
+        c["trained_on"]
+    );
 
     // `run` loads it through the policy block...
     let set = format!("policy.checkpoint=\"{}\"", ckpt.display());
@@ -81,7 +86,83 @@ fn train_writes_a_checkpoint_and_a_log_that_run_and_compare_load() {
     args.extend(SMALL);
     let md = ok(&safegpt(&args));
     assert!(md.contains("| safegpt |"), "{md}");
+
+    // ...and `run` through --checkpoint, which must name the policy flown.
+    let mut args = vec![
+        "run",
+        "scenarios/paper.scn",
+        "--set",
+        "policy=safegpt",
+        "--checkpoint",
+        &flag,
+        "--format",
+        "json",
+    ];
+    args.extend(SMALL);
+    let out = safegpt(&args);
+    let report: serde_json::Value = serde_json::from_str(&ok(&out)).unwrap();
+    let trained = &report["policy_stats"]["learned"]["checkpoint_trained_on"];
+    assert_eq!(trained["scenario"], "paper");
+    assert_eq!(
+        trained["differs"],
+        serde_json::json!([]),
+        "trained on this very set-up"
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).is_empty());
+    let wrong = format!("rl_only={}", ckpt.display());
+    let out = safegpt(&[
+        "run",
+        "scenarios/paper.scn",
+        "--set",
+        "policy=safegpt",
+        "--checkpoint",
+        &wrong,
+    ]);
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("this run flies `safegpt`"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The built-in checkpoint, trained on `paper.scn`, used on another scenario: the run warns
+/// on stderr and the report names what differs.
+#[test]
+fn a_checkpoint_used_on_another_scenario_is_flagged() {
+    let out = safegpt(&[
+        "run",
+        "scenarios/rush_hour.scn",
+        "--set",
+        "policy=safegpt",
+        "--format",
+        "json",
+    ]);
+    let report: serde_json::Value = serde_json::from_str(&ok(&out)).unwrap();
+    let trained = &report["policy_stats"]["learned"]["checkpoint_trained_on"];
+    assert_eq!(trained["scenario"], "paper");
+    assert!(
+        trained["differs"].as_array().is_some_and(|d| !d.is_empty()),
+        "{trained}"
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("trained on `paper`") && err.contains("customers"),
+        "{err}"
+    );
+    let out = safegpt(&[
+        "run",
+        "scenarios/paper.scn",
+        "--set",
+        "policy=safegpt",
+        "--format",
+        "json",
+    ]);
+    assert!(
+        String::from_utf8_lossy(&out.stderr).is_empty(),
+        "no warning on its own scenario"
+    );
 }
 
 #[test]
@@ -167,4 +248,29 @@ fn bad_arguments_are_refused_clearly() {
     ]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/c.json"));
+}
+
+/// `compare --seeds` takes the same lists and ranges as `sweep --seeds`.
+#[test]
+fn compare_seeds_take_ranges_and_lists() {
+    let head = |seeds: &str| {
+        let out = safegpt(&[
+            "compare",
+            "scenarios/paper.scn",
+            "--policies",
+            "greedy",
+            "--seeds",
+            seeds,
+            "--set",
+            "horizon=20 steps of 10 s",
+        ]);
+        ok(&out).lines().next().unwrap_or_default().to_string()
+    };
+    let want = "seeds [1, 2, 3, 7]";
+    for form in ["1..3,7", "1,2,3,7", "1 2 3 7", "1..2, 3..3 ,7"] {
+        assert!(head(form).contains(want), "{form}: {}", head(form));
+    }
+    let out = safegpt(&["compare", "scenarios/paper.scn", "--seeds", "5..2"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("write `2..5`"));
 }

@@ -8,7 +8,7 @@ use rand_pcg::Pcg64Mcg;
 use safegpt_engine::policy::StopDecision;
 use safegpt_engine::scenario::Scenario;
 use safegpt_lab::train::{TrainOptions, train};
-use safegpt_shield::learned::agent::{Agent, AgentConfig, Picked};
+use safegpt_shield::learned::agent::{Agent, AgentConfig, OverrideRule, Picked};
 use safegpt_shield::learned::buffer::Transition;
 use safegpt_shield::learned::checkpoint::Checkpoint;
 use safegpt_shield::learned::features::{Action, COST_CHANNELS, Candidate, FEATURES, RewardSpec};
@@ -90,7 +90,9 @@ fn checkpoints_round_trip_bit_for_bit_and_bad_ones_are_refused() {
         "{e}"
     );
 
-    let wrong = c.to_json().replace("safegpt-checkpoint/1", "other/9");
+    let wrong = c
+        .to_json()
+        .replace(safegpt_shield::learned::checkpoint::FORMAT, "other/9");
     let e = Checkpoint::from_json(&wrong, "x").unwrap_err().to_string();
     assert!(e.contains("other/9"), "{e}");
 
@@ -121,7 +123,7 @@ fn candidate(action: StopDecision, cost: f64, is_proposal: bool) -> Candidate {
         action: Action::Stop(action),
         features,
         reward: 0.0,
-        costs: [cost, 0.0, 0.0],
+        costs: [cost, 0.0, 0.0, 0.0],
         is_proposal,
     }
 }
@@ -140,6 +142,8 @@ fn the_safety_critic_overrides_choices_above_b_and_only_those() {
         ),
         candidate(StopDecision::ReturnToBase, 0.0, false),
     ];
+    // The paper's absolute rule `Q_c > b`.
+    agent.config.override_rule = OverrideRule::Absolute;
     agent.config.override_threshold = 0.8;
     let c = agent.choose(&cands, None);
     assert_eq!((c.index, c.picked), (1, Picked::CriticOverride));
@@ -151,6 +155,29 @@ fn the_safety_critic_overrides_choices_above_b_and_only_those() {
     agent.q_cost.b2[0] = 5.0;
     let c = agent.choose(&cands, None);
     assert_eq!((c.index, c.picked), (1, Picked::CriticOverride));
+    // The default rule compares with the cheapest productive candidate: a cost-to-go shared
+    // by every candidate no longer overrides, the immediate excess of 1 still does.
+    agent.config.override_rule = OverrideRule::Excess;
+    agent.config.override_threshold = 0.8;
+    // Returning home is not productive, so it does not set the bar: the proposal stands.
+    let mut more = cands.to_vec();
+    more[0].features[8] = 1.0;
+    let c = agent.choose(&more, None);
+    assert_eq!((c.index, c.picked), (0, Picked::Actor));
+    // Another customer at no cost does: the proposal's excess of 1 overrides.
+    let mut other = candidate(
+        StopDecision::MoveToCustomer(safegpt_engine::ids::CustomerId(5)),
+        0.0,
+        false,
+    );
+    other.features[8] = 1.0;
+    more.push(other);
+    let c = agent.choose(&more, None);
+    assert_eq!(c.picked, Picked::CriticOverride);
+    assert_ne!(c.index, 0);
+    agent.config.override_threshold = 1.5;
+    let c = agent.choose(&more, None);
+    assert_eq!((c.index, c.picked), (0, Picked::Actor));
 }
 
 /// A candidate whose only distinctive feature is column `tag` (0-7 are the drone's state).
@@ -184,7 +211,7 @@ fn updates_fit_the_reward_critic_to_a_fixed_batch() {
         last[0] < 0.1 * first[0],
         "reward critic {first:?} -> {last:?}"
     );
-    assert_eq!(COST_CHANNELS, 3);
+    assert_eq!(COST_CHANNELS, 4);
 }
 
 /// The cost critic learns the cost-to-go `G`: a stop that costs nothing now but leads to a
@@ -249,5 +276,77 @@ fn a_learned_cost_to_go_alone_triggers_the_override() {
         (0, Picked::Actor),
         "an untrained critic has learned no cost-to-go (Q_c = {})",
         g(&untrained, &risky)
+    );
+}
+
+/// The multipliers respond end to end: the same training with a tight `inefficient_route`
+/// budget ends with a larger multiplier and a lower route cost than with a loose one.
+/// Broken on purpose (dual steps of 0), λ stays at its start and the test fails.
+#[test]
+fn a_tighter_budget_raises_the_multiplier_and_lowers_the_cost() {
+    let run = |d: f64| {
+        let mut o = options(240, "safegpt");
+        o.config.budgets = [10.0, 10.0, d, 10.0];
+        train(&small(), &ctx(0.2), &o, |_| {}).unwrap()
+    };
+    let tail = |logs: &[safegpt_lab::train::IterationLog], k: usize| {
+        let last = &logs[logs.len() - 15..];
+        last.iter().map(|l| l.mean_cost[k]).sum::<f64>() / last.len() as f64
+    };
+    let (loose, loose_logs) = run(10.0);
+    let (tight, tight_logs) = run(0.0);
+    let route = 2;
+    let (l_loose, l_tight) = (
+        loose.agent.lagrange.values()[route],
+        tight.agent.lagrange.values()[route],
+    );
+    assert!(
+        l_tight > l_loose + 0.1,
+        "λ_route: {l_tight} with a tight budget, {l_loose} with a loose one"
+    );
+    let (c_loose, c_tight) = (tail(&loose_logs, route), tail(&tight_logs, route));
+    assert!(
+        c_tight < c_loose,
+        "route cost over the last iterations: {c_tight} tight, {c_loose} loose"
+    );
+}
+
+/// Training pays: `rl_only` after 400 episodes of the paper scenario earns a higher mean
+/// return than the agent it started from, on five fixed evaluation seeds, by at least 0.2
+/// (measured: 93.56 untrained, 93.86 trained; the untrained actor already chooses only
+/// among the hard layer's admissible actions, so the room is small). With the updates
+/// switched off the two agents are the same and the test fails.
+#[test]
+fn training_raises_the_return_on_a_fixed_evaluation_set() {
+    let dir = std::env::temp_dir().join(format!("safegpt-learn-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mean_return = |episodes: u64| {
+        let mut o = options(episodes, "rl_only");
+        o.config.episodes_per_iteration = 8;
+        let (c, _) = train(&Scenario::paper(), &ctx(0.0), &o, |_| {}).unwrap();
+        let path = dir.join(format!("c{episodes}.json"));
+        safegpt_policies::checkpoint_file::save(&c, &path).unwrap();
+        let total: f64 = (100..105)
+            .map(|seed| {
+                let mut s = Scenario::paper();
+                s.seed = seed;
+                s.policy.name = "rl_only".into();
+                s.policy.params.insert(
+                    "checkpoint".into(),
+                    serde_json::Value::String(path.display().to_string()),
+                );
+                let out = safegpt_lab::run::run_episode(&s, Default::default(), &ctx(0.0)).unwrap();
+                out.report.policy_stats["learned"]["episode_return"]
+                    .as_f64()
+                    .unwrap()
+            })
+            .sum();
+        total / 5.0
+    };
+    let (before, after) = (mean_return(0), mean_return(400));
+    std::fs::remove_dir_all(&dir).ok();
+    assert!(
+        after > before + 0.2,
+        "mean evaluation return {before:.3} untrained, {after:.3} after 400 episodes"
     );
 }

@@ -127,8 +127,12 @@ pub struct EpisodeReport {
     pub ordered: u32,
     /// Customers in the scenario, including those whose orders never arrived.
     pub total_customers: u32,
-    /// `delivered / ordered`, in [0, 1] (1 when nothing was ordered).
+    /// `delivered / ordered`, in [0, 1] (1 when nothing was ordered); with a deadline
+    /// (`customers { deadline = ... }`), `on_time / ordered`.
     pub success_rate: f64,
+    /// Deliveries made within their order's deadline; absent without a deadline.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub on_time: Option<u32>,
     /// Time of the last delivery, seconds (0 if none).
     pub makespan_s: f64,
     /// When the episode ended, seconds.

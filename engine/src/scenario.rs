@@ -4,9 +4,11 @@
 //! code (start from [`Scenario::paper`]). [`Scenario::validate`] checks the static constraints
 //! that the simulator relies on; the DSL reports the same problems with source spans first.
 
+mod fingerprint;
 mod param_problem;
 mod validate;
 
+pub use fingerprint::Fingerprint;
 pub use param_problem::{ParamCheck, ParamProblem};
 pub use validate::{MAX_CUSTOMERS, MAX_DECISION_STEPS, MAX_DRONES, ScenarioError};
 
@@ -136,6 +138,11 @@ pub struct CustomerPlan {
     pub explicit: Vec<ExplicitCustomer>,
     /// Generated groups; each draws from its own RNG sub-stream of `demand`.
     pub generated: Vec<CustomerGroup>,
+    /// Every order must be delivered within this many seconds of its arrival; a later
+    /// delivery still happens but counts as a miss (the paper's strict deadlines). `None`: no
+    /// deadline.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub deadline_s: Option<f64>,
 }
 
 /// One listed customer.
@@ -377,6 +384,7 @@ impl Scenario {
                     placement: Placement::Uniform { sector: None },
                     arrivals: Arrivals::AtStart,
                 }],
+                deadline_s: None,
             },
             horizon: Horizon::steps(300, 10.0),
             seed: 1,

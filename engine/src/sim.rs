@@ -132,6 +132,10 @@ pub struct Simulation {
     pub(crate) finished: Option<&'static str>,
     pub(crate) ordered: u32,
     pub(crate) served: u32,
+    /// Deliveries made after their order's deadline.
+    pub(crate) late: u32,
+    /// Seconds an order may wait for its delivery, if the plan sets a deadline.
+    pub(crate) deadline: Option<SimDuration>,
     pub(crate) last_delivery: SimTime,
     pub(crate) events_processed: u64,
     pub(crate) decisions: u64,
@@ -212,6 +216,11 @@ impl Simulation {
             finished: None,
             ordered: 0,
             served: 0,
+            late: 0,
+            deadline: scenario
+                .customers
+                .deadline_s
+                .map(SimDuration::from_secs_f64),
             last_delivery: SimTime::ZERO,
             events_processed: 0,
             decisions: 0,
@@ -615,8 +624,9 @@ impl Simulation {
             success_rate: if self.ordered == 0 {
                 1.0
             } else {
-                self.served as f64 / self.ordered as f64
+                (self.served - self.late) as f64 / self.ordered as f64
             },
+            on_time: self.deadline.map(|_| self.served - self.late),
             makespan_s: self.last_delivery.as_secs_f64(),
             end_s: self.now.as_secs_f64(),
             end_reason: self.finished.unwrap_or("horizon").to_string(),

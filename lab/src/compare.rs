@@ -48,6 +48,10 @@ pub struct Overrides {
     pub critic: u64,
     /// By the actor preferring another admissible action.
     pub actor: u64,
+    /// Of the critic's, those whose replaced action had no immediate cost: decided by the
+    /// learned cost-to-go `G` alone.
+    #[serde(default)]
+    pub critic_by_future_cost: u64,
 }
 
 /// Everything measured in one episode.
@@ -69,6 +73,9 @@ pub struct EpisodeMetrics {
     pub ordered: u32,
     /// Battery used per drone, percent of capacity, in drone order.
     pub battery_pct: Vec<f64>,
+    /// The warning when the policy's checkpoint was trained on another scenario.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoint_warning: Option<String>,
     /// Total distance flown up to the end of the episode, metres.
     pub distance_m: f64,
     /// Distance with every trip closed (drones in the air at the end flown home), metres.
@@ -179,16 +186,22 @@ pub fn measure(
         let unusable: u64 = tiers.values().map(|t| t.malformed + t.passes).sum();
         *hallucinations.entry("invalid".into()).or_default() += unusable;
     }
+    let by_future_cost = stats
+        .learned
+        .as_ref()
+        .map_or(0, |l| l.critic_overrides_by_future_cost);
     let overrides = match &stats.overrides {
         Some(o) => Overrides {
             rule: o.rule,
             critic: o.critic,
             actor: o.actor,
+            critic_by_future_cost: by_future_cost,
         },
         None => Overrides {
             rule: stats.shield.as_ref().map_or(0, |s| s.overrides),
             critic: stats.learned.as_ref().map_or(0, |l| l.critic_overrides),
             actor: 0,
+            critic_by_future_cost: by_future_cost,
         },
     };
     let metrics = EpisodeMetrics {
@@ -200,6 +213,7 @@ pub fn measure(
         delivered: r.delivered,
         ordered: r.ordered,
         battery_pct: r.drones.iter().map(|d| d.energy_used_pct).collect(),
+        checkpoint_warning: crate::run::checkpoint_warning(r),
         distance_m: r.total_distance_m,
         closed_distance_m: r.closed_trip_distance_m,
         kwh_per_delivery: r.kwh_per_delivery,
@@ -302,6 +316,10 @@ pub struct PolicySummary {
     pub override_pct: [f64; 3],
     /// Share of overrides whose proposal was safe, percent.
     pub false_override_pct: f64,
+    /// Critic overrides decided by the learned cost-to-go alone (no immediate cost), total
+    /// over all episodes.
+    #[serde(default)]
+    pub critic_overrides_by_future_cost: u64,
     /// Executed safety violations, total.
     pub executed_safety_violations: u64,
     /// Drones lost, total.
@@ -396,6 +414,10 @@ impl Comparison {
                         overrides(|o| o.critic),
                         overrides(|o| o.actor),
                     ],
+                    critic_overrides_by_future_cost: runs
+                        .iter()
+                        .map(|r| r.overrides.critic_by_future_cost)
+                        .sum(),
                     false_override_pct: if total_overrides == 0 {
                         0.0
                     } else {
@@ -510,19 +532,20 @@ impl Comparison {
         let _ = writeln!(out, "\n**Safety and efficiency**\n");
         let _ = writeln!(
             out,
-            "| policy | return | cost | overrides rule / critic / actor [%] | false overrides [%] | shield's view: executed safety violations | lost drones | duplicate visits | distance [km] | closed-trip distance [km] | kWh per package | min SoC [%] |"
+            "| policy | return | cost | overrides rule / critic / actor [%] | critic overrides by G alone (total) | false overrides [%] | shield's view: executed safety violations | lost drones | duplicate visits | distance [km] | closed-trip distance [km] | kWh per package | min SoC [%] |"
         );
-        let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
         for p in &s {
             let _ = writeln!(
                 out,
-                "| {} | {} | {} | {:.2} / {:.2} / {:.2} | {:.1} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {:.2} / {:.2} / {:.2} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} |",
                 p.policy,
                 p.episode_return.show(2),
                 p.episode_cost.show(2),
                 p.override_pct[0],
                 p.override_pct[1],
                 p.override_pct[2],
+                p.critic_overrides_by_future_cost,
                 p.false_override_pct,
                 p.executed_safety_violations,
                 p.lost_drones,

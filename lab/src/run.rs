@@ -122,9 +122,13 @@ pub fn render_table(r: &EpisodeReport, wall_time_s: Option<f64>) -> String {
             status
         );
     }
+    let on_time = r
+        .on_time
+        .map(|n| format!(", {n} on time"))
+        .unwrap_or_default();
     let _ = writeln!(
         s,
-        "delivered {}/{} ({:.1} %)  makespan {:.1} s  ended at {:.1} s ({})",
+        "delivered {}/{}{on_time} ({:.1} %)  makespan {:.1} s  ended at {:.1} s ({})",
         r.delivered,
         r.ordered,
         100.0 * r.success_rate,
@@ -176,4 +180,26 @@ pub fn render_table(r: &EpisodeReport, wall_time_s: Option<f64>) -> String {
     }
     s.push('\n');
     s
+}
+
+/// A warning when the episode's learned layer ran on a checkpoint trained on another
+/// scenario: which one, and which parts differ. `None` otherwise.
+pub fn checkpoint_warning(report: &EpisodeReport) -> Option<String> {
+    let t = &report.policy_stats["learned"]["checkpoint_trained_on"];
+    let parts: Vec<&str> = t["differs"]
+        .as_array()?
+        .iter()
+        .filter_map(|v| v.as_str())
+        .collect();
+    if parts.is_empty() {
+        return None;
+    }
+    Some(format!(
+        "warning: the `{}` checkpoint was trained on `{}`, and this scenario differs in its {}; \
+         its choices may not carry over (train one with `safegpt train --policy {}`)",
+        report.policy,
+        t["scenario"].as_str().unwrap_or("?"),
+        parts.join(", "),
+        report.policy
+    ))
 }

@@ -310,6 +310,7 @@ pub fn train(
         safegpt_version: env!("CARGO_PKG_VERSION").to_string(),
         policy: opts.policy.clone(),
         scenario: scenario.name.clone(),
+        trained_on: safegpt_engine::scenario::Fingerprint::of(scenario),
         seed: root,
         episodes: done_before + opts.episodes,
         reward,

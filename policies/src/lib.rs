@@ -241,7 +241,8 @@ pub fn llm_params(
 /// The learned layer of `safegpt` or `rl_only`: the checkpoint the scenario names
 /// (`checkpoint = "file.json"`, relative to the scenario's folder), else the built-in one
 /// trained on `scenarios/paper.scn`; `override_threshold` replaces its `b`. A checkpoint
-/// trained for another policy is refused.
+/// trained for another policy is refused; one trained on another scenario is used, and the
+/// parts that differ are recorded in the layer's stats (`checkpoint_trained_on`).
 pub fn build_learned(
     scenario: &Scenario,
     ctx: &PolicyContext,
@@ -269,9 +270,20 @@ pub fn build_learned(
     if let Some(b) = typed.override_threshold {
         checkpoint.agent.config.override_threshold = b;
     }
+    let differs = checkpoint
+        .trained_on
+        .differences(&safegpt_engine::scenario::Fingerprint::of(scenario))
+        .into_iter()
+        .map(String::from)
+        .collect();
+    let trained_on = safegpt_shield::learned::TrainedOn {
+        scenario: checkpoint.scenario.clone(),
+        differs,
+    };
     Ok(safegpt_shield::learned::LearnedLayer::new(
         std::sync::Arc::new(checkpoint.agent),
         checkpoint.reward,
         safegpt_shield::learned::features::Scale::of(scenario),
-    ))
+    )
+    .trained_on(trained_on))
 }

@@ -241,6 +241,16 @@ impl SectorSurvey {
         let own = self.demands.get(sector.index()).copied().unwrap_or(0);
         best > 0 && own < best - load
     }
+
+    /// How far sending `drone` to `sector` leaves a better-covered sector short, in the
+    /// drone's loads: `max(0, best - own - load) / load` (0 exactly when [`Self::imbalanced`]
+    /// is false).
+    pub fn imbalance_loads(&self, obs: &Observation<'_>, drone: DroneId, sector: SectorId) -> f64 {
+        let best = self.demands.iter().copied().max().unwrap_or(0);
+        let load = obs.drone(drone).map_or(1, |d| i64::from(d.packages.max(1)));
+        let own = self.demands.get(sector.index()).copied().unwrap_or(0);
+        ((best - own - load).max(0)) as f64 / load as f64
+    }
 }
 
 /// Checks a Global decision for `drone` (at the warehouse).

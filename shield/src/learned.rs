@@ -15,6 +15,7 @@
 pub mod agent;
 pub mod buffer;
 pub mod checkpoint;
+mod detour;
 pub mod features;
 pub mod lagrange;
 pub mod mlp;
@@ -44,6 +45,11 @@ pub struct LearnedStats {
     pub decisions: u64,
     /// Decisions where the actor's choice had `Q_c > b` and was replaced.
     pub critic_overrides: u64,
+    /// Of those, the ones decided by the learned cost-to-go `G`: on its immediate cost alone
+    /// the actor's choice would have stood.
+    pub critic_overrides_by_future_cost: u64,
+    /// Of those, the ones where the actor's choice had no immediate cost at all.
+    pub critic_overrides_at_zero_cost: u64,
     /// Decisions where an admissible GPT proposal was not executed (actor or critic).
     pub deviations: u64,
     /// Undiscounted sum of rewards.
@@ -52,6 +58,19 @@ pub struct LearnedStats {
     pub episode_cost: BTreeMap<String, f64>,
     /// Executed actions that broke a safety constraint (must stay 0).
     pub executed_safety_violations: u64,
+    /// What the checkpoint was trained on, and how this scenario differs from it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub checkpoint_trained_on: Option<TrainedOn>,
+}
+
+/// The scenario a checkpoint was trained on, against the one it flies.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TrainedOn {
+    /// The training scenario's name.
+    pub scenario: String,
+    /// The parts of this scenario that differ from the training one (`world`, `aircraft`,
+    /// `fleet`, `customers`, `horizon`); empty when the fingerprints agree.
+    pub differs: Vec<String>,
 }
 
 /// The outcome of one learned decision.
@@ -82,6 +101,12 @@ pub struct LearnedLayer {
 }
 
 impl LearnedLayer {
+    /// This layer, recording that its checkpoint was trained on `trained_on`.
+    pub fn trained_on(mut self, trained_on: TrainedOn) -> LearnedLayer {
+        self.stats.checkpoint_trained_on = Some(trained_on);
+        self
+    }
+
     /// A layer that acts greedily with `agent` (evaluation).
     pub fn new(agent: Arc<Agent>, reward: RewardSpec, scale: Scale) -> LearnedLayer {
         LearnedLayer {
@@ -150,6 +175,12 @@ impl LearnedLayer {
         self.stats.decisions += 1;
         if choice.picked == Picked::CriticOverride {
             self.stats.critic_overrides += 1;
+            if choice.by_future_cost {
+                self.stats.critic_overrides_by_future_cost += 1;
+            }
+            if choice.actor_immediate <= 0.0 {
+                self.stats.critic_overrides_at_zero_cost += 1;
+            }
         }
         if has_proposal && !chosen.is_proposal {
             self.stats.deviations += 1;

@@ -44,7 +44,7 @@ impl Routes {
 /// The customers `drone` can still serve on this trip: its claimed ones first, then its
 /// sector's unclaimed ones by flown distance (ties by id), up to its packages. Unreachable
 /// customers are left out.
-fn candidates(obs: &Observation<'_>, drone: DroneId) -> Vec<CustomerId> {
+pub(crate) fn candidates(obs: &Observation<'_>, drone: DroneId) -> Vec<CustomerId> {
     let Some(me) = obs.drone(drone) else {
         return Vec::new();
     };

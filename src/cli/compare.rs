@@ -22,9 +22,9 @@ pub(super) struct CompareArgs {
     /// Episodes per seed (new customers each).
     #[arg(long, default_value_t = 1)]
     pub episodes: u64,
-    /// Root seeds.
-    #[arg(long, value_delimiter = ',', default_values_t = [1u64, 2, 3, 4, 5])]
-    pub seeds: Vec<u64>,
+    /// Root seeds: `1..10`, `1,2,3` or both (`1..3,7`), as for `sweep --seeds`.
+    #[arg(long, default_value = "1..5")]
+    pub seeds: super::SeedList,
     /// Policies, in table order.
     #[arg(long, value_delimiter = ',', default_values_t = safegpt_policies::registry::names().into_iter().map(String::from).collect::<Vec<_>>())]
     pub policies: Vec<String>,
@@ -63,7 +63,7 @@ pub(super) fn run(args: &CompareArgs) -> miette::Result<ExitCode> {
     }
     let opts = CompareOptions {
         policies: args.policies.clone(),
-        seeds: args.seeds.clone(),
+        seeds: args.seeds.0.clone(),
         episodes: args.episodes,
         checkpoints,
     };
@@ -74,6 +74,14 @@ pub(super) fn run(args: &CompareArgs) -> miette::Result<ExitCode> {
     let comparison = pool
         .install(|| compare(&loaded.scenario, &ctx, &opts))
         .into_diagnostic()?;
+    let warnings: std::collections::BTreeSet<&str> = comparison
+        .runs
+        .iter()
+        .filter_map(|r| r.checkpoint_warning.as_deref())
+        .collect();
+    for w in warnings {
+        eprintln!("{w}");
+    }
     let markdown = comparison.markdown();
     let json = serde_json::to_string_pretty(&serde_json::json!({
         "comparison": comparison,

@@ -57,6 +57,9 @@ pub(super) struct RunArgs {
     /// LLM options (backend, cassette, models).
     #[command(flatten)]
     pub llm: super::LlmArgs,
+    /// Checkpoints of the learned policies.
+    #[command(flatten)]
+    pub checkpoints: super::CheckpointArgs,
 }
 
 /// Runs the command.
@@ -78,6 +81,22 @@ pub(super) fn run(args: &RunArgs) -> miette::Result<ExitCode> {
     if let Some(policy) = &args.policy {
         scenario.policy.name = policy.clone();
     }
+    let checkpoints = args.checkpoints.by_policy();
+    if let Some(other) = checkpoints.keys().find(|p| **p != scenario.policy.name) {
+        return Err(miette::miette!(
+            "--checkpoint {other}=... names `{other}`, but this run flies `{}`",
+            scenario.policy.name
+        ));
+    }
+    if !checkpoints.is_empty() {
+        let policy = scenario.policy.name.clone();
+        let params = scenario.policy.params.clone();
+        scenario = safegpt_lab::compare::for_policy(&scenario, &policy, &checkpoints);
+        // Keep the run's own parameters: `for_policy` only adds the checkpoint.
+        for (k, v) in params {
+            scenario.policy.params.entry(k).or_insert(v);
+        }
+    }
     let started = Instant::now();
     let ctx = args.llm.context(args.scenario.as_deref())?;
     let trace = args.trace || wants_trace || args.view;
@@ -87,6 +106,9 @@ pub(super) fn run(args: &RunArgs) -> miette::Result<ExitCode> {
     let outcome =
         run_episode_until(&scenario, SimOptions { trace }, &ctx, stop_at).into_diagnostic()?;
     let wall = started.elapsed().as_secs_f64();
+    if let Some(w) = safegpt_lab::run::checkpoint_warning(&outcome.report) {
+        eprintln!("{w}");
+    }
     let report_json = serde_json::to_string_pretty(&outcome.report).into_diagnostic()? + "\n";
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir)

@@ -4,7 +4,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use miette::IntoDiagnostic;
 use safegpt_lab::train::{TrainOptions, train};
 use safegpt_shield::learned::agent::AgentConfig;
-use safegpt_shield::learned::features::RewardSpec;
+use safegpt_shield::learned::features::{COST_CHANNELS, COSTS, RewardSpec};
 use safegpt_shield::learned::lagrange::DualUpdate;
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -44,7 +44,7 @@ pub(super) struct TrainArgs {
     #[arg(long)]
     pub override_threshold: Option<f64>,
     /// Episode cost budget d, one value for every soft constraint or one per constraint
-    /// (battery_margin,sector_imbalance,inefficient_route).
+    /// (battery_margin,sector_imbalance,inefficient_route,no_progress).
     #[arg(long, value_delimiter = ',')]
     pub budget: Vec<f64>,
     /// Use the PID Lagrangian instead of plain dual ascent.
@@ -75,9 +75,13 @@ pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
     }
     match args.budget.as_slice() {
         [] => {}
-        [d] => config.budgets = [*d; 3],
-        [a, b, c] => config.budgets = [*a, *b, *c],
-        other => miette::bail!("--budget takes 1 or 3 values, found {}", other.len()),
+        [d] => config.budgets = [*d; COST_CHANNELS],
+        many if many.len() == COST_CHANNELS => config.budgets.copy_from_slice(many),
+        other => miette::bail!(
+            "--budget takes 1 value or {COST_CHANNELS} (one per channel: {}), found {}",
+            COSTS.join(", "),
+            other.len()
+        ),
     }
     if args.pid {
         config.dual = DualUpdate::pid_default();

@@ -24,12 +24,19 @@ pub(super) fn lower(
         cx,
         "customers",
         body,
-        &["list"],
+        &["list", "deadline"],
         &["generate"],
         &["customer"],
     );
     let mut plan = CustomerPlan::default();
     let mut ok = true;
+    if let Some(v) = f.value("deadline") {
+        spans.insert("customers.deadline".into(), v.span);
+        match cx.positive(v, units::TIME, "customers.deadline") {
+            Some(d) => plan.deadline_s = Some(d),
+            None => ok = false,
+        }
+    }
     // Listed customers first (in list order), then the labelled ones, in source order.
     if let Some(v) = f.value("list") {
         if let Some(items) = cx.list(v, "customers.list") {

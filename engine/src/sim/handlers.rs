@@ -364,6 +364,10 @@ impl Simulation {
             drone.stats.deliveries += 1;
         });
         self.served += 1;
+        let arrival = self.customers[c.index()].arrival;
+        if self.deadline.is_some_and(|d| self.now > arrival + d) {
+            self.late += 1;
+        }
         self.last_delivery = self.now;
         self.record(Some(d), TraceKind::Delivered { customer: c });
         self.check_all_served();

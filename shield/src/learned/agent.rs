@@ -56,8 +56,12 @@ pub struct AgentConfig {
     /// so an untrained actor already follows the GPT (π ∝ π_GPT^κ · exp f_θ, a residual
     /// policy); learning moves it away where that pays. 0 for none.
     pub trust_prior: f64,
-    /// Override threshold `b` on the summed `Q_c(s, a)` of the chosen action.
+    /// Override threshold `b` on the summed `Q_c(s, a)` of the chosen action (see
+    /// [`OverrideRule`] for what it is compared with).
     pub override_threshold: f64,
+    /// What `Q_c(s, a)` is compared with: its excess over the cheapest candidate (default) or
+    /// its absolute value (the paper's form).
+    pub override_rule: OverrideRule,
     /// Per-episode cost budgets `d`, one per soft cost channel.
     pub budgets: [f64; COST_CHANNELS],
     /// Initial multiplier.
@@ -92,8 +96,9 @@ impl Default for AgentConfig {
             entropy: 0.01,
             eta: 1.0,
             trust_prior: 3.0,
-            override_threshold: 0.8,
-            budgets: [2.0, 1.0, 1.0],
+            override_threshold: 0.15,
+            override_rule: OverrideRule::Excess,
+            budgets: [2.0, 1.0, 1.0, 1.0],
             lambda_init: 0.001,
             lambda_max: 100.0,
             dual: DualUpdate::Gradient { lr: 0.035 },
@@ -105,6 +110,50 @@ impl Default for AgentConfig {
             cost_window: 50,
         }
     }
+}
+
+/// When the learned override fires.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OverrideRule {
+    /// `Q_c(s, a) > min_a' Q_c(s, a') + b`, the minimum over the candidates that make
+    /// progress (a customer, a sector; all candidates if there is none): the chosen action is
+    /// expected to cost more than `b` above the cheapest productive one. A cost-to-go that
+    /// every action shares (the drone's situation, not its choice) then never triggers it, and
+    /// idling, which defers every cost, cannot set the bar.
+    #[default]
+    Excess,
+    /// `Q_c(s, a) > b`, the paper's form. With graded costs the learned `G` of every action
+    /// drifts above any small `b` during training and the override takes over every decision
+    /// (measured: 98 % overrides, no delivery, `docs/rl.md`).
+    Absolute,
+}
+
+impl OverrideRule {
+    /// The largest summed `Q_c` a candidate may have without being overridden, given every
+    /// candidate's `qc`, which of them make progress, and the threshold `b`.
+    pub fn limit(self, qc: &[f64], productive: &[bool], b: f64) -> f64 {
+        match self {
+            OverrideRule::Absolute => b,
+            OverrideRule::Excess => {
+                let floor = |only: bool| {
+                    qc.iter()
+                        .zip(productive)
+                        .filter(|(_, p)| **p || !only)
+                        .map(|(q, _)| *q)
+                        .fold(f64::INFINITY, f64::min)
+                };
+                let f = floor(true);
+                (if f.is_finite() { f } else { floor(false) }) + b
+            }
+        }
+    }
+}
+
+/// Whether a feature row is a productive candidate: a flight to a customer or a dispatch to
+/// a sector (features 8 and 11).
+fn productive(row: ndarray::ArrayView1<'_, f64>) -> bool {
+    row[8] > 0.5 || row[11] > 0.5
 }
 
 /// Which part of the learned layer picked the executed action.
@@ -126,6 +175,12 @@ pub struct Choice {
     pub picked: Picked,
     /// Summed `Q_c` of the actor's choice before any override.
     pub actor_qc: f64,
+    /// Summed immediate cost of the actor's choice (the part of `actor_qc` that is not the
+    /// learned cost-to-go `G`).
+    pub actor_immediate: f64,
+    /// Whether an override was decided by the learned cost-to-go: the same rule applied to
+    /// the immediate costs alone would have kept the actor's choice.
+    pub by_future_cost: bool,
 }
 
 /// The networks, their optimisers and the multipliers.
@@ -240,7 +295,7 @@ fn with_prior(mut logits: Vec<f64>, x: ArrayView2<'_, f64>, trust_prior: f64) ->
 pub const PROPOSAL_FEATURE: usize = 12;
 
 /// The distribution of the executed action: `p` with the override applied (the mass of every
-/// candidate whose summed `Q_c` exceeds `b` moves to the most likely candidate within `b`, or
+/// candidate whose summed `Q_c` exceeds the limit `b` moves to the most likely candidate within `b`, or
 /// to the one with the smallest `Q_c` when none is).
 pub fn with_override(p: &[f64], qc: &[f64], b: f64) -> Vec<f64> {
     let by_probability = |a: &usize, c: &usize| p[*a].total_cmp(&p[*c]).then(c.cmp(a));
@@ -316,6 +371,8 @@ impl Agent {
                 index: 0,
                 picked: Picked::Actor,
                 actor_qc: 0.0,
+                actor_immediate: 0.0,
+                by_future_cost: false,
             };
         }
         let x = feature_matrix(cands);
@@ -343,14 +400,27 @@ impl Agent {
             }
             None => (0..p.len()).max_by(by_probability).unwrap_or(0),
         };
-        let b = self.config.override_threshold;
+        let useful: Vec<bool> = x.rows().into_iter().map(productive).collect();
+        let b = self
+            .config
+            .override_rule
+            .limit(&qc, &useful, self.config.override_threshold);
+        let actor_immediate: f64 = cands[index].costs.iter().sum();
         if qc[index] <= b {
             return Choice {
                 index,
                 picked: Picked::Actor,
                 actor_qc: qc[index],
+                actor_immediate,
+                by_future_cost: false,
             };
         }
+        let immediate: Vec<f64> = cands.iter().map(|c| c.costs.iter().sum()).collect();
+        let by_future_cost = immediate[index]
+            <= self
+                .config
+                .override_rule
+                .limit(&immediate, &useful, self.config.override_threshold);
         let safe = (0..p.len()).filter(|&i| qc[i] <= b).max_by(by_probability);
         let fallback = safe.unwrap_or_else(|| {
             (0..p.len())
@@ -361,6 +431,8 @@ impl Agent {
             index: fallback,
             picked: Picked::CriticOverride,
             actor_qc: qc[index],
+            actor_immediate,
+            by_future_cost,
         }
     }
 
@@ -428,7 +500,11 @@ impl Agent {
             let (start, end) = next_segments[i];
             let live = if tr.done { 0.0 } else { 1.0 };
             let totals: Vec<f64> = (start..end).map(|j| next_c.row(j).sum()).collect();
-            let executed = with_override(&next_p[start..end], &totals, cfg.override_threshold);
+            let useful: Vec<bool> = (start..end).map(|j| productive(next.row(j))).collect();
+            let limit = cfg
+                .override_rule
+                .limit(&totals, &useful, cfg.override_threshold);
+            let executed = with_override(&next_p[start..end], &totals, limit);
             let v_r: f64 = (start..end)
                 .zip(&executed)
                 .map(|(j, p)| p * next_r[[j, 0]])

@@ -3,7 +3,9 @@
 //! `safegpt-policies`' job (`checkpoint_file`), so the shield does no IO.
 //!
 //! A checkpoint holds the three networks, the multipliers, the hyper-parameters, the reward
-//! specification and where it came from (scenario, seed, episodes, version). Optimiser moments
+//! specification and where it came from (scenario and its fingerprint, seed, episodes,
+//! version). Format 2 (issue 17) has four graded cost channels; format-1 files are refused
+//! with a hint to retrain. Optimiser moments
 //! and target networks are not stored: continuing from a checkpoint restarts them. Floats are
 //! written in their shortest exact form and read back bit for bit.
 
@@ -14,7 +16,7 @@ use std::path::PathBuf;
 use thiserror::Error;
 
 /// Format tag written into every checkpoint.
-pub const FORMAT: &str = "safegpt-checkpoint/1";
+pub const FORMAT: &str = "safegpt-checkpoint/2";
 
 /// A trained learned layer.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -27,6 +29,8 @@ pub struct Checkpoint {
     pub policy: String,
     /// Scenario trained on.
     pub scenario: String,
+    /// Fingerprint of the scenario trained on, to tell when it is used on another one.
+    pub trained_on: safegpt_engine::scenario::Fingerprint,
     /// Root seed of the training run.
     pub seed: u64,
     /// Episodes trained.

@@ -13,11 +13,20 @@
 //! `+delivery` for flying a package to a waiting customer, `−per_km · km` of the leg,
 //! `−per_battery · (energy of the decision's flight phases / capacity)`, and `−idle` for
 //! hovering a step in place. Soft costs (the CMDP's cost channels, one multiplier each, see
-//! [`COSTS`]): `battery_margin` (after the action the drone would come home with less than the
-//! reserve plus a margin), `sector_imbalance` and `inefficient_route` (the shield's constraints
-//! of the same names, which `safegpt` leaves to the learned layer instead of overriding).
+//! [`COSTS`]) are magnitudes, not flags:
+//! - `battery_margin`: how far below the reserve plus the soft margin the drone would come
+//!   home after the action, as a share of that margin, in [0, 1];
+//! - `sector_imbalance`: how many of the drone's loads a better-covered sector is left short
+//!   by a dispatch (0 unless the shield's sector-balance rule objects);
+//! - `inefficient_route`: the extra kilometres of the stop over the drone's planned tour (see
+//!   [`super::detour`]), so it agrees with the routing objective;
+//! - `no_progress`: a return with packages aboard while an order the drone can serve waits
+//!   in its sector, as the share of its capacity still aboard.
+//!
+//! `safegpt`'s hard layer leaves the last three to the learned layer instead of overriding.
 
-use crate::constraints::{SectorSurvey, Violation, check_stop, stop_is_safe};
+use super::detour::Baseline;
+use crate::constraints::{SectorSurvey, returns_early, stop_is_safe};
 use crate::hard::can_hover;
 use safegpt_engine::fleet::AircraftModel;
 use safegpt_engine::geometry::{Point, distance};
@@ -26,10 +35,15 @@ use safegpt_engine::policy::{DroneView, Observation, SectorDecision, StopDecisio
 use serde::{Deserialize, Serialize};
 
 /// Number of features per candidate.
-pub const FEATURES: usize = 22;
+pub const FEATURES: usize = 23;
 
 /// Names of the soft cost channels, in the order of every cost vector.
-pub const COSTS: [&str; 3] = ["battery_margin", "sector_imbalance", "inefficient_route"];
+pub const COSTS: [&str; 4] = [
+    "battery_margin",
+    "sector_imbalance",
+    "inefficient_route",
+    "no_progress",
+];
 
 /// Number of soft cost channels.
 pub const COST_CHANNELS: usize = COSTS.len();
@@ -50,8 +64,8 @@ pub struct RewardSpec {
     /// Penalty for hovering one step in place (on top of its energy). Staying on the ground
     /// costs nothing: a charged drone waiting for orders wastes nothing.
     pub idle: f64,
-    /// Soft margin above the reserve, as a fraction of capacity, below which a decision costs
-    /// one unit of `battery_margin`.
+    /// Soft margin above the reserve, as a fraction of capacity: a decision that leaves less
+    /// costs `battery_margin` in proportion to the shortfall (1 at the reserve itself).
     pub battery_margin: f64,
 }
 
@@ -85,7 +99,7 @@ pub struct Candidate {
     pub features: [f64; FEATURES],
     /// Immediate reward.
     pub reward: f64,
-    /// Immediate soft costs, one per [`COSTS`] entry (0 or 1).
+    /// Immediate soft costs, one per [`COSTS`] entry (magnitudes, see the module docs).
     pub costs: [f64; COST_CHANNELS],
     /// Whether it is the GPT's proposal.
     pub is_proposal: bool,
@@ -151,6 +165,8 @@ struct Context<'m> {
     state: [f64; FEATURES],
     /// Straight distance to the nearest admissible customer of the drone's sector, metres.
     nearest_m: Option<f64>,
+    /// The drone's planned tour, for the graded route cost (airborne decisions only).
+    baseline: Option<Baseline>,
 }
 
 fn context<'a>(obs: &Observation<'a>, drone: DroneId, scale: &Scale) -> Option<Context<'a>> {
@@ -163,11 +179,16 @@ fn context<'a>(obs: &Observation<'a>, drone: DroneId, scale: &Scale) -> Option<C
         model,
         state,
         nearest_m: None,
+        baseline: None,
     })
 }
 
 fn margin_cost(spec: &RewardSpec, capacity_j: f64, margin_after_j: f64) -> f64 {
-    f64::from(u8::from(margin_after_j < spec.battery_margin * capacity_j))
+    let soft_j = spec.battery_margin * capacity_j;
+    if soft_j <= 0.0 {
+        return f64::from(u8::from(margin_after_j < 0.0));
+    }
+    ((soft_j - margin_after_j) / soft_j).clamp(0.0, 1.0)
 }
 
 fn admissible_stop(obs: &Observation<'_>, drone: DroneId, d: StopDecision) -> bool {
@@ -175,7 +196,7 @@ fn admissible_stop(obs: &Observation<'_>, drone: DroneId, d: StopDecision) -> bo
 }
 
 /// Columns of the features that hold the candidate's immediate soft costs.
-pub const COST_FEATURES: std::ops::Range<usize> = 18..21;
+pub const COST_FEATURES: std::ops::Range<usize> = 18..22;
 
 /// Scores any On-Device action for airborne `drone` (admissible or not): its features,
 /// reward and soft costs. `rank` is its position among the admissible customers by distance.
@@ -217,27 +238,32 @@ fn score_stop_in(
                 .nearest_m
                 .map_or(0.0, |n| (straight_m / n.max(1.0) - 1.0).clamp(0.0, 2.0));
             f[17] = f64::from(u8::from(view.sector == me.sector));
-            f[21] = (f64::from(view.sector.map_or(0, |s| obs.unclaimed_count(s))) / 20.0).min(3.0);
-            let inefficient = check_stop(obs, drone, d).contains(&Violation::InefficientRoute);
+            f[22] = (f64::from(view.sector.map_or(0, |s| obs.unclaimed_count(s))) / 20.0).min(3.0);
+            let extra_km = ctx
+                .baseline
+                .as_ref()
+                .map_or(0.0, |b| b.extra_km(obs, drone, c));
             let delivers = me.packages > 0 && !view.served;
             (
                 spec.delivery * f64::from(u8::from(delivers))
                     - spec.per_km * leg_m / 1000.0
                     - spec.per_battery * flight_j / capacity_j,
-                [
-                    margin_cost(spec, capacity_j, margin),
-                    0.0,
-                    f64::from(u8::from(inefficient)),
-                ],
+                [margin_cost(spec, capacity_j, margin), 0.0, extra_km, 0.0],
             )
         }
         StopDecision::ReturnToBase => {
             f[9] = 1.0;
             f[13] = home_m / scale.diagonal_m;
             f[14] = (me.battery_j - home_j - model.reserve_j()) / capacity_j;
+            let capacity = f64::from(model.spec.capacity_packages.max(1));
+            let early = if returns_early(obs, drone) {
+                f64::from(me.packages) / capacity
+            } else {
+                0.0
+            };
             (
                 -spec.per_km * home_m / 1000.0 - spec.per_battery * home_j / capacity_j,
-                [0.0; COST_CHANNELS],
+                [0.0, 0.0, 0.0, early],
             )
         }
         StopDecision::Idle => {
@@ -247,7 +273,7 @@ fn score_stop_in(
             f[14] = margin / capacity_j;
             (
                 -spec.idle - spec.per_battery * hover_j / capacity_j,
-                [margin_cost(spec, capacity_j, margin), 0.0, 0.0],
+                [margin_cost(spec, capacity_j, margin), 0.0, 0.0, 0.0],
             )
         }
     };
@@ -285,7 +311,7 @@ fn score_sector_in(
         + model.drop_energy_j()
         + model.landing_energy_j();
     let margin = me.battery_j - trip_j - model.reserve_j();
-    let imbalance = survey.imbalanced(obs, drone, s);
+    let imbalance = survey.imbalance_loads(obs, drone, s);
     f[11] = 1.0;
     f[13] = nearest_m / scale.diagonal_m;
     f[14] = margin / capacity_j;
@@ -294,16 +320,12 @@ fn score_sector_in(
     } else {
         0.0
     };
-    f[21] = (f64::from(obs.unclaimed_count(s)) / 20.0).min(3.0);
+    f[22] = (f64::from(obs.unclaimed_count(s)) / 20.0).min(3.0);
     finish(
         Action::Sector(d),
         f,
         -spec.per_battery * model.takeoff_energy_j() / capacity_j,
-        [
-            margin_cost(spec, capacity_j, margin),
-            f64::from(u8::from(imbalance)),
-            0.0,
-        ],
+        [margin_cost(spec, capacity_j, margin), imbalance, 0.0, 0.0],
     )
 }
 
@@ -320,7 +342,13 @@ pub fn score(
         return (0.0, [0.0; COST_CHANNELS]);
     };
     let c = match action {
-        Action::Stop(d) => score_stop_in(obs, drone, d, &ctx, None, spec, scale),
+        Action::Stop(d) => {
+            let ctx = Context {
+                baseline: Baseline::of(obs, drone),
+                ..ctx
+            };
+            score_stop_in(obs, drone, d, &ctx, None, spec, scale)
+        }
         Action::Sector(d) => {
             score_sector_in(obs, drone, d, &ctx, &SectorSurvey::of(obs), spec, scale)
         }
@@ -356,6 +384,7 @@ pub fn stop_candidates(
         .collect();
     customers.sort_by(|a, b| a.0.total_cmp(&b.0).then(key(a.1).cmp(&key(b.1))));
     ctx.nearest_m = customers.first().map(|c| c.0);
+    ctx.baseline = Baseline::of(obs, drone);
     customers.truncate(NEAREST_CUSTOMERS);
     let mut actions: Vec<(Option<usize>, StopDecision)> = customers
         .iter()
@@ -448,9 +477,7 @@ fn finish(
     reward: f64,
     costs: [f64; COST_CHANNELS],
 ) -> Candidate {
-    features[18] = costs[0];
-    features[19] = costs[1];
-    features[20] = costs[2];
+    features[COST_FEATURES].copy_from_slice(&costs);
     Candidate {
         action,
         features,
