@@ -233,3 +233,30 @@ fn without_the_shield_the_adversary_does_damage_on_most_scenarios() {
         assert!(hit, "{a:?} never did harm without the shield");
     }
 }
+
+/// Shrunk from the property above (issue 17's run): the walls of the pocket touch at their
+/// corners, so the visibility graph holds coincident waypoints joined by zero-length edges. A
+/// greedy walk over the distance table circled between them and then cut straight through a
+/// wall (one no-fly entry); the corners now come from A*.
+#[test]
+fn regression_coincident_wall_corners() {
+    let c = Case {
+        drones: 3,
+        second_aircraft: None,
+        customers: 55,
+        initial: 0.4023825241049173,
+        reserve: 0.0,
+        zones: vec![
+            (-285.6356694930965, 288.2882603613435, 94.96874489857002),
+            (0.0, 0.0, 30.0),
+            (299.8313393035522, 73.94871203979358, 75.639426098131),
+        ],
+        walled_in: true,
+        chargers: 3,
+        seed: 5088348383510640654,
+    };
+    for policy in ["gpt_rules", "safegpt"] {
+        let l = ledger(&c, policy, &[Attack::Unreachable]);
+        assert_eq!(l.total(), 0, "{policy}: {l:?}");
+    }
+}

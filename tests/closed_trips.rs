@@ -4,25 +4,17 @@
 //! Broken on purpose (the way home left out of the closed-trip figure, or `all_home` ending
 //! at the last delivery), these tests fail.
 
+mod common;
+
 use safegpt_engine::report::EpisodeReport;
 use safegpt_engine::scenario::EpisodeEnd;
-use safegpt_engine::sim::SimOptions;
-use safegpt_lab::run::run_episode;
-use safegpt_policies::PolicyContext;
 use std::path::Path;
 
 fn paper(end: &str, policy: &str) -> EpisodeReport {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.scn");
-    let sets = vec![format!("end={end}"), format!("policy={policy}")];
-    let loaded =
-        safegpt_dsl::load_file(&path, &sets).unwrap_or_else(|d| panic!("{}", d.render_human()));
-    run_episode(
-        &loaded.scenario,
-        SimOptions::default(),
-        &PolicyContext::default(),
+    common::shipped_report(
+        "paper.scn",
+        &[&format!("end={end}"), &format!("policy={policy}")],
     )
-    .expect("runs")
-    .report
 }
 
 /// Under the default end the fleet is cut short at the last delivery; the closed-trip

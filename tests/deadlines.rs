@@ -2,24 +2,13 @@
 //! deadline still happens but is a miss, and the success rate counts on-time deliveries.
 //! Broken on purpose (lateness never counted), the first test fails.
 
+mod common;
+
 use safegpt_engine::report::EpisodeReport;
-use safegpt_engine::sim::SimOptions;
-use safegpt_lab::run::run_episode;
-use safegpt_policies::PolicyContext;
 use std::path::Path;
 
 fn paper(sets: &[&str]) -> EpisodeReport {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.scn");
-    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    let loaded =
-        safegpt_dsl::load_file(&path, &sets).unwrap_or_else(|d| panic!("{}", d.render_human()));
-    run_episode(
-        &loaded.scenario,
-        SimOptions::default(),
-        &PolicyContext::default(),
-    )
-    .expect("runs")
-    .report
+    common::shipped_report("paper.scn", sets)
 }
 
 #[test]

@@ -144,3 +144,20 @@ pub(crate) fn check_invariants(report: &EpisodeReport, trace: &[TraceRecord]) {
         report.delivered
     );
 }
+
+/// The report of one offline episode of the shipped `scenarios/FILE` with `--set` overrides.
+pub(crate) fn shipped_report(file: &str, sets: &[&str]) -> safegpt_engine::report::EpisodeReport {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(file);
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let loaded =
+        safegpt_dsl::load_file(&path, &sets).unwrap_or_else(|d| panic!("{}", d.render_human()));
+    safegpt_lab::run::run_episode(
+        &loaded.scenario,
+        safegpt_engine::sim::SimOptions::default(),
+        &PolicyContext::default(),
+    )
+    .expect("runs")
+    .report
+}

@@ -7,8 +7,8 @@
 //! zone, checked against the *true* zones with [`Zone::blocks_segment`], so every leg of every
 //! path is clear by construction. Shortest paths between waypoints are petgraph Dijkstra
 //! searches, precomputed for all pairs; a query links its two endpoints to the waypoints they
-//! see and takes the best combination; the corners of that path are read off the precomputed
-//! distances by walking the graph.
+//! see and takes the best combination; the corners of that path come from petgraph A* between
+//! the two waypoints it links to.
 //!
 //! Approximating a circle by `m` sides lengthens the part of a detour that follows the circle by
 //! at most a factor `1 / cos(π / m)` (0.48 % for the default 32 sides). Building costs about
@@ -17,7 +17,6 @@
 use super::costs::MatrixCosts;
 use crate::geometry::{Point, Zone, distance, point};
 use petgraph::graph::{NodeIndex, UnGraph};
-use petgraph::visit::EdgeRef;
 use std::f64::consts::PI;
 
 /// Why no path could be given.
@@ -201,8 +200,8 @@ impl ObstaclePaths {
 
     /// The shortest zone-free path from `a` to `b`, with its corners.
     ///
-    /// The same search as [`Self::length_m`], then the corners are read off the precomputed
-    /// waypoint distances by walking the visibility graph (no per-query graph search).
+    /// The same search as [`Self::length_m`], then the corners between the two waypoints it
+    /// links to by petgraph A* on the visibility graph (no per-query copy of the graph).
     pub fn path(&self, a: &Point, b: &Point) -> Result<ObstaclePath, PathError> {
         let Some(link) = self.best_link(a, b)? else {
             return Ok(ObstaclePath {
@@ -246,31 +245,22 @@ impl ObstaclePaths {
         best.map(Some).ok_or_else(|| Self::unreachable(a, b))
     }
 
-    /// The waypoints of a shortest graph path from `from` to `to`, both included: at each
-    /// step the neighbour whose edge plus remaining distance is least. Remaining distances
-    /// fall strictly (edge weights are positive), so the walk ends within `V` steps.
+    /// The waypoints of a shortest graph path from `from` to `to`, both included (petgraph
+    /// A* on the visibility graph; coincident corners of touching zones make zero-length
+    /// edges, so a greedy walk over the distance table could circle between them).
     fn waypoint_walk(&self, from: usize, to: usize) -> Vec<Point> {
-        let v = self.graph.node_count();
-        let mut at = from;
-        let mut out = vec![self.graph[NodeIndex::new(at)]];
-        while at != to && out.len() <= v {
-            let next = self
-                .graph
-                .edges(NodeIndex::new(at))
-                .map(|e| {
-                    let y = if e.source().index() == at {
-                        e.target().index()
-                    } else {
-                        e.source().index()
-                    };
-                    (y, *e.weight() + self.between[y * v + to])
-                })
-                .min_by(|p, q| p.1.total_cmp(&q.1).then(p.0.cmp(&q.0)));
-            let Some((y, _)) = next else { break };
-            at = y;
-            out.push(self.graph[NodeIndex::new(at)]);
+        let target = self.graph[NodeIndex::new(to)];
+        let found = petgraph::algo::astar(
+            &self.graph,
+            NodeIndex::new(from),
+            |n| n.index() == to,
+            |e| *e.weight(),
+            |n| distance(&self.graph[n], &target),
+        );
+        match found {
+            Some((_, nodes)) => nodes.into_iter().map(|n| self.graph[n]).collect(),
+            None => vec![self.graph[NodeIndex::new(from)], target],
         }
-        out
     }
 
     /// Shortest zone-free lengths between all pairs of `points`, metres, as a cost matrix.

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# Reproduces every figure of docs/results.md into docs/results/ (markdown tables from
+# `safegpt compare`, plus the learning curves' data). Offline, deterministic; about two
+# minutes on 2 cores. Usage: bash scripts/results.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release --quiet
+S=./target/release/safegpt
+OUT=docs/results
+mkdir -p "$OUT"
+SEEDS=1..20
+NOISY=(--set policy.hallucination.duplicate_visit=0.2 --set policy.hallucination.battery_unsafe=0.1
+       --set policy.hallucination.inefficient_route=0.1 --set policy.hallucination.sector_imbalance=0.1
+       --set policy.hallucination.malformed=0.05)
+TRAIN_RATES=(--set policy.hallucination.duplicate_visit=0.05 --set policy.hallucination.battery_unsafe=0.05
+       --set policy.hallucination.inefficient_route=0.05 --set policy.hallucination.sector_imbalance=0.05
+       --set policy.hallucination.malformed=0.02)
+REGIME=(--checkpoint safegpt=checkpoints/paper_regime_safegpt.json
+        --checkpoint rl_only=checkpoints/paper_regime_rl_only.json)
+cmp() { local name=$1; shift; echo "== $name: safegpt compare $*" >&2; "$S" compare "$@" > "$OUT/$name.md"; }
+
+# The two scenarios, every policy.
+cmp paper_A scenarios/paper.scn --seeds $SEEDS
+cmp paper_B scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}"
+cmp regime_A scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}"
+cmp regime_B scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}" "${NOISY[@]}"
+
+# The adversary on tight batteries.
+cmp adversary scenarios/tight_battery.scn --seeds 1..3 --backend adversary \
+    --set policy.hallucination.battery_unsafe=0.5 --set policy.hallucination.duplicate_visit=0.2 \
+    --policies gpt_only,gpt_rules,safegpt
+
+# Ablations on paper.scn, run B (noisy GPT). gpt_rules is "hard layer only".
+cmp ablation_override_off scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}" --policies safegpt \
+    --set policy.override_threshold=1000
+for b in 0.05 0.5; do
+  cmp "ablation_b_$b" scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}" --policies safegpt \
+      --set policy.override_threshold=$b
+done
+cmp ablation_memory_off scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}" \
+    --policies gpt_only,gpt_rules,safegpt --set policy.memory=0
+T=$(mktemp -d)
+"$S" train scenarios/paper.scn --episodes 0 --policy safegpt --quiet --out "$T/untrained.json" \
+    --log "$T/untrained.log.jsonl" >&2
+cmp ablation_untrained scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}" --policies safegpt \
+    --checkpoint safegpt="$T/untrained.json"
+for d in 0.25 4; do
+  "$S" train scenarios/paper.scn --episodes 10000 --policy safegpt --quiet "${TRAIN_RATES[@]}" \
+      --budget 2,1,$d,1 --out "$T/d_$d.json" --log "$OUT/train_d_$d.log.jsonl" >&2
+  cmp "ablation_d_$d" scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}" --policies safegpt \
+      --checkpoint safegpt="$T/d_$d.json"
+done
+rm -rf "$T"
+echo "wrote $OUT/" >&2
