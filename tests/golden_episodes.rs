@@ -7,7 +7,6 @@ use common::synthetic;
 
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::SimOptions;
-use safegpt_engine::time::{SimDuration, SimTime};
 use safegpt_lab::run::{episode_snapshot, run_episode_until, snapshot_text};
 use safegpt_llm::{BackendKind, LlmConfig, RecordMode};
 use safegpt_policies::PolicyContext;
@@ -170,12 +169,6 @@ fn paper_classical() {
     check("paper_classical", &s, &PolicyContext::default());
 }
 
-/// How much of the paper episode the real-model SafeGPT cassette covers, simulated seconds.
-/// SmolLM2 took 20-45 s per call on this machine, so the recording was stopped before the
-/// episode's end (see docs/llm.md). The replay keeps the full horizon, which the learned layer
-/// reads, and stops there (`Simulation::stop_at`), so it asks exactly the recorded calls.
-const SAFEGPT_SMOLLM2_STOP_S: f64 = 1570.0;
-
 #[test]
 fn paper_safegpt_replayed_from_real_smollm2() {
     // The checkpoint the cassette was recorded with, so retraining the built-in one does not
@@ -196,10 +189,11 @@ fn paper_safegpt_replayed_from_real_smollm2() {
         llm,
         scenario_dir: root().join("scenarios"),
     };
-    let stop = SimTime::ZERO + SimDuration::from_secs_f64(SAFEGPT_SMOLLM2_STOP_S);
-    let outcome = run_episode_until(&s, SimOptions { trace: true }, &ctx, Some(stop))
+    // The cassette holds the whole episode (re-recorded for issue 17's checkpoint: 169
+    // decisions, every order delivered by 999 s).
+    let outcome = run_episode_until(&s, SimOptions { trace: true }, &ctx, None)
         .unwrap_or_else(|e| panic!("paper_safegpt_smollm2: {e}"));
-    assert_eq!(outcome.report.end_reason, "stopped");
+    assert_eq!(outcome.report.end_reason, "all_served");
     let shield = &outcome.report.policy_stats["shield"];
     assert!(
         shield["overrides"].as_u64().unwrap() > 0 && shield["executed_violations"] == 0,

@@ -97,8 +97,6 @@ const CASES: &[(&str, &str, &[&str])] = &[
         &[
             "--set",
             "policy=safegpt",
-            "--stop-at",
-            "1570",
             "--set",
             "policy.checkpoint=\"../tests/cassettes/paper_safegpt_smollm2.checkpoint.json\"",
             "--config",
