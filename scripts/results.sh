@@ -39,6 +39,8 @@ for b in 0.05 0.5; do
 done
 cmp ablation_memory_off scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}" \
     --policies gpt_only,gpt_rules,safegpt --set policy.memory=0
+cmp ablation_smollm2_profile scenarios/paper.scn --seeds $SEEDS --config configs/smollm2_profile.toml \
+    --policies gpt_only,gpt_rules,safegpt
 T=$(mktemp -d)
 "$S" train scenarios/paper.scn --episodes 0 --policy safegpt --quiet --out "$T/untrained.json" \
     --log "$T/untrained.log.jsonl" >&2

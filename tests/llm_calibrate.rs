@@ -89,3 +89,44 @@ fn injected_hallucinations_are_all_found() {
         c.logistic["on_device"]
     );
 }
+
+/// The `smollm2` profile (`configs/smollm2_profile.toml`) is fitted to the real model: over the
+/// first 400 s of `paper.scn` under `gpt_only`, calibrating the stand-in with it gives the
+/// same duplicate-visit and route-inefficiency shares as calibrating the committed SmolLM2
+/// cassette, within 5 points, and the same 100 % sector imbalance.
+#[test]
+fn the_smollm2_profile_matches_the_real_models_rates() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut s = Scenario::paper();
+    s.policy.name = "gpt_only".into();
+    s.horizon = safegpt_engine::scenario::Horizon::steps(40, 10.0);
+    let run = |llm: LlmConfig| {
+        let ctx = PolicyContext {
+            llm,
+            scenario_dir: root.join("scenarios"),
+        };
+        let mut cal = Calibrator::new(build_gpt_only(&s, &ctx).unwrap());
+        Simulation::new(&s, SimOptions::default())
+            .unwrap()
+            .run_to_end(&mut cal);
+        assert!(cal.failure().is_none(), "{:?}", cal.failure());
+        cal.calibration()
+    };
+    let load = |file: &str| safegpt_llm::RunConfig::load(&root.join(file)).unwrap().llm;
+    let mut real = load("configs/smollm2.toml");
+    real.cassette = Some(root.join("tests/cassettes/paper_gpt_only_smollm2.jsonl"));
+    real.mode = safegpt_llm::RecordMode::Replay;
+    let real = run(real);
+    let fitted = run(load("configs/smollm2_profile.toml"));
+    for (tier, kind, tolerance) in [
+        ("on_device", "duplicate_visit", 0.05),
+        ("on_device", "inefficient_route", 0.05),
+        ("global", "sector_imbalance", 0.01),
+    ] {
+        let (r, f) = (real.rates[tier][kind], fitted.rates[tier][kind]);
+        assert!(
+            (r - f).abs() <= tolerance,
+            "{tier} {kind}: real {r:.3}, profile {f:.3}"
+        );
+    }
+}

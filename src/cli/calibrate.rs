@@ -39,10 +39,13 @@ pub(super) fn run(args: &CalibrateArgs) -> miette::Result<ExitCode> {
     let c = calibrator.calibration();
     println!(
         "calibration of {} ({} decisions, {} delivered)",
-        ctx.llm
-            .cassette
-            .as_ref()
-            .map_or("the live backend".to_string(), |p| p.display().to_string()),
+        match (&ctx.llm.cassette, ctx.llm.backend) {
+            (Some(p), _) => p.display().to_string(),
+            (None, safegpt_llm::BackendKind::Synthetic) => "the synthetic model".to_string(),
+            (None, safegpt_llm::BackendKind::Adversary) => "the adversary".to_string(),
+            (None, safegpt_llm::BackendKind::Openai) =>
+                format!("the live server {}", ctx.llm.server.base_url),
+        },
         outcome.report.decisions,
         outcome.report.delivered
     );
