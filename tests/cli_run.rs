@@ -123,3 +123,27 @@ fn stop_at_ends_the_episode_early_and_bad_times_are_refused() {
         assert!(err.contains("simulated time in seconds"), "{bad}: {err}");
     }
 }
+
+/// Issue 18: a folder given as the scenario is named as such, and `run --view` says where
+/// the page went.
+#[test]
+fn a_folder_is_refused_by_name_and_the_viewer_page_is_announced() {
+    let out = common::safegpt(&["run", "."]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("`.` is a folder"), "{err}");
+    let dir = common::temp_dir("announce_view");
+    let out = common::safegpt(&[
+        "run",
+        "scenarios/paper.scn",
+        "--set",
+        "horizon=20 steps of 10 s",
+        "--view",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    common::ok(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("view.html"), "{err}");
+    assert!(dir.join("view.html").is_file());
+}

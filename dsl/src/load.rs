@@ -118,6 +118,14 @@ fn load_disk(
     axes: &[String],
     policy_check: Option<(ParamCheck, bool)>,
 ) -> Result<Loaded, Diagnostics> {
+    let shown = if display.is_empty() { "." } else { display };
+    if disk.is_dir() {
+        return Err(io_error(
+            shown,
+            "is a folder, not a scenario file",
+            "name a `.scn` file, e.g. `scenarios/paper.scn`",
+        ));
+    }
     match std::fs::read(disk) {
         Ok(bytes) => match String::from_utf8(bytes) {
             Ok(text) => load_text(display, text, disk, sets, axes, policy_check),
@@ -128,7 +136,7 @@ fn load_disk(
             )),
         },
         Err(e) => Err(io_error(
-            display,
+            shown,
             &format!("cannot be read: {e}"),
             "check the path",
         )),

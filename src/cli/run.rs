@@ -137,6 +137,7 @@ pub(super) fn run(args: &RunArgs) -> miette::Result<ExitCode> {
         super::write_atomic(&dir.join("manifest.json"), text.as_bytes())?;
         if args.view {
             super::view::write_for_run(dir, &scenario, &outcome.trace, &outcome.report)?;
+            eprintln!("viewer: {}", dir.join("view.html").display());
         }
     }
     match args.format {
