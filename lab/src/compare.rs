@@ -140,13 +140,18 @@ pub fn for_policy(
     scenario.policy.name = policy_name.to_string();
     scenario.policy.params = policy::params::restrict(policy_name, &base.policy.params);
     if let Some(path) = checkpoints.get(policy_name) {
-        let abs = std::path::absolute(path).unwrap_or_else(|_| path.clone());
-        scenario.policy.params.insert(
-            "checkpoint".into(),
-            serde_json::Value::String(abs.display().to_string()),
-        );
+        with_checkpoint(&mut scenario, path);
     }
     scenario
+}
+
+/// Names the checkpoint file `path` (made absolute) in `scenario`'s policy parameters.
+pub fn with_checkpoint(scenario: &mut Scenario, path: &std::path::Path) {
+    let abs = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    scenario.policy.params.insert(
+        "checkpoint".into(),
+        serde_json::Value::String(abs.display().to_string()),
+    );
 }
 
 /// Runs one episode of `scenario` under its policy with the comparison's meter around it.

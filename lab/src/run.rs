@@ -185,21 +185,18 @@ pub fn render_table(r: &EpisodeReport, wall_time_s: Option<f64>) -> String {
 /// A warning when the episode's learned layer ran on a checkpoint trained on another
 /// scenario: which one, and which parts differ. `None` otherwise.
 pub fn checkpoint_warning(report: &EpisodeReport) -> Option<String> {
-    let t = &report.policy_stats["learned"]["checkpoint_trained_on"];
-    let parts: Vec<&str> = t["differs"]
-        .as_array()?
-        .iter()
-        .filter_map(|v| v.as_str())
-        .collect();
-    if parts.is_empty() {
+    let trained = policy::PolicyStats::from_report(&report.policy_stats)
+        .learned?
+        .checkpoint_trained_on?;
+    if trained.differs.is_empty() {
         return None;
     }
     Some(format!(
         "warning: the `{}` checkpoint was trained on `{}`, and this scenario differs in its {}; \
          its choices may not carry over (train one with `safegpt train --policy {}`)",
         report.policy,
-        t["scenario"].as_str().unwrap_or("?"),
-        parts.join(", "),
+        trained.scenario,
+        trained.differs.join(", "),
         report.policy
     ))
 }

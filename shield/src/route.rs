@@ -10,6 +10,7 @@
 //! rebuilt when the drone's set of customers changes.
 
 use crate::constraints::path_keeps_reserve;
+use safegpt_engine::geometry::Point;
 use safegpt_engine::ids::{CustomerId, DroneId};
 use safegpt_engine::policy::Observation;
 use safegpt_engine::routing::{MatrixCosts, SolverOptions, solve_open};
@@ -78,38 +79,67 @@ fn plan(obs: &Observation<'_>, drone: DroneId, mut set: Vec<CustomerId>) -> Vec<
     let (Some(me), Some(model)) = (obs.drone(drone), obs.aircraft(drone)) else {
         return Vec::new();
     };
-    let world = obs.world();
     while !set.is_empty() {
-        let points: Vec<_> = std::iter::once(me.position)
+        let Some(path) = OpenPath::solve(obs, me.position, &set) else {
+            return Vec::new();
+        };
+        let corners: Vec<_> = path.stops.iter().map(|&i| path.points[i + 1]).collect();
+        if path_keeps_reserve(obs.world(), model, me.battery_j, me.position, &corners) {
+            return path.stops.into_iter().map(|i| set[i]).collect();
+        }
+        set.pop();
+    }
+    Vec::new()
+}
+
+/// The shortest open path from a point through some customers to the warehouse, over the
+/// flown leg lengths (paths around no-fly zones), by the routing module's open-path solver.
+pub(crate) struct OpenPath {
+    /// The start, the customers in the order given, the warehouse; metres.
+    pub points: Vec<Point>,
+    /// Indexes into the given customers, in visiting order.
+    pub stops: Vec<usize>,
+    /// Length of the whole path, metres.
+    pub length_m: f64,
+}
+
+impl OpenPath {
+    /// The path from `start` through `stops` to the warehouse; `None` when a customer is
+    /// unknown or no path can be solved.
+    pub(crate) fn solve(
+        obs: &Observation<'_>,
+        start: Point,
+        stops: &[CustomerId],
+    ) -> Option<OpenPath> {
+        let world = obs.world();
+        let points: Vec<Point> = std::iter::once(start)
             .chain(
-                set.iter()
+                stops
+                    .iter()
                     .filter_map(|c| obs.customer(*c).map(|v| v.position)),
             )
             .chain(std::iter::once(world.warehouse()))
             .collect();
-        if points.len() != set.len() + 2 {
-            return Vec::new();
+        if points.len() != stops.len() + 2 {
+            return None;
         }
         let n = points.len();
         let cells: Vec<f64> = (0..n * n)
             .map(|k| world.leg_length_m(&points[k / n], &points[k % n]))
             .collect();
-        let order = MatrixCosts::new(cells)
-            .ok()
-            .and_then(|costs| solve_open(&costs, 0, Some(n - 1), &SolverOptions::default()).ok())
-            .map(|tour| tour.order().to_vec());
-        let Some(order) = order else {
-            return Vec::new();
-        };
-        let stops: Vec<usize> = order
-            .into_iter()
+        let costs = MatrixCosts::new(cells).ok()?;
+        let tour = solve_open(&costs, 0, Some(n - 1), &SolverOptions::default()).ok()?;
+        let order: Vec<usize> = tour
+            .order()
+            .iter()
+            .copied()
             .filter(|&i| i != 0 && i != n - 1)
+            .map(|i| i - 1)
             .collect();
-        let path: Vec<_> = stops.iter().map(|&i| points[i]).collect();
-        if path_keeps_reserve(world, model, me.battery_j, me.position, &path) {
-            return stops.into_iter().map(|i| set[i - 1]).collect();
-        }
-        set.pop();
+        Some(OpenPath {
+            points,
+            stops: order,
+            length_m: tour.length(),
+        })
     }
-    Vec::new()
 }

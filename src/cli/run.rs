@@ -88,14 +88,8 @@ pub(super) fn run(args: &RunArgs) -> miette::Result<ExitCode> {
             scenario.policy.name
         ));
     }
-    if !checkpoints.is_empty() {
-        let policy = scenario.policy.name.clone();
-        let params = scenario.policy.params.clone();
-        scenario = safegpt_lab::compare::for_policy(&scenario, &policy, &checkpoints);
-        // Keep the run's own parameters: `for_policy` only adds the checkpoint.
-        for (k, v) in params {
-            scenario.policy.params.entry(k).or_insert(v);
-        }
+    if let Some(path) = checkpoints.get(&scenario.policy.name) {
+        safegpt_lab::compare::with_checkpoint(&mut scenario, path);
     }
     let started = Instant::now();
     let ctx = args.llm.context(args.scenario.as_deref())?;

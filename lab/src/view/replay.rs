@@ -257,32 +257,10 @@ pub(crate) fn replay(
                     track.hold(now, DroneState::Hovering);
                 } else {
                     // A wasted visit costs one hover step (the engine's progress rule).
-                    let step = world.step_s;
-                    let e = track.model.hover_energy_j(step);
-                    track.start(
-                        now,
-                        DroneState::Hovering,
-                        step,
-                        e,
-                        0.0,
-                        Vec::new(),
-                        Then::Nothing,
-                    );
+                    track.hover_step(now, world.step_s);
                 }
             }
-            TraceKind::HoverIdle => {
-                let step = world.step_s;
-                let e = track.model.hover_energy_j(step);
-                track.start(
-                    now,
-                    DroneState::Hovering,
-                    step,
-                    e,
-                    0.0,
-                    Vec::new(),
-                    Then::Nothing,
-                );
-            }
+            TraceKind::HoverIdle => track.hover_step(now, world.step_s),
             TraceKind::GroundIdle => track.hold(now, DroneState::GroundIdle),
             TraceKind::Landed => {
                 track.hold(now, DroneState::Ready);

@@ -293,6 +293,21 @@ impl Track {
         };
     }
 
+    /// One decision step of hovering in place from `now`, `step_s` seconds (the engine's
+    /// hover step after an idle decision or a wasted visit).
+    pub(super) fn hover_step(&mut self, now: SimTime, step_s: f64) {
+        let e = self.model.hover_energy_j(step_s);
+        self.start(
+            now,
+            DroneState::Hovering,
+            step_s,
+            e,
+            0.0,
+            Vec::new(),
+            Then::Nothing,
+        );
+    }
+
     #[allow(clippy::too_many_arguments)]
     pub(super) fn start(
         &mut self,

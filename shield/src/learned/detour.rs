@@ -10,11 +10,9 @@
 //! the tour's own next stop costs 0, the nearest customer may cost something, and `classical`,
 //! which flies tours, pays little.
 
-use crate::route;
-use safegpt_engine::geometry::Point;
+use crate::route::{self, OpenPath};
 use safegpt_engine::ids::{CustomerId, DroneId};
 use safegpt_engine::policy::Observation;
-use safegpt_engine::routing::{MatrixCosts, SolverOptions, solve_open};
 
 /// The drone's planned set and the length of its tour, metres.
 pub(crate) struct Baseline {
@@ -30,7 +28,7 @@ impl Baseline {
         if set.is_empty() {
             return None;
         }
-        let tour_m = open_path_m(obs, me.position, &set)?;
+        let tour_m = OpenPath::solve(obs, me.position, &set)?.length_m;
         Some(Baseline { set, tour_m })
     }
 
@@ -45,7 +43,7 @@ impl Baseline {
             rest.pop();
         }
         let leg = obs.world().leg_length_m(&me.position, &target.position);
-        let Some(after) = open_path_m(obs, target.position, &rest) else {
+        let Some(after) = OpenPath::solve(obs, target.position, &rest).map(|p| p.length_m) else {
             return 0.0;
         };
         let extra = leg + after - self.tour_m;
@@ -55,27 +53,4 @@ impl Baseline {
             0.0
         }
     }
-}
-
-/// Length of the shortest open path from `start` through `stops` to the warehouse, metres.
-fn open_path_m(obs: &Observation<'_>, start: Point, stops: &[CustomerId]) -> Option<f64> {
-    let world = obs.world();
-    let points: Vec<Point> = std::iter::once(start)
-        .chain(
-            stops
-                .iter()
-                .filter_map(|c| obs.customer(*c).map(|v| v.position)),
-        )
-        .chain(std::iter::once(world.warehouse()))
-        .collect();
-    if points.len() != stops.len() + 2 {
-        return None;
-    }
-    let n = points.len();
-    let cells: Vec<f64> = (0..n * n)
-        .map(|k| world.leg_length_m(&points[k / n], &points[k % n]))
-        .collect();
-    let costs = MatrixCosts::new(cells).ok()?;
-    let tour = solve_open(&costs, 0, Some(n - 1), &SolverOptions::default()).ok()?;
-    Some(tour.length())
 }
