@@ -4,8 +4,11 @@
 # paper_regime.scn pair is used with `--checkpoint safegpt=checkpoints/paper_regime_safegpt.json`.
 # The GPT is made noisier than the paper's Table V while training (5 % per kind, 2 %
 # malformed) so the learned layer sees enough hallucinations to learn from; evaluation uses
-# any rates. Deterministic: the same command gives the same files on any machine and thread
-# count.
+# any rates. Deterministic: the same command gives the same files at any thread count, and on
+# any machine with the same platform (CPU architecture and C math library). Training and
+# the energy model call the platform's `exp`, `ln`, `powf` and `tanh`, which IEEE 754 does
+# not pin to the last bit, so another platform may give checkpoints that differ in low bits
+# (docs/reliability.md, "Determinism across platforms").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet

@@ -8,6 +8,7 @@ mod compare;
 mod fmt;
 mod merge;
 mod plot;
+mod progress;
 mod report;
 mod run;
 mod sweep;
@@ -91,15 +92,31 @@ pub(crate) fn load_scenario(
     sets: &[String],
     shared: bool,
 ) -> miette::Result<safegpt_dsl::Loaded> {
-    safegpt_lab::load::load_scenario(path, sets, &[], shared).map_err(|d| {
-        eprint!("{}", d.render_human());
+    safegpt_lab::load::load_scenario(path, sets, &[], shared).map_err(|d| load_failure(path, &d))
+}
+
+/// Prints the diagnostics of a scenario that did not load, and the closing line: where the
+/// problems are, and what to run next. A file that cannot be read, or a bad `--set`, is not
+/// something `safegpt check` on the file would show.
+fn load_failure(path: &Path, d: &safegpt_dsl::Diagnostics) -> miette::Report {
+    eprint!("{}", d.render_human());
+    let problems = d.problems();
+    let all = |prefix: &str| problems.iter().all(|p| p.code.starts_with(prefix));
+    if all("scn::io") {
+        miette::miette!("nothing was run")
+    } else if all("scn::set") {
+        miette::miette!(
+            "{} `--set` problem(s) above; nothing was run",
+            problems.len()
+        )
+    } else {
         miette::miette!(
             "{} has {} problem(s); fix them and run `safegpt check {}`",
             path.display(),
-            d.problems().len(),
+            problems.len(),
             path.display()
         )
-    })
+    }
 }
 
 /// [`load_scenario`] with sweep axes from the command line.
@@ -109,15 +126,21 @@ pub(crate) fn load_scenario_sweeping(
     axes: &[String],
     shared: bool,
 ) -> miette::Result<safegpt_dsl::Loaded> {
-    safegpt_lab::load::load_scenario(path, sets, axes, shared).map_err(|d| {
-        eprint!("{}", d.render_human());
-        miette::miette!(
-            "{} has {} problem(s); fix them and run `safegpt check {}`",
-            path.display(),
-            d.problems().len(),
-            path.display()
-        )
-    })
+    safegpt_lab::load::load_scenario(path, sets, axes, shared).map_err(|d| load_failure(path, &d))
+}
+
+/// The scenario's `outputs.dir`, resolved against the folder of the scenario file (as its
+/// imports are); `None` when the file names none.
+pub(crate) fn outputs_dir(
+    scenario: &Path,
+    outputs: &safegpt_dsl::OutputSpec,
+) -> Option<std::path::PathBuf> {
+    let dir = outputs.dir.as_ref()?;
+    Some(
+        scenario
+            .parent()
+            .map_or_else(|| std::path::PathBuf::from(dir), |p| p.join(dir)),
+    )
 }
 
 /// Writes `bytes` to `path` atomically (see [`safegpt_lab::io::write_atomic`]).
@@ -189,10 +212,16 @@ impl CheckpointArgs {
 }
 
 /// Parses a list of root seeds: single seeds and inclusive ranges, separated by commas or
-/// spaces (`1..10`, `1,2,3`, `1..3,7`, `"1 2 3"`). The same syntax as `sweep --seeds`.
+/// spaces, optionally in brackets (`1..10`, `1,2,3`, `1..3,7`, `"1 2 3"`, `[1, 2, 3]`). Every
+/// command that takes `--seeds` uses it.
 pub(crate) fn parse_seed_list(text: &str) -> Result<Vec<u64>, String> {
     let mut seeds = Vec::new();
-    for part in text
+    let inner = text.trim();
+    let inner = inner
+        .strip_prefix('[')
+        .and_then(|t| t.strip_suffix(']'))
+        .unwrap_or(inner);
+    for part in inner
         .split([',', ' '])
         .map(str::trim)
         .filter(|p| !p.is_empty())

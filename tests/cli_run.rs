@@ -147,3 +147,98 @@ fn a_folder_is_refused_by_name_and_the_viewer_page_is_announced() {
     assert!(err.contains("view.html"), "{err}");
     assert!(dir.join("view.html").is_file());
 }
+
+/// The `outputs { }` block: `dir` is resolved against the scenario's folder (as imports
+/// are), and `formats` decide the files `run` writes; `sweep` writes into the same `dir`.
+#[test]
+fn the_outputs_block_chooses_the_folder_and_the_files() {
+    let root = temp_dir("outputs_block");
+    let sub = root.join("sub");
+    std::fs::create_dir_all(sub.join("common")).unwrap();
+    for e in std::fs::read_dir("scenarios/common").unwrap() {
+        let e = e.unwrap();
+        std::fs::copy(e.path(), sub.join("common").join(e.file_name())).unwrap();
+    }
+    let paper = std::fs::read_to_string("scenarios/paper.scn").unwrap();
+    let start = paper.find("outputs {").unwrap();
+    let end = start + paper[start..].find('}').unwrap() + 1;
+    let text = format!(
+        "{}outputs {{\n    formats = [csv, jsonl]\n    dir = \"results\"\n}}{}",
+        &paper[..start],
+        &paper[end..]
+    );
+    let scn = sub.join("o.scn");
+    std::fs::write(&scn, text).unwrap();
+    let run = safegpt(&[
+        "run",
+        scn.to_str().unwrap(),
+        "--set",
+        "horizon=30 steps of 10 s",
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let written = sub.join("results");
+    assert!(written.join("drones.csv").exists(), "csv asked for");
+    assert!(
+        written.join("trace.jsonl").exists(),
+        "jsonl implies the trace"
+    );
+    assert!(
+        !written.join("report.json").exists(),
+        "json was not asked for"
+    );
+    let csv = std::fs::read_to_string(written.join("drones.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 11, "a header and ten drones:\n{csv}");
+    let manifest = std::fs::read_to_string(written.join("manifest.json")).unwrap();
+    assert!(manifest.contains("drones.csv") && manifest.contains("trace.jsonl"));
+    // Nothing lands where the command ran.
+    assert!(!Path::new("results").exists());
+    let sweep = safegpt(&[
+        "sweep",
+        scn.to_str().unwrap(),
+        "--seeds",
+        "1..2",
+        "--policies",
+        "greedy",
+        "--set",
+        "horizon=10 steps of 10 s",
+        "--quiet",
+    ]);
+    assert!(
+        sweep.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sweep.stderr)
+    );
+    assert!(written.join("summary.csv").exists());
+}
+
+/// `view DIR` finds the scenario a run was made with from the folder's manifest, so it
+/// need not be named again.
+#[test]
+fn view_reads_the_scenario_from_the_run_manifest() {
+    let dir = temp_dir("view_manifest");
+    let run = safegpt(&[
+        "run",
+        "scenarios/rush_hour.scn",
+        "--set",
+        "horizon=40 steps of 10 s",
+        "--trace",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let view = safegpt(&["view", dir.to_str().unwrap()]);
+    assert!(
+        view.status.success(),
+        "{}",
+        String::from_utf8_lossy(&view.stderr)
+    );
+    assert!(dir.join("view.html").exists());
+}

@@ -267,10 +267,59 @@ fn compare_seeds_take_ranges_and_lists() {
         ok(&out).lines().next().unwrap_or_default().to_string()
     };
     let want = "seeds [1, 2, 3, 7]";
-    for form in ["1..3,7", "1,2,3,7", "1 2 3 7", "1..2, 3..3 ,7"] {
+    for form in [
+        "1..3,7",
+        "1,2,3,7",
+        "1 2 3 7",
+        "1..2, 3..3 ,7",
+        "[1, 2, 3, 7]",
+    ] {
         assert!(head(form).contains(want), "{form}: {}", head(form));
     }
     let out = safegpt(&["compare", "scenarios/paper.scn", "--seeds", "5..2"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("write `2..5`"));
+}
+
+/// `compare` prints the paper's figures beside ours, states every column's unit, names
+/// energy above one battery as such, and says when the tables' zeros mean that nothing
+/// happened.
+#[test]
+fn compare_shows_the_papers_figures_units_and_when_nothing_happened() {
+    let md = ok(&safegpt(&[
+        "compare",
+        "scenarios/paper.scn",
+        "--policies",
+        "greedy,gpt_only",
+        "--seeds",
+        "1..2",
+        "--config",
+        "tests/data/no_hallucinations.toml",
+        "--set",
+        "horizon=30 steps of 10 s",
+    ]));
+    for want in [
+        "| *paper: GPT-only* | *98* |",
+        "| *paper: SafeGPT* | *100* |",
+        "| *paper: GPT-only* | *76.4* | *9.4* |",
+        "| *paper: SafeGPT's GPT* | *0.64* | *0.24* | *0.08* | *0.04* |",
+        "over 100 % after recharging",
+        "lost [total]",
+        "return [per episode]",
+        "lost drones [per episode]",
+        "No hallucination occurred for `gpt_only` in these 2 episodes",
+    ] {
+        assert!(md.contains(want), "{want} in\n{md}");
+    }
+    let md = ok(&safegpt(&[
+        "compare",
+        "scenarios/paper.scn",
+        "--policies",
+        "greedy,classical",
+        "--seeds",
+        "1",
+        "--set",
+        "horizon=30 steps of 10 s",
+    ]));
+    assert!(md.contains("No policy here consults a GPT"), "{md}");
 }

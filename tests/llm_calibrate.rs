@@ -130,3 +130,29 @@ fn the_smollm2_profile_matches_the_real_models_rates() {
         );
     }
 }
+
+/// From the command line: the synthetic model is named as such, and a run without any
+/// hallucination says so instead of printing an empty table.
+#[test]
+fn calibrate_names_the_synthetic_model_and_says_when_nothing_was_observed() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_safegpt"))
+        .args([
+            "calibrate",
+            "scenarios/paper.scn",
+            "--config",
+            "tests/data/no_hallucinations.toml",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("calibration of the synthetic model"),
+        "{text}"
+    );
+    assert!(text.contains("no hallucination observed"), "{text}");
+}

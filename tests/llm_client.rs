@@ -19,6 +19,7 @@ fn config(base_url: &str) -> ServerConfig {
         max_backoff_ms: 50,
         max_body_bytes: 64 * 1024,
         concurrency: 1,
+        source: None,
     }
 }
 
@@ -104,6 +105,11 @@ fn bad_replies_are_clear_errors() {
             Reply::Status(401, "{\"error\":\"bad key\"}".into(), vec![]),
             "HTTP 401",
         ),
+        // No key was sent: the error names the unset variable.
+        (
+            Reply::Status(401, "{\"error\":\"bad key\"}".into(), vec![]),
+            "`SAFEGPT_TEST_NO_SUCH_KEY` is not set",
+        ),
     ] {
         let server = FakeLlm::start(vec![reply], None, 1);
         let mut client = OpenAiClient::new(config(&server.base_url)).unwrap();
@@ -124,6 +130,16 @@ fn an_unreachable_server_is_named() {
     let err = client.send(&request()).unwrap_err();
     assert!(matches!(err, LlmError::Unreachable { .. }), "{err:?}");
     assert!(err.to_string().contains(&url), "{err}");
+    // Built-in defaults: no file to blame, and the unset key is named.
+    assert!(
+        err.to_string().contains("no configuration file was read"),
+        "{err}"
+    );
+    assert!(
+        err.to_string()
+            .contains("`SAFEGPT_TEST_NO_SUCH_KEY` is not set"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -207,6 +207,7 @@ fn config(base_url: &str) -> ServerConfig {
         max_backoff_ms: 100,
         max_body_bytes: 1 << 20,
         concurrency: 1,
+        source: None,
     }
 }
 

@@ -215,8 +215,11 @@ fn sweep_figures_have_bands_legends_and_units_and_report_matches_the_summary() {
     let plots = dir.join("plots");
     for (name, label) in [
         ("success_pct", "delivery success [%]"),
-        ("battery_pct", "battery used per drone [% of capacity]"),
-        ("distance_km", "distance flown [km]"),
+        (
+            "battery_pct",
+            "energy used per drone [% of one battery capacity]",
+        ),
+        ("distance_km", "distance flown [km per episode]"),
         ("kwh_per_delivery", "energy per delivered package [kWh]"),
         ("hallucination_pct", "hallucinations [% of decisions]"),
         ("makespan_s", "makespan [s]"),
@@ -226,12 +229,13 @@ fn sweep_figures_have_bands_legends_and_units_and_report_matches_the_summary() {
         let svg = check_both(
             &plots,
             name,
-            &[
-                label,
-                "fleet size [drones] (log scale)",
-                "gpt_only",
-                "safegpt",
-            ],
+            &[label, "fleet size [drones] (log scale)", "safegpt"],
+        );
+        // `gpt_only` has no shield: no overrides to draw, so it is left out of that figure.
+        assert_eq!(
+            svg.lines().any(|l| l.trim() == "gpt_only"),
+            name != "override_pct",
+            "{name}"
         );
         assert!(svg.contains("<polygon"), "{name}: the confidence band");
     }
@@ -269,7 +273,7 @@ fn sweep_figures_have_bands_legends_and_units_and_report_matches_the_summary() {
     let md = ok(&safegpt(&["report", s(&dir)]));
     for title in [
         "**Delivery success**",
-        "**Battery consumption per drone**",
+        "**Energy used per drone [% of one battery capacity; over 100 % after recharging]**",
         "**Hallucinations per constraint [% of decisions]**",
         "**Safety and efficiency**",
     ] {
@@ -339,7 +343,7 @@ fn comparison_figures_and_the_report_equals_compare_markdown() {
         &plots,
         "battery_per_drone",
         &[
-            "battery used [% of capacity]",
+            "energy used [% of one battery capacity]",
             "drone",
             "greedy",
             "gpt_only",
@@ -348,8 +352,11 @@ fn comparison_figures_and_the_report_equals_compare_markdown() {
     );
     for (name, label) in [
         ("success_pct", "delivery success [%]"),
-        ("distance_km", "distance flown [km]"),
-        ("battery_pct", "battery used per drone [% of capacity]"),
+        ("distance_km", "distance flown [km per episode]"),
+        (
+            "battery_pct",
+            "energy used per drone [% of one battery capacity]",
+        ),
         ("kwh_per_delivery", "energy per delivered package [kWh]"),
     ] {
         check_both(&plots, name, &[label, "policy"]);
@@ -388,7 +395,10 @@ fn training_figures_and_the_report_matches_the_log() {
     for (name, label) in [
         ("reward", "mean episode return"),
         ("distance", "distance flown per episode [km]"),
-        ("battery", "battery used per drone [% of capacity]"),
+        (
+            "battery",
+            "energy used per drone [% of one battery capacity]",
+        ),
         ("success", "delivery success [%]"),
         ("overrides", "overrides [% of decisions]"),
         ("lambda", "multiplier λ"),
@@ -463,16 +473,26 @@ fn a_real_sweep_goes_straight_to_figures_and_tables() {
     ]));
     let listed = ok(&safegpt(&["plot", s(&dir)]));
     let plots = dir.join("plots");
-    for (name, label) in [
-        ("success_pct", "delivery success [%]"),
-        ("battery_pct", "battery used per drone [% of capacity]"),
-        ("hallucination_pct", "hallucinations [% of decisions]"),
+    for (name, label, greedy_drawn) in [
+        ("success_pct", "delivery success [%]", true),
+        (
+            "battery_pct",
+            "energy used per drone [% of one battery capacity]",
+            true,
+        ),
+        // `greedy` asks no GPT: it has no hallucinations and is left out, not drawn at 0.
+        (
+            "hallucination_pct",
+            "hallucinations [% of decisions]",
+            false,
+        ),
     ] {
         assert!(listed.contains(&format!("{name}.png")), "{listed}");
-        let svg = check_both(
-            &plots,
-            name,
-            &[label, "fleet size [drones]", "greedy", "safegpt"],
+        let svg = check_both(&plots, name, &[label, "fleet size [drones]", "safegpt"]);
+        assert_eq!(
+            svg.lines().any(|l| l.trim() == "greedy"),
+            greedy_drawn,
+            "{name}: greedy in the legend"
         );
         assert!(!svg.contains("log scale"), "2 to 8 drones is a linear axis");
     }
@@ -518,5 +538,47 @@ fn a_real_sweep_goes_straight_to_figures_and_tables() {
             .filter(|l| l.contains("| greedy |"))
             .any(nonzero),
         "greedy has no GPT: {md}"
+    );
+}
+
+/// An interrupted sweep (no `summary.csv`, some runs on disk) is reported as partial, with
+/// the finished runs' tables, instead of "holds no results".
+#[test]
+fn report_on_an_interrupted_sweep_says_partial_and_shows_the_finished_runs() {
+    let dir = temp_dir("partial_sweep");
+    ok(&safegpt(&[
+        "sweep",
+        "scenarios/fleet_sweep.scn",
+        "--seeds",
+        "1..3",
+        "--policies",
+        "greedy",
+        "--sweep",
+        "fleet.size=2",
+        "--set",
+        "customers.generate.count=5",
+        "--set",
+        "horizon=10 steps of 10 s",
+        "--quiet",
+        "--out",
+        s(&dir),
+    ]));
+    std::fs::remove_file(dir.join("summary.csv")).unwrap();
+    let runs: Vec<_> = std::fs::read_dir(dir.join("runs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert!(runs.len() >= 3, "{runs:?}");
+    let mut runs = runs;
+    runs.sort();
+    std::fs::remove_file(&runs[0]).unwrap();
+    let out = safegpt(&["report", s(&dir)]);
+    let text = ok(&out);
+    assert!(text.contains("**partial: 2 of 3 runs**"), "{text}");
+    assert!(text.contains("| 2 | greedy | 2 |"), "{text}");
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--resume"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
     );
 }

@@ -460,3 +460,28 @@ fn a_live_sweep_stays_within_the_gate_records_per_run_and_resumes() {
         std::fs::read(replayed.join("runs.csv")).unwrap()
     );
 }
+
+/// `sweep --seeds` takes the lists and ranges `compare --seeds` takes (one parser).
+#[test]
+fn sweep_seeds_take_the_same_lists_and_ranges_as_compare() {
+    for form in ["1..3,7", "1,2,3,7", "1 2 3 7", "[1, 2, 3, 7]"] {
+        let out = tmp("sweep_seed_forms");
+        let run = bin()
+            .args(["sweep", "scenarios/fleet_sweep.scn", "--seeds", form])
+            .args(["--policies", "greedy", "--sweep", "fleet.size=2"])
+            .args(["--set", "customers.generate.count=5"])
+            .args(["--set", "horizon=10 steps of 10 s", "--quiet", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            run.status.success(),
+            "{form}: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let manifest: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap())
+                .unwrap();
+        assert_eq!(manifest["seeds"], serde_json::json!([1, 2, 3, 7]), "{form}");
+    }
+}

@@ -607,6 +607,21 @@ fn browser_plays_the_page_and_its_panel_ends_at_the_report() {
         }
     }
 
+    // Two panes at 1,400 px: each map gets most of its pane's width (before the pair
+    // layout, about 324 px beside a fixed 330 px panel) and no drone table is clipped.
+    let dom = headless(
+        &browser,
+        &profile,
+        &["--window-size=1400,900", "--dump-dom"],
+        &format!("{url}#t=end"),
+    );
+    let map_px: f64 = body_attr(&dom, "map-px").parse().unwrap();
+    assert!(
+        map_px >= 500.0,
+        "maps of {map_px} px in pair mode at 1400 px"
+    );
+    assert_eq!(body_attr(&dom, "clipped"), "false");
+
     // Playing: simulated time advances with (virtual) wall time and the panel follows it.
     let dom = headless(
         &browser,

@@ -213,6 +213,27 @@ fn load_text(
         let id = ws.map.add(format!("<--set {}>", i + 1), s.clone());
         match grammar::parse_override(id, s) {
             Ok((path, value)) => overrides.push(Override { path, value }),
+            Err(_) if !s.contains('=') => {
+                // Point just past the path, where the `=` and the value are missing: shown
+                // on a copy with one space added, since an empty span at the very end of a
+                // text is not drawn.
+                let shown = ws
+                    .map
+                    .add(format!("<--set {}>", i + 1), format!("{} ", s.trim_end()));
+                let end = s.trim_end().len();
+                ws.diags.push(
+                    Diag::error(
+                        "scn::set::syntax",
+                        Span::new(shown, end, end + 1),
+                        format!("`--set {}` has no `=` and no value", s.trim()),
+                    )
+                    .label("`=VALUE` goes here")
+                    .help(format!(
+                        "write `--set {}=VALUE`, e.g. `--set fleet.size=20`",
+                        s.trim()
+                    )),
+                );
+            }
             Err(d) => {
                 let mut d = *d;
                 d.code = "scn::set::syntax";
@@ -318,6 +339,7 @@ pub(crate) fn build(
     let mut cx = Cx::new();
     let lowered = lower::lower(&mut cx, &resolved.tree, &ctx.default_name, anchor);
     diags.append(&mut cx.diags);
+    let param_units = std::mem::take(&mut cx.param_units);
     let Some(lowered) = lowered.filter(|_| !has_errors(&diags)) else {
         return Err(diags);
     };
@@ -342,7 +364,7 @@ pub(crate) fn build(
                 .iter()
                 .any(|a| is_policy_axis(&a.path.dotted()));
         for p in check(&lowered.scenario.policy, shared) {
-            diags.push(policy_problem(&p, &lowered.spans, anchor));
+            diags.push(policy_problem(&p, &lowered.spans, &param_units, anchor));
         }
     }
     if has_errors(&diags) {
@@ -358,11 +380,32 @@ fn is_policy_axis(path: &str) -> bool {
 
 /// A policy parameter problem at the key (unknown keys) or the value it concerns; else at
 /// the nearest enclosing parameter that has a position, else at the policy's name.
+/// A value written with a unit (`20 kWh`) reaches the policy in SI units; a range problem
+/// there is explained with the unit as written (`param_units`).
 fn policy_problem(
     p: &ParamProblem,
     spans: &std::collections::BTreeMap<String, Span>,
+    param_units: &std::collections::BTreeMap<String, (String, &'static str)>,
     anchor: Span,
 ) -> Diag {
+    if let Some((unit, dim)) = param_units.get(&p.dotted()).filter(|_| !p.unknown_key) {
+        let mut fixed = p.clone();
+        if p.message.starts_with("rate ") {
+            fixed.message = format!(
+                "a rate is a fraction or a percentage, but `{unit}` measures {}",
+                crate::lower::values::an(dim)
+            );
+            fixed.help =
+                Some("write a fraction such as `0.2` or a percentage such as `20 %`".into());
+        } else {
+            fixed.message = format!(
+                "{} (it was written in `{unit}`, which measures {}, and read in SI units)",
+                p.message,
+                crate::lower::values::an(dim)
+            );
+        }
+        return policy_problem(&fixed, spans, &Default::default(), anchor);
+    }
     let kind = if p.unknown_key { "keys" } else { "params" };
     let span = (0..=p.path.len())
         .rev()

@@ -202,7 +202,7 @@ pub(crate) fn lower(
             horizon(cx, v)
         }
         None => {
-            cx.push(missing(anchor, "horizon", "horizon = 300 steps of 10 s"));
+            push_missing(cx, tree, anchor, "horizon", "horizon = 300 steps of 10 s");
             None
         }
     };
@@ -223,11 +223,13 @@ pub(crate) fn lower(
     let world = match top.block("world") {
         Some(body) => world::lower(cx, body, &mut spans),
         None => {
-            cx.push(missing(
+            push_missing(
+                cx,
+                tree,
                 anchor,
                 "world",
                 "world { bounds = square(1000 m) }",
-            ));
+            );
             None
         }
     };
@@ -239,22 +241,26 @@ pub(crate) fn lower(
     let fleet = match top.block("fleet") {
         Some(body) => aircraft::lower_fleet(cx, body, declared, &mut spans),
         None => {
-            cx.push(missing(
+            push_missing(
+                cx,
+                tree,
                 anchor,
                 "fleet",
                 "fleet { size = 10; aircraft = paper_table }",
-            ));
+            );
             None
         }
     };
     let chargers = match top.block("chargers") {
         Some(body) => chargers(cx, body, &mut spans),
         None => {
-            cx.push(missing(
+            push_missing(
+                cx,
+                tree,
                 anchor,
                 "chargers",
                 "chargers { count = 10; power = 360 kW }",
-            ));
+            );
             None
         }
     };
@@ -262,11 +268,13 @@ pub(crate) fn lower(
     let customers = match top.block("customers") {
         Some(body) => customers::lower(cx, body, &sector_names, &mut spans, &mut customer_spans),
         None => {
-            cx.push(missing(
+            push_missing(
+                cx,
+                tree,
                 anchor,
                 "customers",
                 "customers { generate { count = 100 } }",
-            ));
+            );
             None
         }
     };
@@ -295,6 +303,24 @@ pub(crate) fn lower(
         spans,
         customer_spans,
     })
+}
+
+/// Reports that the scenario lacks `what`, unless a statement of the top level is a
+/// misspelling of it: its "unknown name, did you mean `what`?" error already says it all.
+fn push_missing(cx: &mut Cx, tree: &[Stmt], anchor: Span, what: &str, example: &str) {
+    let misspelt = tree.iter().any(|s| {
+        let name = match &s.kind {
+            StmtKind::Block { kind, .. } => &kind.name,
+            StmtKind::Assignment { key, .. } => &key.name,
+            _ => return false,
+        };
+        !TOP_BLOCKS.contains(&name.as_str())
+            && !TOP_KEYS.contains(&name.as_str())
+            && suggest::closest(name, TOP_BLOCKS.iter().chain(TOP_KEYS).copied()) == Some(what)
+    });
+    if !misspelt {
+        cx.push(missing(anchor, what, example));
+    }
 }
 
 fn missing(anchor: Span, what: &str, example: &str) -> Diag {

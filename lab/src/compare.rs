@@ -7,6 +7,7 @@
 //! customers. Confidence intervals are 95 % Student-t intervals over the per-seed means.
 
 pub mod meter;
+pub mod paper;
 pub mod stats;
 
 use crate::run::RunError;
@@ -268,6 +269,17 @@ pub fn compare(
     ctx: &PolicyContext,
     opts: &CompareOptions,
 ) -> Result<Comparison, RunError> {
+    compare_with_progress(scenario, ctx, opts, |_| {})
+}
+
+/// [`compare`], calling `progress` with the number of finished episodes after each one.
+pub fn compare_with_progress(
+    scenario: &Scenario,
+    ctx: &PolicyContext,
+    opts: &CompareOptions,
+    progress: impl Fn(usize) + Sync,
+) -> Result<Comparison, RunError> {
+    let done = std::sync::atomic::AtomicUsize::new(0);
     let mut jobs = Vec::new();
     for p in &opts.policies {
         for &s in &opts.seeds {
@@ -278,7 +290,11 @@ pub fn compare(
     }
     let runs: Vec<Result<EpisodeMetrics, RunError>> = jobs
         .par_iter()
-        .map(|(p, s, e)| run_one(scenario, ctx, opts, p, *s, *e))
+        .map(|(p, s, e)| {
+            let r = run_one(scenario, ctx, opts, p, *s, *e);
+            progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
+            r
+        })
         .collect();
     Ok(Comparison {
         scenario: scenario.name.clone(),
@@ -335,6 +351,15 @@ pub struct PolicySummary {
     /// [`SafetyLedger::NAMES`] order.
     #[serde(default)]
     pub safety_totals: Vec<u64>,
+    /// Per-episode means (CI over seeds) of the counts above: executed safety violations,
+    /// lost drones, duplicate visits and critic overrides by `G` alone, in that order.
+    pub per_episode: [Estimate; 4],
+    /// Episodes summarised.
+    pub episodes: usize,
+    /// GPT proposals over every episode (0 for a policy without a GPT).
+    pub proposals: u64,
+    /// Hallucinations of every kind over every episode.
+    pub hallucinations: u64,
 }
 
 impl Comparison {
@@ -437,22 +462,81 @@ impl Comparison {
                     safety_totals: (0..SafetyLedger::NAMES.len())
                         .map(|k| runs.iter().map(|r| u64::from(r.safety.counts()[k])).sum())
                         .collect(),
+                    per_episode: [
+                        self.per_seed(&runs, |r| r.executed_safety_violations as f64),
+                        self.per_seed(&runs, |r| f64::from(r.lost_drones)),
+                        self.per_seed(&runs, |r| f64::from(r.duplicate_visits)),
+                        self.per_seed(&runs, |r| r.overrides.critic_by_future_cost as f64),
+                    ],
+                    episodes: runs.len(),
+                    proposals: runs.iter().map(|r| r.proposals).sum(),
+                    hallucinations: runs
+                        .iter()
+                        .map(|r| r.hallucinations.values().sum::<u64>())
+                        .sum(),
                 }
             })
             .collect()
     }
 
-    /// The tables as Markdown, ready to paste.
+    /// The tables as Markdown, ready to paste. Every column states its unit: `[total]` over
+    /// all episodes, `[per episode]` as a mean over seeds, or a percentage; rows in italics
+    /// are the paper's own figures.
     pub fn markdown(&self) -> String {
         let s = self.summaries();
         let mut out = String::new();
         let _ = writeln!(
             out,
             "Scenario `{}`, seeds {:?}, {} episode(s) per seed, LLM backend `{}`, safegpt {}. \
-             ± is the 95 % confidence half-width over seeds.\n",
+             ± is the 95 % confidence half-width over seeds. Rows in italics are the paper's \
+             figures (one run each, no interval).\n",
             self.scenario, self.seeds, self.episodes_per_seed, self.backend, self.safegpt_version
         );
         let episodes = self.seeds.len() as u64 * self.episodes_per_seed;
+        self.ledger_table(&mut out, &s, episodes);
+        let _ = writeln!(out, "**Delivery success rate** (paper Table II)\n");
+        let _ = writeln!(out, "| policy | success [%] |\n|---|---|");
+        for p in &s {
+            let _ = writeln!(out, "| {} | {} |", p.policy, p.success_pct.show(1));
+        }
+        for m in &paper::METHODS {
+            let _ = writeln!(out, "| *paper: {}* | *{:.0}* |", m.name, m.success_pct);
+        }
+        self.energy_tables(&mut out, &s);
+        self.hallucination_table(&mut out, &s, episodes);
+        let _ = writeln!(out, "\n**Safety and efficiency**\n");
+        let _ = writeln!(
+            out,
+            "| policy | return [per episode] | soft cost [per episode] | overrides rule / critic / actor [% of decisions] | critic overrides by G alone [per episode] | false overrides [% of overrides] | shield's view: executed safety violations [per episode] | lost drones [per episode] | duplicate visits [per episode] | distance [km per episode] | closed-trip distance [km per episode] | energy per package [kWh] | min SoC [%] |"
+        );
+        let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        for p in &s {
+            let [violations, lost, duplicates, by_g] = &p.per_episode;
+            let _ = writeln!(
+                out,
+                "| {} | {} | {} | {:.2} / {:.2} / {:.2} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} |",
+                p.policy,
+                p.episode_return.show(2),
+                p.episode_cost.show(2),
+                p.override_pct[0],
+                p.override_pct[1],
+                p.override_pct[2],
+                by_g.show(2),
+                p.false_override_pct,
+                violations.show(2),
+                lost.show(2),
+                duplicates.show(2),
+                p.distance_km.show(2),
+                p.closed_distance_km.show(2),
+                p.kwh_per_delivery.show(2),
+                p.min_soc_pct.show(1)
+            );
+        }
+        out
+    }
+
+    /// The engine's safety ledger, totals.
+    fn ledger_table(&self, out: &mut String, s: &[PolicySummary], episodes: u64) {
         let _ = writeln!(
             out,
             "**Safety ledger** (counted by the engine from what was flown, not by the shield; \
@@ -461,11 +545,11 @@ impl Comparison {
         let mut header = String::from("| policy |");
         let mut rule = String::from("|---|");
         for n in SafetyLedger::NAMES {
-            let _ = write!(header, " {} |", n.replace('_', " "));
+            let _ = write!(header, " {} [total] |", n.replace('_', " "));
             rule.push_str("---|");
         }
         let _ = writeln!(out, "{header}\n{rule}");
-        for p in &s {
+        for p in s {
             let mut row = format!("| {} |", p.policy);
             for k in 0..SafetyLedger::NAMES.len() {
                 let _ = write!(row, " {} |", p.safety_totals.get(k).copied().unwrap_or(0));
@@ -473,11 +557,11 @@ impl Comparison {
             let _ = writeln!(out, "{row}");
         }
         let _ = writeln!(out);
-        let _ = writeln!(out, "**Delivery success rate** (paper Table II)\n");
-        let _ = writeln!(out, "| policy | success [%] |\n|---|---|");
-        for p in &s {
-            let _ = writeln!(out, "| {} | {} |", p.policy, p.success_pct.show(1));
-        }
+    }
+
+    /// Tables III and IV: energy used per drone, in battery capacities. A drone that
+    /// recharged can use more than one capacity, so the figures may exceed 100 %.
+    fn energy_tables(&self, out: &mut String, s: &[PolicySummary]) {
         let drones = s
             .iter()
             .map(|p| p.battery_by_drone.len())
@@ -485,25 +569,49 @@ impl Comparison {
             .unwrap_or(0);
         let _ = writeln!(
             out,
-            "\n**Battery consumption per drone [%]** (paper Table III)\n"
+            "\n**Energy used per drone [% of one battery capacity; over 100 % after \
+             recharging]** (paper Table III: battery consumption)\n"
         );
         let mut header = String::from("| policy |");
         let mut rule = String::from("|---|");
-        for i in 0..drones {
+        for i in 0..drones.max(10) {
             let _ = write!(header, " {} |", i + 1);
             rule.push_str("---|");
         }
         let _ = writeln!(out, "{header}\n{rule}");
-        for p in &s {
+        for p in s {
             let mut row = format!("| {} |", p.policy);
-            for v in &p.battery_by_drone {
-                let _ = write!(row, " {v:.0} |");
+            for i in 0..drones.max(10) {
+                match p.battery_by_drone.get(i) {
+                    Some(v) => {
+                        let _ = write!(row, " {v:.0} |");
+                    }
+                    None => row.push_str(" – |"),
+                }
             }
             let _ = writeln!(out, "{row}");
         }
-        let _ = writeln!(out, "\n**Battery consumption summary** (paper Table IV)\n");
-        let _ = writeln!(out, "| policy | mean [%] | std [%] |\n|---|---|---|");
-        for p in &s {
+        for m in &paper::METHODS {
+            let mut row = format!("| *paper: {}* |", m.name);
+            for i in 0..drones.max(10) {
+                match m.battery_by_drone.get(i) {
+                    Some(v) => {
+                        let _ = write!(row, " *{v:.0}* |");
+                    }
+                    None => row.push_str(" – |"),
+                }
+            }
+            let _ = writeln!(out, "{row}");
+        }
+        let _ = writeln!(
+            out,
+            "\n**Energy used per drone, summary [% of one battery capacity]** (paper Table IV)\n"
+        );
+        let _ = writeln!(
+            out,
+            "| policy | mean over drones [%] | std over drones [%] |\n|---|---|---|"
+        );
+        for p in s {
             let _ = writeln!(
                 out,
                 "| {} | {} | {:.1} |",
@@ -512,6 +620,14 @@ impl Comparison {
                 p.battery_pct.std
             );
         }
+        for m in &paper::METHODS {
+            let (mean, std) = m.battery_mean_std;
+            let _ = writeln!(out, "| *paper: {}* | *{mean:.1}* | *{std:.1}* |", m.name);
+        }
+    }
+
+    /// Table V, with a note when a GPT policy saw no hallucination at all.
+    fn hallucination_table(&self, out: &mut String, s: &[PolicySummary], episodes: u64) {
         let _ = writeln!(
             out,
             "\n**Hallucinations per constraint [% of decisions]** (paper Table V)\n"
@@ -523,7 +639,7 @@ impl Comparison {
             rule.push_str("---|");
         }
         let _ = writeln!(out, "{header}\n{rule}");
-        for p in &s {
+        for p in s {
             let mut row = format!("| {} |", p.policy);
             for c in Violation::names() {
                 let _ = write!(
@@ -534,33 +650,39 @@ impl Comparison {
             }
             let _ = writeln!(out, "{row}");
         }
-        let _ = writeln!(out, "\n**Safety and efficiency**\n");
-        let _ = writeln!(
-            out,
-            "| policy | return | cost | overrides rule / critic / actor [%] | critic overrides by G alone (total) | false overrides [%] | shield's view: executed safety violations | lost drones | duplicate visits | distance [km] | closed-trip distance [km] | kWh per package | min SoC [%] |"
-        );
-        let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-        for p in &s {
+        let mut row = String::from("| *paper: SafeGPT's GPT* |");
+        for c in Violation::names() {
+            match paper::hallucination_pct(c) {
+                Some(v) => {
+                    let _ = write!(row, " *{v:.2}* |");
+                }
+                None => row.push_str(" – |"),
+            }
+        }
+        let _ = writeln!(out, "{row}");
+        let silent: Vec<&str> = s
+            .iter()
+            .filter(|p| p.proposals > 0 && p.hallucinations == 0)
+            .map(|p| p.policy.as_str())
+            .collect();
+        if !silent.is_empty() {
             let _ = writeln!(
                 out,
-                "| {} | {} | {} | {:.2} / {:.2} / {:.2} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} |",
-                p.policy,
-                p.episode_return.show(2),
-                p.episode_cost.show(2),
-                p.override_pct[0],
-                p.override_pct[1],
-                p.override_pct[2],
-                p.critic_overrides_by_future_cost,
-                p.false_override_pct,
-                p.executed_safety_violations,
-                p.lost_drones,
-                p.duplicate_visits,
-                p.distance_km.show(2),
-                p.closed_distance_km.show(2),
-                p.kwh_per_delivery.show(2),
-                p.min_soc_pct.show(1)
+                "\nNo hallucination occurred for {} in these {episodes} episodes: the zeros above \
+                 say nothing about the shield. Raise the rates (`--set \
+                 policy.hallucination.duplicate_visit=5%`) or the seeds.",
+                silent
+                    .iter()
+                    .map(|p| format!("`{p}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             );
         }
-        out
+        if s.iter().all(|p| p.proposals == 0) {
+            let _ = writeln!(
+                out,
+                "\nNo policy here consults a GPT, so this table is zero by construction."
+            );
+        }
     }
 }

@@ -37,7 +37,7 @@ mod sweep;
 mod training;
 
 pub use chart::{Chart, Figure};
-pub use render::{HEIGHT, WIDTH};
+pub use render::{HEIGHT, Look, WIDTH};
 pub use results::{Kind, Results};
 
 /// What can go wrong reading results or drawing them.
@@ -88,7 +88,7 @@ pub const SWEEP_METRICS: [&str; 8] = [
     "hallucination_pct",
     "override_pct",
     "makespan_s",
-    "executed_safety_violations",
+    "safety_total",
 ];
 
 /// Choices for [`figures`].
@@ -111,11 +111,21 @@ pub fn figures(results: &Results, opts: &PlotOptions) -> Result<Vec<Figure>, Plo
 impl Figure {
     /// The figure as an SVG document.
     pub fn svg(&self) -> Result<String, PlotError> {
-        render::svg(&self.chart)
+        render::svg(&self.chart, &Look::default())
     }
 
     /// The figure as a PNG image of [`WIDTH`] × [`HEIGHT`] pixels.
     pub fn png(&self) -> Result<Vec<u8>, PlotError> {
-        render::png(&self.chart)
+        render::png(&self.chart, &Look::default())
+    }
+
+    /// The figure as an SVG document, drawn with `look` (size factor, title).
+    pub fn svg_with(&self, look: &Look) -> Result<String, PlotError> {
+        render::svg(&self.chart, look)
+    }
+
+    /// The figure as a PNG image of `look.scale` × ([`WIDTH`] × [`HEIGHT`]) pixels.
+    pub fn png_with(&self, look: &Look) -> Result<Vec<u8>, PlotError> {
+        render::png(&self.chart, look)
     }
 }

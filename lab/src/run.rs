@@ -90,7 +90,7 @@ pub fn render_table(r: &EpisodeReport, wall_time_s: Option<f64>) -> String {
         "{:>5} {:>10} {:>8} {:>10} {:>10} {:>6} {:>5} {:>10} {:>8} {:>6}",
         "drone",
         "energy kWh",
-        "energy %",
+        "used %cap",
         "charged",
         "distance m",
         "deliv",
@@ -138,7 +138,7 @@ pub fn render_table(r: &EpisodeReport, wall_time_s: Option<f64>) -> String {
     );
     let _ = writeln!(
         s,
-        "energy {:.2} kWh ({:.1} ± {:.1} % per drone, {:.3} kWh per package)  distance {:.0} m ({:.0} m with every trip closed)",
+        "energy {:.2} kWh ({:.1} ± {:.1} % of one battery capacity per drone, over 100 % after recharging; {:.3} kWh per package)  distance {:.0} m ({:.0} m with every trip closed)",
         r.total_energy_kwh,
         r.mean_energy_used_pct,
         r.std_energy_used_pct,
@@ -158,6 +158,7 @@ pub fn render_table(r: &EpisodeReport, wall_time_s: Option<f64>) -> String {
         l.no_fly_entries,
         l.invalid_actions
     );
+    s.push_str(&policy_lines(r));
     let i = &r.incidents;
     let _ = writeln!(
         s,
@@ -179,6 +180,78 @@ pub fn render_table(r: &EpisodeReport, wall_time_s: Option<f64>) -> String {
         let _ = write!(s, "  wall {:.3} ms", w * 1e3);
     }
     s.push('\n');
+    s
+}
+
+/// What the policy itself saw: the GPT's calls, hallucinations by kind, and overrides by
+/// layer (empty for a policy without a GPT or a shield).
+fn policy_lines(r: &EpisodeReport) -> String {
+    let stats = policy::PolicyStats::from_report(&r.policy_stats);
+    let mut s = String::new();
+    let kinds = |m: &std::collections::BTreeMap<String, u64>| {
+        let parts: Vec<String> = m
+            .iter()
+            .filter(|(_, n)| **n > 0)
+            .map(|(k, n)| format!("{k} {n}"))
+            .collect();
+        if parts.is_empty() {
+            "none".to_string()
+        } else {
+            parts.join("  ")
+        }
+    };
+    if let Some(tiers) = &stats.tiers {
+        let calls: u64 = tiers.values().map(|t| t.calls).sum();
+        let malformed: u64 = tiers.values().map(|t| t.malformed).sum();
+        let passes: u64 = tiers.values().map(|t| t.passes).sum();
+        let _ = write!(
+            s,
+            "gpt: {calls} calls, {malformed} malformed, {passes} passes"
+        );
+        if let Some(injected) = stats
+            .backend_stats
+            .as_ref()
+            .and_then(|b| b.get("hallucinations"))
+            .and_then(|h| h.as_object())
+        {
+            let by_kind: std::collections::BTreeMap<String, u64> = injected
+                .iter()
+                .map(|(k, v)| (k.clone(), v["injected"].as_u64().unwrap_or(0)))
+                .collect();
+            let _ = write!(s, "; injected by the stand-in: {}", kinds(&by_kind));
+        }
+        s.push('\n');
+    }
+    if let Some(shield) = &stats.shield {
+        let _ = writeln!(
+            s,
+            "hallucinations (proposals breaking a rule, of {}): {}",
+            shield.proposals,
+            kinds(&shield.violations)
+        );
+        let (rule, critic, actor) = match &stats.overrides {
+            Some(o) => (o.rule, o.critic, o.actor),
+            None => (shield.overrides, 0, 0),
+        };
+        let _ = write!(
+            s,
+            "overrides by layer: rule {rule}  critic {critic}  actor {actor}"
+        );
+        if let Some(l) = &stats.learned {
+            let _ = write!(
+                s,
+                "  (learned layer: {} critic overrides of {} decisions, {} by G alone)",
+                l.critic_overrides, l.decisions, l.critic_overrides_by_future_cost
+            );
+        }
+        s.push('\n');
+    } else if let Some(l) = &stats.learned {
+        let _ = writeln!(
+            s,
+            "learned layer: {} critic overrides of {} decisions, {} by G alone",
+            l.critic_overrides, l.decisions, l.critic_overrides_by_future_cost
+        );
+    }
     s
 }
 

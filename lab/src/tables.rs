@@ -140,18 +140,18 @@ fn groups(s: &Sweep) -> Vec<Group> {
             title: "Delivery success",
             columns: vec![
                 col("success_pct", "success [%]"),
-                col("delivered", "delivered"),
+                col("delivered", "delivered [per episode]"),
                 col("makespan_s", "makespan [s]"),
-                col("lost_drones", "lost drones"),
+                col("lost_drones", "lost drones [per episode]"),
             ],
             ci: true,
         },
         Group {
-            title: "Battery consumption per drone",
+            title: "Energy used per drone [% of one battery capacity; over 100 % after recharging]",
             columns: vec![
-                col("battery_pct", "mean [%]"),
+                col("battery_pct", "mean over drones [%]"),
                 col("battery_std_pct", "std over drones [%]"),
-                col("kwh_per_delivery", "kWh per package"),
+                col("kwh_per_delivery", "energy per package [kWh]"),
                 col("min_soc_pct", "min SoC [%]"),
             ],
             ci: true,
@@ -171,12 +171,15 @@ fn groups(s: &Sweep) -> Vec<Group> {
         Group {
             title: "Safety and efficiency",
             columns: vec![
-                col("executed_safety_violations", "executed safety violations"),
-                col("duplicate_visits", "duplicate visits"),
-                col("distance_km", "distance [km]"),
-                col("episode_return", "return"),
-                col("episode_cost", "soft cost"),
-                col("decisions", "decisions"),
+                col(
+                    "executed_safety_violations",
+                    "executed safety violations [per episode]",
+                ),
+                col("duplicate_visits", "duplicate visits [per episode]"),
+                col("distance_km", "distance [km per episode]"),
+                col("episode_return", "return [per episode]"),
+                col("episode_cost", "soft cost [per episode]"),
+                col("decisions", "decisions [per episode]"),
             ],
             ci: true,
         },
@@ -223,9 +226,19 @@ pub fn sweep(s: &Sweep) -> String {
     if let Some(shard) = &m.shard {
         let _ = write!(out, "; shard {shard} only");
     }
+    if let Some(done) = s.partial {
+        let _ = write!(
+            out,
+            ".\n\n**partial: {done} of {} runs**; the sweep was interrupted: continue it with the \
+             same `safegpt sweep` command and `--resume`. The tables below hold the finished runs \
+             only",
+            m.runs_total
+        );
+    }
     let _ = writeln!(
         out,
-        ". ± is the 95 % confidence half-width over the n seeds.\n"
+        ". Each cell is a mean over the n seeds of a per-episode figure (its unit in the \
+         header); ± is the 95 % confidence half-width.\n"
     );
     let points = s.points();
     let policies = s.policies();
@@ -298,6 +311,6 @@ mod tests {
         assert!(md.contains("| 5 | greedy | 2 | 0.13 |"), "{md}");
         assert!(md.contains("**Other metrics**"), "{md}");
         assert!(md.contains("| 5 | greedy | 2 | 1.00 |"), "{md}");
-        assert!(!md.contains("Battery"), "{md}");
+        assert!(!md.contains("Energy used"), "{md}");
     }
 }

@@ -130,14 +130,14 @@ pub enum LlmError {
     #[error(transparent)]
     Prompt(#[from] PromptError),
     /// The server could not be reached.
-    #[error(
-        "cannot reach the LLM server at {url}: {detail} (is it running? check `base_url` in safegpt.toml)"
-    )]
+    #[error("cannot reach the LLM server at {url}: {detail} ({hint})")]
     Unreachable {
         /// The endpoint.
         url: String,
         /// What the connection said.
         detail: String,
+        /// What to check: the configuration file that set `base_url`, and an unset key.
+        hint: String,
     },
     /// The server kept failing or timing out after all retries.
     #[error("the LLM server at {url} failed {attempts} times; last: {last}")]
@@ -150,7 +150,7 @@ pub enum LlmError {
         last: String,
     },
     /// The server answered with a client error (bad key, bad model, bad request).
-    #[error("the LLM server at {url} refused the request with HTTP {status}: {body}")]
+    #[error("the LLM server at {url} refused the request with HTTP {status}: {body}{hint}")]
     Refused {
         /// The endpoint.
         url: String,
@@ -158,6 +158,8 @@ pub enum LlmError {
         status: u16,
         /// The start of the body.
         body: String,
+        /// For 401 and 403 without a key: which variable is unset (else empty).
+        hint: String,
     },
     /// The reply could not be understood as a chat completion.
     #[error("the LLM server at {url} sent an unusable reply: {detail}")]

@@ -323,6 +323,27 @@ impl CassetteBackend {
             short(key),
             self.run,
         );
+        let models: std::collections::BTreeSet<&str> = self
+            .recorded
+            .values()
+            .map(|it| it.request.model.as_str())
+            .collect();
+        if nearest.is_none() && !models.is_empty() {
+            let held: Vec<String> = models.iter().map(|m| format!("`{m}`")).collect();
+            let first = models.iter().next().copied().unwrap_or_default();
+            let config = std::path::Path::new("configs").join(format!("{first}.toml"));
+            let fix = if config.exists() {
+                format!("did you forget `--config {}`?", config.display())
+            } else {
+                format!("did you forget `--config FILE` with a model named `{first}`?")
+            };
+            msg.push_str(&format!(
+                " This cassette holds model {}, not `{}`: {fix}",
+                held.join(", "),
+                request.model
+            ));
+            return msg;
+        }
         match nearest {
             None => msg.push_str(" The cassette holds no interaction for this model."),
             Some((same, it)) => {

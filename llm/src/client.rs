@@ -38,6 +38,9 @@ pub struct ServerConfig {
     /// are planned from one snapshot and sent together, which changes the prompts: a cassette
     /// recorded this way replays the same way (see `docs/llm.md`).
     pub concurrency: usize,
+    /// The file these settings came from (`None`: the built-in defaults); named in errors.
+    #[serde(skip)]
+    pub source: Option<String>,
 }
 
 impl ServerConfig {
@@ -68,6 +71,7 @@ impl Default for ServerConfig {
             max_backoff_ms: 20_000,
             max_body_bytes: 1 << 20,
             concurrency: 1,
+            source: None,
         }
     }
 }
@@ -110,6 +114,26 @@ enum Attempt {
 }
 
 impl OpenAiClient {
+    /// What to check when the server cannot be reached: the `base_url` of the file that set
+    /// it, and the key variable when it is unset.
+    fn unreachable_hint(&self) -> String {
+        let from = match &self.config.source {
+            Some(f) => format!("check `base_url` in {f}"),
+            None => "no configuration file was read: pass `--config FILE` or write \
+                     safegpt.toml with `[llm.server] base_url`"
+                .to_string(),
+        };
+        let key = if self.key.is_none() {
+            format!(
+                "; `{}` is not set, so no API key would be sent",
+                self.config.api_key_env
+            )
+        } else {
+            String::new()
+        };
+        format!("is it running? {from}{key}")
+    }
+
     /// A client for `config`, reading the key from the environment variable it names.
     pub fn new(config: ServerConfig) -> Result<OpenAiClient, LlmError> {
         config.validate()?;
@@ -254,7 +278,11 @@ impl OpenAiClient {
         }
         let url = url.to_string();
         let result = if last.starts_with("connection") && answered_before == 0 {
-            Err(LlmError::Unreachable { url, detail: last })
+            Err(LlmError::Unreachable {
+                url,
+                detail: last,
+                hint: self.unreachable_hint(),
+            })
         } else {
             Err(LlmError::GaveUp {
                 url,
@@ -352,6 +380,13 @@ impl OpenAiClient {
                 url: url.into(),
                 status,
                 body: excerpt(&self.scrub(&body)),
+                hint: match (status, &self.key) {
+                    (401 | 403, None) => format!(
+                        " (no API key was sent: `{}` is not set)",
+                        self.config.api_key_env
+                    ),
+                    _ => String::new(),
+                },
             }),
         }
     }

@@ -189,7 +189,9 @@ impl RunConfig {
             path: path.display().to_string(),
             source,
         })?;
-        RunConfig::from_toml(&path.display().to_string(), &text)
+        let mut config = RunConfig::from_toml(&path.display().to_string(), &text)?;
+        config.llm.server.source = Some(path.display().to_string());
+        Ok(config)
     }
 }
 

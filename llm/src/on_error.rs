@@ -158,6 +158,7 @@ mod tests {
                 url: "u".into(),
                 status,
                 body: String::new(),
+                hint: String::new(),
             };
             assert!(!e.is_call_failure(), "{status}");
         }
@@ -165,12 +166,14 @@ mod tests {
             url: "u".into(),
             status: 400,
             body: String::new(),
+            hint: String::new(),
         };
         assert!(e.is_call_failure());
         assert!(
             !LlmError::Unreachable {
                 url: "u".into(),
-                detail: String::new()
+                detail: String::new(),
+                hint: String::new(),
             }
             .is_call_failure()
         );

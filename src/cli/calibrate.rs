@@ -50,6 +50,16 @@ pub(super) fn run(args: &CalibrateArgs) -> miette::Result<ExitCode> {
         outcome.report.delivered
     );
     println!("{:<10} {:<18} {:>7} {:>9}", "tier", "kind", "count", "rate");
+    if c.counts
+        .values()
+        .all(|kinds| kinds.values().all(|n| *n == 0))
+    {
+        println!(
+            "(no hallucination observed in these {} decisions: every rate is 0; raise the \
+             rates, e.g. `--set policy.hallucination.duplicate_visit=5%`, or try more seeds)",
+            outcome.report.decisions
+        );
+    }
     for (tier, kinds) in &c.counts {
         for (kind, n) in kinds {
             println!(

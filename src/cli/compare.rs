@@ -1,7 +1,7 @@
 //! `safegpt compare SCENARIO --episodes N --seeds 1,2,3 --policies a,b,...`.
 
 use miette::IntoDiagnostic;
-use safegpt_lab::compare::{CompareOptions, compare};
+use safegpt_lab::compare::{CompareOptions, compare_with_progress};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -46,6 +46,9 @@ pub(super) struct CompareArgs {
     /// LLM options (backend, cassette, models).
     #[command(flatten)]
     pub llm: super::LlmArgs,
+    /// No progress on stderr.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Runs the command.
@@ -71,9 +74,22 @@ pub(super) fn run(args: &CompareArgs) -> miette::Result<ExitCode> {
         .num_threads(args.jobs.unwrap_or(0))
         .build()
         .into_diagnostic()?;
+    let total = (opts.policies.len() * opts.seeds.len()) as u64 * opts.episodes.max(1);
+    let bar = std::sync::Mutex::new(super::progress::Progress::new(
+        total, "episodes", args.quiet,
+    ));
     let comparison = pool
-        .install(|| compare(&loaded.scenario, &ctx, &opts))
+        .install(|| {
+            compare_with_progress(&loaded.scenario, &ctx, &opts, |n| {
+                if let Ok(mut b) = bar.lock() {
+                    b.set_position(n as u64);
+                }
+            })
+        })
         .into_diagnostic()?;
+    if let Ok(b) = bar.lock() {
+        b.finish();
+    }
     let warnings: std::collections::BTreeSet<&str> = comparison
         .runs
         .iter()

@@ -34,6 +34,24 @@ pub(super) struct PlotArgs {
     /// hallucinations, overrides, makespan, executed violations).
     #[arg(long, value_delimiter = ',')]
     pub metrics: Vec<String>,
+    /// Size factor for print, 0.5 to 8: every length and font grows with it (`--scale 2`
+    /// gives 1920 × 1200 PNGs, as at 192 dpi for a 10-inch figure).
+    #[arg(long, default_value_t = 1.0, value_parser = parse_scale)]
+    pub scale: f64,
+    /// Leave the title out (for a figure whose caption says it).
+    #[arg(long)]
+    pub no_title: bool,
+}
+
+fn parse_scale(text: &str) -> Result<f64, String> {
+    let v: f64 = text
+        .parse()
+        .map_err(|_| format!("`{text}` is not a number; write e.g. `--scale 2`"))?;
+    if (0.5..=8.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("a scale of {v} is outside 0.5 to 8"))
+    }
 }
 
 fn read(path: &Path) -> miette::Result<String> {
@@ -84,6 +102,28 @@ pub(crate) fn load(path: &Path) -> miette::Result<Results> {
             path.display()
         )
     };
+    let has = |n: &str| names.iter().any(|x| x == n);
+    if has("manifest.json") && !has("summary.csv") && path.join("runs").is_dir() {
+        // An interrupted sweep: summarise the runs it finished.
+        let records = safegpt_lab::sweep::store::read_records(&path.join("runs"))
+            .map_err(|e| miette::miette!("{}: {e}", path.display()))?;
+        if records.is_empty() {
+            miette::bail!(
+                "{}: the sweep was interrupted before its first run finished; run the same \
+                 `safegpt sweep` command again with `--resume`",
+                path.display()
+            );
+        }
+        let manifest = read(&path.join("manifest.json"))?;
+        let sweep = Sweep::parse_partial(&manifest, &records).map_err(|e| in_dir(path, e))?;
+        eprintln!(
+            "{}: partial: {} of {} runs; continue with `--resume`",
+            path.display(),
+            records.len(),
+            sweep.manifest.runs_total
+        );
+        return Ok(Results::Sweep(sweep));
+    }
     match Kind::of(&names).ok_or_else(none)? {
         Kind::Sweep => Ok(Results::Sweep(
             Sweep::parse(
@@ -135,19 +175,27 @@ pub(super) fn run(args: &PlotArgs) -> miette::Result<ExitCode> {
         PlotFormat::Png => (false, true),
         PlotFormat::Both => (true, true),
     };
+    let look = safegpt_lab::plot::Look {
+        scale: args.scale,
+        title: !args.no_title,
+    };
     let written: Vec<Vec<PathBuf>> = figs
         .par_iter()
         .map(|f| -> miette::Result<Vec<PathBuf>> {
             let mut files = Vec::new();
             if svg {
                 let p = out.join(format!("{}.svg", f.name));
-                let text = f.svg().map_err(|e| miette::miette!("{}: {e}", f.name))?;
+                let text = f
+                    .svg_with(&look)
+                    .map_err(|e| miette::miette!("{}: {e}", f.name))?;
                 super::write_atomic(&p, text.as_bytes())?;
                 files.push(p);
             }
             if png {
                 let p = out.join(format!("{}.png", f.name));
-                let bytes = f.png().map_err(|e| miette::miette!("{}: {e}", f.name))?;
+                let bytes = f
+                    .png_with(&look)
+                    .map_err(|e| miette::miette!("{}: {e}", f.name))?;
                 super::write_atomic(&p, &bytes)?;
                 files.push(p);
             }

@@ -1,6 +1,7 @@
 //! `safegpt run [SCENARIO] --seed N --policy NAME --out DIR --trace --format table|json`.
 
 use miette::{IntoDiagnostic, WrapErr};
+use safegpt_dsl::OutputFormat;
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::SimOptions;
 use safegpt_engine::time::{SimDuration, SimTime};
@@ -64,17 +65,20 @@ pub(super) struct RunArgs {
 
 /// Runs the command.
 pub(super) fn run(args: &RunArgs) -> miette::Result<ExitCode> {
-    let (mut scenario, wants_trace, source_hash) = match &args.scenario {
+    let (mut scenario, outputs, source_hash) = match &args.scenario {
         Some(path) => {
             let loaded = super::load_scenario(path, &args.sets, args.policy.is_some())?;
-            (
-                loaded.scenario,
-                loaded.outputs.trace,
-                Some(loaded.source_hash),
-            )
+            (loaded.scenario, loaded.outputs, Some(loaded.source_hash))
         }
-        None => (Scenario::paper(), false, None),
+        None => (Scenario::paper(), safegpt_dsl::OutputSpec::default(), None),
     };
+    let out_dir = args.out.clone().or_else(|| {
+        args.scenario
+            .as_deref()
+            .and_then(|p| super::outputs_dir(p, &outputs))
+    });
+    let formats = &outputs.formats;
+    let wants_trace = outputs.trace || formats.contains(&OutputFormat::Jsonl);
     if let Some(seed) = args.seed {
         scenario.seed = seed;
     }
@@ -104,16 +108,24 @@ pub(super) fn run(args: &RunArgs) -> miette::Result<ExitCode> {
         eprintln!("{w}");
     }
     let report_json = serde_json::to_string_pretty(&outcome.report).into_diagnostic()? + "\n";
-    if let Some(dir) = &args.out {
+    if let Some(dir) = &out_dir {
         std::fs::create_dir_all(dir)
             .into_diagnostic()
             .wrap_err_with(|| format!("cannot create {}", dir.display()))?;
-        super::write_atomic(&dir.join("report.json"), report_json.as_bytes())?;
         let mut files = serde_json::Map::new();
-        files.insert(
-            "report.json".into(),
-            sha256_hex(report_json.as_bytes()).into(),
-        );
+        // The report is the run's record: written unless `formats` leaves `json` out.
+        if formats.is_empty() || formats.contains(&OutputFormat::Json) {
+            super::write_atomic(&dir.join("report.json"), report_json.as_bytes())?;
+            files.insert(
+                "report.json".into(),
+                sha256_hex(report_json.as_bytes()).into(),
+            );
+        }
+        if formats.contains(&OutputFormat::Csv) {
+            let csv = drones_csv(&outcome.report);
+            super::write_atomic(&dir.join("drones.csv"), csv.as_bytes())?;
+            files.insert("drones.csv".into(), sha256_hex(csv.as_bytes()).into());
+        }
         if trace {
             let lines = trace::to_json_lines(&outcome.trace);
             super::write_atomic(&dir.join("trace.jsonl"), lines.as_bytes())?;
@@ -138,10 +150,34 @@ pub(super) fn run(args: &RunArgs) -> miette::Result<ExitCode> {
         Format::Table => print!("{}", render_table(&outcome.report, Some(wall))),
         Format::Json => print!("{report_json}"),
     }
-    if args.trace && args.out.is_none() {
+    if args.trace && out_dir.is_none() {
         print!("{}", trace::to_json_lines(&outcome.trace));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// One row per drone: the run table's columns, machine-readable.
+fn drones_csv(r: &safegpt_engine::report::EpisodeReport) -> String {
+    let mut s = String::from(
+        "drone,energy_used_kwh,energy_used_pct_of_capacity,charged_kwh,distance_m,deliveries,trips,charging_s,min_soc_pct,lost,inactive\n",
+    );
+    for d in &r.drones {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{}\n",
+            d.drone,
+            d.energy_used_kwh,
+            d.energy_used_pct,
+            d.charged_kwh,
+            d.distance_m,
+            d.deliveries,
+            d.trips,
+            d.charging_s,
+            d.min_soc_pct,
+            d.lost,
+            d.inactive
+        ));
+    }
+    s
 }
 
 /// What produced a run's files, so a published result can be traced back and re-run: the
@@ -176,6 +212,13 @@ fn manifest(
             .as_ref()
             .and_then(|p| p.file_name())
             .map(|n| n.to_string_lossy().into_owned()),
+        // As typed, when relative (an absolute path would name this machine's folders):
+        // `safegpt view` resolves it against the folder it runs in.
+        "scenario_path": args
+            .scenario
+            .as_ref()
+            .filter(|p| p.is_relative())
+            .map(|p| p.to_string_lossy().replace('\\', "/")),
         "source_hash": source_hash,
         "sets": args.sets,
         "scenario_sha256": sha256_hex(scenario_json.as_bytes()),

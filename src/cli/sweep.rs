@@ -1,6 +1,5 @@
 //! `safegpt sweep SCENARIO`: every run of the sweep, in parallel, into a results folder.
 
-use indicatif::{ProgressBar, ProgressStyle};
 use miette::IntoDiagnostic;
 use safegpt_lab::sweep::{RecordFormat, Shard, SweepOptions, SweepPlan, run_sweep, write_outputs};
 use std::path::PathBuf;
@@ -15,9 +14,9 @@ pub(super) struct SweepArgs {
     /// `seed=1..10`, `battery.capacity=[100 kWh, 150 kWh]` (repeatable).
     #[arg(long = "sweep", value_name = "PATH=VALUES")]
     pub axes: Vec<String>,
-    /// Seeds (`1..10` or `1,2,3`): the same as `--sweep seed=...`.
+    /// Root seeds: `1..10`, `1,2,3`, `"1 2 3"` or both (`1..3,7`), as for `compare --seeds`.
     #[arg(long)]
-    pub seeds: Option<String>,
+    pub seeds: Option<super::SeedList>,
     /// Policies (`greedy,safegpt`): the same as `--sweep policy=...`.
     #[arg(long)]
     pub policies: Option<String>,
@@ -61,7 +60,8 @@ pub(super) struct SweepArgs {
 pub(super) fn run(args: &SweepArgs) -> miette::Result<ExitCode> {
     let mut axes = args.axes.clone();
     if let Some(s) = &args.seeds {
-        axes.push(format!("seed={s}"));
+        let list: Vec<String> = s.0.iter().map(u64::to_string).collect();
+        axes.push(format!("seed=[{}]", list.join(", ")));
     }
     if let Some(p) = &args.policies {
         axes.push(format!("policy={p}"));
@@ -87,11 +87,7 @@ pub(super) fn run(args: &SweepArgs) -> miette::Result<ExitCode> {
     })?;
     let checkpoints = args.checkpoints.by_policy();
     let out = args.out.clone().unwrap_or_else(|| {
-        loaded
-            .outputs
-            .dir
-            .clone()
-            .map(PathBuf::from)
+        super::outputs_dir(&args.scenario, &loaded.outputs)
             .unwrap_or_else(|| PathBuf::from("runs").join(&plan.scenario))
     });
     let opts = SweepOptions {
@@ -103,23 +99,23 @@ pub(super) fn run(args: &SweepArgs) -> miette::Result<ExitCode> {
         records: args.records,
     };
     let todo = plan.slice(args.shard).count() as u64;
-    let bar = if args.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(todo)
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} runs  {per_sec}  eta {eta}")
-            .into_diagnostic()?,
-    );
+    let bar = std::sync::Mutex::new(super::progress::Progress::new(todo, "runs", args.quiet));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
         .build()
         .into_diagnostic()?;
     let outcome = pool
-        .install(|| run_sweep(&plan, &ctx, &opts, &out, |n| bar.set_position(n as u64)))
+        .install(|| {
+            run_sweep(&plan, &ctx, &opts, &out, |n| {
+                if let Ok(mut b) = bar.lock() {
+                    b.set_position(n as u64);
+                }
+            })
+        })
         .into_diagnostic()?;
-    bar.finish_and_clear();
+    if let Ok(b) = bar.lock() {
+        b.finish();
+    }
     let records = outcome.records;
     let manifest = plan.manifest(args.shard, &ctx, args.cassettes.as_deref(), args.records);
     let times = write_outputs(&out, &manifest, &records).into_diagnostic()?;

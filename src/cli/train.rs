@@ -1,6 +1,5 @@
 //! `safegpt train SCENARIO --episodes N --policy safegpt|rl_only --out CHECKPOINT`.
 
-use indicatif::{ProgressBar, ProgressStyle};
 use miette::IntoDiagnostic;
 use safegpt_lab::train::{TrainOptions, train};
 use safegpt_shield::learned::agent::AgentConfig;
@@ -9,7 +8,6 @@ use safegpt_shield::learned::lagrange::DualUpdate;
 use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Instant;
 
 /// Arguments of `safegpt train`.
 #[derive(Debug, clap::Args)]
@@ -109,16 +107,12 @@ pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
         reward: RewardSpec::default(),
         init,
     };
-    let bar = if args.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(args.episodes)
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} episodes  {per_sec}  eta {eta}  {msg}")
-            .into_diagnostic()?,
-    );
-    let started = Instant::now();
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .into_diagnostic()
+            .map_err(|e| e.context(format!("cannot create {}", dir.display())))?;
+    }
+    let mut bar = super::progress::Progress::new(args.episodes, "episodes", args.quiet);
     let mut log_text = String::new();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
@@ -126,7 +120,6 @@ pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
         .into_diagnostic()?;
     let result = pool.install(|| {
         train(&scenario, &ctx, &opts, |line| {
-            bar.set_position(line.episodes);
             bar.set_message(format!(
                 "return {:.2}  cost {:.2}  λ {:.3}  override {:.1} %",
                 line.mean_return,
@@ -134,25 +127,26 @@ pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
                 line.lambda.iter().sum::<f64>(),
                 100.0 * line.learned_override_rate
             ));
+            bar.set_position(line.episodes);
             log_text.push_str(&serde_json::to_string(line).unwrap_or_default());
             log_text.push('\n');
         })
     });
-    bar.finish_and_clear();
+    bar.finish();
     let (checkpoint, logs) = result.into_diagnostic()?;
     safegpt_policies::checkpoint_file::save(&checkpoint, &out).into_diagnostic()?;
     super::write_atomic(&log_path, log_text.as_bytes())?;
-    let wall = started.elapsed().as_secs_f64();
+    let wall = bar.elapsed();
     let last = logs.last();
     let mut stdout = std::io::stdout().lock();
     writeln!(
         stdout,
-        "trained {} on {} for {} episodes in {:.1} s ({:.0} episodes/s); seed {}, safegpt {}",
+        "trained {} on {} for {} episodes in {:.1} s ({} episodes/s); seed {}, safegpt {}",
         args.policy,
         scenario.name,
         args.episodes,
         wall,
-        args.episodes as f64 / wall.max(1e-9),
+        super::progress::rate(args.episodes as f64 / wall.max(1e-9)),
         checkpoint.seed,
         checkpoint.safegpt_version
     )
@@ -160,10 +154,10 @@ pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
     if let Some(l) = last {
         writeln!(
             stdout,
-            "last iteration: return {:.3}, cost {:?}, lambda {:?}, learned overrides {:.2} %, success {:.1} %",
+            "last iteration: return {:.3}, cost [{}], lambda [{}], learned overrides {:.2} %, success {:.1} %",
             l.mean_return,
-            l.mean_cost,
-            l.lambda,
+            rounded(&l.mean_cost),
+            rounded(&l.lambda),
             100.0 * l.learned_override_rate,
             100.0 * l.success_rate
         )
@@ -177,4 +171,12 @@ pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
     )
     .into_diagnostic()?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Values to three decimals, comma-separated.
+fn rounded(xs: &[f64]) -> String {
+    xs.iter()
+        .map(|x| format!("{x:.3}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }

@@ -32,10 +32,13 @@ pub(super) struct ViewArgs {
 
 /// Runs the command.
 pub(super) fn run(args: &ViewArgs) -> miette::Result<ExitCode> {
-    let scenario = match &args.scenario {
-        Some(path) => super::load_scenario(path, &args.sets, true)?.scenario,
-        None if args.sets.is_empty() => Scenario::paper(),
-        None => return Err(miette!("--set needs --scenario")),
+    let scenario = match (&args.scenario, recorded_scenario(&args.traces[0])) {
+        (Some(path), _) => super::load_scenario(path, &args.sets, true)?.scenario,
+        (None, Some((path, sets))) if args.sets.is_empty() => {
+            super::load_scenario(&path, &sets, true)?.scenario
+        }
+        (None, _) if args.sets.is_empty() => Scenario::paper(),
+        (None, _) => return Err(miette!("--set needs --scenario")),
     };
     let mut episodes = Vec::new();
     for path in &args.traces {
@@ -66,6 +69,26 @@ pub(crate) fn write_for_run(
         .with_ledger(&report.safety);
     let html = view::render_html(&[episode]).into_diagnostic()?;
     super::write_atomic(&dir.join("view.html"), html.as_bytes())
+}
+
+/// The scenario file and `--set` values a `run --out` folder was made with, from its
+/// `manifest.json` (`scenario_path` as typed then, resolved against the current folder);
+/// `None` for a bare trace, an older manifest, or a file that is not there.
+fn recorded_scenario(trace: &Path) -> Option<(PathBuf, Vec<String>)> {
+    let dir = trace_file(trace).parent()?.to_path_buf();
+    let text = std::fs::read_to_string(dir.join("manifest.json")).ok()?;
+    let m: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let path = PathBuf::from(m.get("scenario_path")?.as_str()?);
+    let sets = m
+        .get("sets")
+        .and_then(|s| s.as_array())
+        .map(|a| {
+            a.iter()
+                .filter_map(|v| v.as_str().map(String::from))
+                .collect()
+        })
+        .unwrap_or_default();
+    path.is_file().then_some((path, sets))
 }
 
 fn trace_file(path: &Path) -> PathBuf {

@@ -24,11 +24,11 @@ pub const KNOWN_POLICIES: &[&str] = &[
 /// Output formats a run can write.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum OutputFormat {
-    /// `manifest.json` plus a JSON summary.
+    /// `run` writes `report.json`.
     Json,
-    /// Events as JSON lines (`events.jsonl`).
+    /// `run` writes the event trace as JSON lines (`trace.jsonl`; implies `trace`).
     Jsonl,
-    /// One row per run (`runs.csv`).
+    /// `run` writes one row per drone (`drones.csv`).
     Csv,
 }
 
@@ -53,10 +53,9 @@ pub struct OutputSpec {
     pub trace: bool,
     /// File formats, in the order given, without repeats.
     pub formats: Vec<OutputFormat>,
-    /// Output directory, relative to where the command runs (`dir = "runs/paper"`).
+    /// Output folder of `run` and `sweep` when `--out` is not given, relative to the folder
+    /// of the scenario file, as imports are (`dir = "../runs/paper"`).
     pub dir: Option<String>,
-    /// Metric names to report; empty means all (`metrics = [delivered, energy]`).
-    pub metrics: Vec<String>,
 }
 
 impl Default for OutputSpec {
@@ -65,7 +64,6 @@ impl Default for OutputSpec {
             trace: false,
             formats: vec![OutputFormat::Json],
             dir: None,
-            metrics: Vec::new(),
         }
     }
 }
@@ -223,6 +221,10 @@ fn param(cx: &mut Cx, what: &str, v: &Value) -> Option<Json> {
                 return None;
             };
             let si = cx.quantity(v, u.dim, what)?;
+            if u.dim != units::FRACTION {
+                cx.param_units
+                    .insert(what.to_string(), (unit.clone(), units::dim_name(u.dim)));
+            }
             serde_json::Number::from_f64(si).map(Json::Number)
         }
         ValueKind::Str(s) => Some(Json::String(s.value.clone())),
@@ -281,16 +283,20 @@ pub(super) fn lower_outputs(cx: &mut Cx, body: Option<&[Stmt]>) -> Option<Output
         out.dir = cx.string(v, "outputs.dir");
         ok &= out.dir.is_some();
     }
-    if let Some(v) = f.value("metrics") {
-        for item in cx.list(v, "outputs.metrics").unwrap_or_default() {
-            match &item.kind {
-                ValueKind::Ident(s) => out.metrics.push(s.clone()),
-                _ => {
-                    cx.mismatch(item, "outputs.metrics", "metric names such as `delivered`");
-                    ok = false;
-                }
-            }
-        }
+    if let Some((key, _)) = f.get("metrics") {
+        cx.push(
+            Diag::error(
+                "scn::outputs::removed",
+                key.span,
+                "`outputs.metrics` was removed from the language: no command read it",
+            )
+            .label("not read by any command")
+            .help(
+                "delete this line; choose figures with `safegpt plot --metrics` and read \
+                 every metric in `safegpt report`",
+            ),
+        );
+        ok = false;
     }
     ok.then_some(out)
 }

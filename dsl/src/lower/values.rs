@@ -10,6 +10,10 @@ use safegpt_engine::geometry::{Point, point};
 /// Collects diagnostics while lowering.
 pub(crate) struct Cx {
     pub diags: Vec<Diag>,
+    /// Policy parameters written with a unit other than `%`, by dotted path inside the
+    /// policy block: the unit and what it measures. Their values reach the policy as plain SI
+    /// numbers, so a range problem found there is explained with the unit as written.
+    pub param_units: std::collections::BTreeMap<String, (String, &'static str)>,
 }
 
 /// A paste-able example for each dimension.
@@ -31,9 +35,17 @@ pub(crate) fn example(d: Dim) -> &'static str {
     }
 }
 
+/// The usual unit of a dimension (the one its [`example`] uses: `kWh` for energy, not `J`).
+pub(crate) fn usual_unit(d: Dim) -> &'static str {
+    example(d).split_once(' ').map_or("", |(_, u)| u)
+}
+
 impl Cx {
     pub(crate) fn new() -> Cx {
-        Cx { diags: Vec::new() }
+        Cx {
+            diags: Vec::new(),
+            param_units: Default::default(),
+        }
     }
 
     pub(crate) fn push(&mut self, d: Diag) {
@@ -74,13 +86,15 @@ impl Cx {
                             "scn::unit::dimension",
                             *unit_span,
                             format!(
-                                "`{what}` is a {dname}, but `{unit}` measures {}",
+                                "`{what}` is {}, but `{unit}` measures {}",
+                                an(dname),
                                 an(units::dim_name(u.dim))
                             ),
                         )
                         .label(format!("this is {}", an(units::dim_name(u.dim))))
                         .help(format!(
-                            "use a {dname} unit ({}), e.g. `{}`",
+                            "use {} unit ({}), e.g. `{}`",
+                            an(dname),
                             units::symbols_for(dim),
                             example(dim)
                         )),
@@ -117,19 +131,23 @@ impl Cx {
                     Diag::error(
                         "scn::unit::missing",
                         v.span,
-                        format!("`{what}` is a {dname} and needs a unit"),
+                        format!("`{what}` is {} and needs a unit", an(dname)),
                     )
                     .label("bare number")
                     .help(format!(
                         "add a unit, e.g. `{text} {}`{hint} ({dname} units: {})",
-                        units::canonical_symbol(dim),
+                        usual_unit(dim),
                         units::symbols_for(dim)
                     )),
                 );
                 None
             }
             _ => {
-                self.mismatch(v, what, &format!("a {dname} such as `{}`", example(dim)));
+                self.mismatch(
+                    v,
+                    what,
+                    &format!("{} such as `{}`", an(dname), example(dim)),
+                );
                 None
             }
         }
@@ -186,7 +204,11 @@ impl Cx {
     pub(crate) fn count(&mut self, v: &Value, what: &str, min: u64) -> Option<u64> {
         match &v.kind {
             ValueKind::Number(n) => {
-                if !n.is_integer_literal() || n.value < 0.0 || n.value > 9.0e15 {
+                if n.is_integer_literal() && n.value < min as f64 {
+                    self.out_of_range(v, what, &format!("must be ≥ {min}"));
+                    return None;
+                }
+                if !n.is_integer_literal() || n.value > 9.0e15 {
                     self.push(
                         Diag::error(
                             "scn::type::integer",
@@ -200,7 +222,7 @@ impl Cx {
                 }
                 let x = n.value as u64;
                 if x < min {
-                    self.out_of_range(v, what, &format!("must be at least {min}"));
+                    self.out_of_range(v, what, &format!("must be ≥ {min}"));
                     return None;
                 }
                 Some(x)

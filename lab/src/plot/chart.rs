@@ -35,6 +35,33 @@ pub fn policy_colour(name: &str, i: usize) -> Rgb {
     }
 }
 
+/// The style index of a policy (marker and dash, see [`LineSeries::style`]): its place in
+/// the registry, so that a policy looks the same in every figure; other names follow the
+/// registry's policies by their position `i`.
+pub fn policy_style(name: &str, i: usize) -> usize {
+    let names = safegpt_policies::registry::names();
+    names
+        .iter()
+        .position(|n| *n == name)
+        .unwrap_or(names.len() + i)
+}
+
+/// Whether `policy` has the quantity `metric` at all: hallucinations only for policies that
+/// ask a GPT, overrides only for those with a shield or a learned layer. Figures leave the
+/// others out instead of drawing them as a flat zero.
+pub fn applies(metric: &str, policy: &str) -> bool {
+    let Some(d) = safegpt_policies::descriptor(policy) else {
+        return true;
+    };
+    if metric.starts_with("hallucination") || metric == "proposals" {
+        d.uses_llm
+    } else if metric == "override_pct" || metric == "false_overrides" {
+        d.hard_layer || d.learned
+    } else {
+        true
+    }
+}
+
 /// How the x axis maps values.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum XScale {
@@ -66,8 +93,11 @@ pub struct LineSeries {
     pub width: u32,
     /// Opacity of the line, 0 to 1 (bands are drawn at a fifth of it).
     pub opacity: f64,
-    /// Draw a dot at each point.
+    /// Draw a marker at each point.
     pub markers: bool,
+    /// Marker shape and dash pattern: one per policy ([`policy_style`]) or per channel, so
+    /// that lines that coincide stay distinguishable.
+    pub style: usize,
     /// Points in x order.
     pub points: Vec<LinePoint>,
 }
@@ -154,17 +184,28 @@ impl Figure {
     }
 }
 
-/// Replaces every character that is not a letter, a digit, `.`, `_`, `-` or `=` by `_`.
+/// A file stem from a figure name: `%` becomes `pct`, every other character that is not a
+/// letter, a digit, `.`, `-` or `=` becomes `_`, and runs of `_` shrink to one
+/// (`duplicate_visit=20 %` gives `duplicate_visit=20_pct`).
 pub fn file_stem(name: &str) -> String {
-    name.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-' | '=') {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
+    let mut out = String::new();
+    for c in name.chars() {
+        let piece = if c == '%' {
+            "pct".to_string()
+        } else if c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | '=') {
+            c.to_string()
+        } else {
+            "_".to_string()
+        };
+        if piece == "_" && out.ends_with('_') {
+            continue;
+        }
+        if piece == "pct" && !out.is_empty() && !out.ends_with(['_', '=', '-']) {
+            out.push('_');
+        }
+        out.push_str(&piece);
+    }
+    out.trim_end_matches('_').to_string()
 }
 
 /// The unit of a metric, from its name: `_pct` → %, `_km` → km, `_s` → s, `kwh` → kWh.
@@ -188,25 +229,32 @@ pub fn unit(metric: &str) -> Option<&'static str> {
 pub fn metric_label(metric: &str) -> String {
     let known = match metric {
         "success_pct" => Some("delivery success [%]"),
-        "delivered" => Some("packages delivered"),
-        "distance_km" => Some("distance flown [km]"),
-        "battery_pct" => Some("battery used per drone [% of capacity]"),
-        "battery_std_pct" => Some("spread of battery use over drones [% of capacity]"),
+        "delivered" => Some("packages delivered [per episode]"),
+        "distance_km" => Some("distance flown [km per episode]"),
+        "closed_distance_km" => Some("closed-trip distance [km per episode]"),
+        "battery_pct" => Some("energy used per drone [% of one battery capacity]"),
+        "battery_std_pct" => Some("spread of energy use over drones [% of capacity]"),
         "kwh_per_delivery" => Some("energy per delivered package [kWh]"),
         "min_soc_pct" => Some("lowest state of charge [%]"),
         "makespan_s" => Some("makespan [s]"),
-        "lost_drones" => Some("drones lost"),
-        "duplicate_visits" => Some("duplicate visits"),
-        "decisions" => Some("decisions"),
+        "lost_drones" => Some("drones lost [per episode]"),
+        "duplicate_visits" => Some("duplicate visits [per episode]"),
+        "decisions" => Some("decisions [per episode]"),
         "hallucination_pct" => Some("hallucinations [% of decisions]"),
         "override_pct" => Some("overrides [% of decisions]"),
-        "executed_safety_violations" => Some("executed safety violations"),
-        "episode_return" => Some("episode return"),
-        "episode_cost" => Some("episode soft cost"),
+        "executed_safety_violations" => {
+            Some("executed safety violations, the shield's view [per episode]")
+        }
+        "safety_total" => Some("executed safety violations, engine's ledger [per episode]"),
+        "episode_return" => Some("return [per episode]"),
+        "episode_cost" => Some("soft cost [per episode]"),
         _ => None,
     };
     if let Some(k) = known {
         return k.to_string();
+    }
+    if let Some(kind) = metric.strip_prefix("safety_") {
+        return format!("{}, engine's ledger [per episode]", kind.replace('_', " "));
     }
     if let Some(c) = metric
         .strip_prefix("hallucination_")
@@ -252,5 +300,14 @@ mod tests {
         );
         assert_eq!(metric_label("mystery_time_s"), "mystery time [s]");
         assert_eq!(file_stem("a b/c=1"), "a_b_c=1");
+        assert_eq!(
+            file_stem("battery_pct--policy.hallucination.duplicate_visit=20 %"),
+            "battery_pct--policy.hallucination.duplicate_visit=20_pct"
+        );
+        assert_eq!(
+            metric_label("safety_no_fly_entries"),
+            "no fly entries, engine's ledger [per episode]"
+        );
+        assert!(metric_label("distance_km").contains("per episode"));
     }
 }

@@ -1,9 +1,11 @@
-//! Figures of a comparison: battery per drone per policy, the headline metrics per policy
-//! with 95 % error bars, and hallucinations per constraint.
+//! Figures of a comparison: energy used per drone per policy, the headline metrics per policy
+//! with 95 % error bars, hallucinations per constraint, and the executed violations of the
+//! engine's safety ledger.
 
 use super::chart::{Bar, BarChart, BarSeries, Chart, Figure, metric_label, policy_colour};
 use crate::compare::stats::Estimate;
 use crate::compare::{Comparison, PolicySummary};
+use safegpt_engine::report::SafetyLedger;
 use safegpt_shield::Violation;
 use std::collections::BTreeMap;
 
@@ -87,9 +89,9 @@ pub(super) fn figures(c: &Comparison) -> Vec<Figure> {
     let battery = Figure::new(
         "battery_per_drone",
         Chart::Bar(BarChart {
-            title: format!("Battery consumption per drone ({})", context(c)),
+            title: format!("Energy used per drone ({})", context(c)),
             x_label: "drone".into(),
-            y_label: "battery used [% of capacity]".into(),
+            y_label: "energy used [% of one battery capacity]".into(),
             groups: (1..=drones).map(|i| i.to_string()).collect(),
             series: s
                 .iter()
@@ -181,5 +183,59 @@ pub(super) fn figures(c: &Comparison) -> Vec<Figure> {
     if !gpt.is_empty() {
         out.push(hallucinations);
     }
+    out.push(ledger(c, &s));
     out
+}
+
+/// Short names of the ledger's kinds for axis ticks.
+fn ledger_label(kind: &str) -> &str {
+    match kind {
+        "reserve_breaches" => "reserve",
+        "duplicate_visits" => "duplicate",
+        "empty_handed_visits" => "empty-handed",
+        "no_fly_entries" => "no-fly",
+        "invalid_actions" => "invalid",
+        other => other,
+    }
+}
+
+/// Executed safety violations by kind, from the engine's ledger of what was flown (the
+/// paper's central claim): one group per kind, one bar per policy, per-episode means with
+/// their 95 % intervals over seeds.
+fn ledger(c: &Comparison, s: &[PolicySummary]) -> Figure {
+    let kinds = SafetyLedger::NAMES;
+    let estimate = |p: &str, k: usize| {
+        let mut by_seed: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+        for r in c.runs.iter().filter(|r| r.policy == p) {
+            by_seed
+                .entry(r.seed)
+                .or_default()
+                .push(f64::from(r.safety.counts()[k]));
+        }
+        let means: Vec<f64> = by_seed.values().map(|v| Estimate::of(v).mean).collect();
+        Estimate::of(&means)
+    };
+    Figure::new(
+        "executed_violations",
+        Chart::Bar(BarChart {
+            title: format!(
+                "Executed safety violations, engine's ledger ({}; 95 % CI over seeds)",
+                context(c)
+            ),
+            x_label: "what was flown".into(),
+            y_label: "executed violations [per episode]".into(),
+            groups: kinds.iter().map(|k| ledger_label(k).to_string()).collect(),
+            series: s
+                .iter()
+                .enumerate()
+                .map(|(i, p)| BarSeries {
+                    label: Some(p.policy.clone()),
+                    colour: policy_colour(&p.policy, i),
+                    values: (0..kinds.len())
+                        .map(|k| bar(&estimate(&p.policy, k)))
+                        .collect(),
+                })
+                .collect(),
+        }),
+    )
 }

@@ -30,6 +30,43 @@ const LEGEND_PX: f64 = 17.0;
 const GRID: RGBColor = RGBColor(225, 225, 225);
 const INK: RGBColor = RGBColor(30, 30, 30);
 
+/// How a chart is drawn: a size factor for print (every length and font grows with it; 2
+/// gives a 1920 × 1200 PNG) and whether the title is drawn.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Look {
+    /// Size factor, 0.5 to 8.
+    pub scale: f64,
+    /// Whether to draw the title (`--no-title` leaves it to the caption).
+    pub title: bool,
+}
+
+impl Default for Look {
+    fn default() -> Look {
+        Look {
+            scale: 1.0,
+            title: true,
+        }
+    }
+}
+
+impl Look {
+    fn width(&self) -> u32 {
+        self.u(WIDTH)
+    }
+    fn height(&self) -> u32 {
+        self.u(HEIGHT)
+    }
+    fn px(&self, v: f64) -> f64 {
+        v * self.scale
+    }
+    fn u(&self, v: u32) -> u32 {
+        (f64::from(v) * self.scale).round().max(1.0) as u32
+    }
+    fn i(&self, v: i32) -> i32 {
+        (f64::from(v) * self.scale).round() as i32
+    }
+}
+
 fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
@@ -47,28 +84,30 @@ fn rgb(c: Rgb) -> RGBColor {
 }
 
 /// The chart as an SVG document.
-pub(super) fn svg(chart: &Chart) -> Result<String, PlotError> {
+pub(super) fn svg(chart: &Chart, look: &Look) -> Result<String, PlotError> {
     register_font();
     let mut out = String::new();
     {
-        let root = SVGBackend::with_string(&mut out, (WIDTH, HEIGHT)).into_drawing_area();
-        draw(&root, chart)?;
+        let root =
+            SVGBackend::with_string(&mut out, (look.width(), look.height())).into_drawing_area();
+        draw(&root, chart, look)?;
         root.present().map_err(draw_err)?;
     }
     Ok(out)
 }
 
 /// The chart as a PNG file (8-bit RGB).
-pub(super) fn png(chart: &Chart) -> Result<Vec<u8>, PlotError> {
+pub(super) fn png(chart: &Chart, look: &Look) -> Result<Vec<u8>, PlotError> {
     register_font();
-    let mut pixels = vec![0u8; (WIDTH * HEIGHT * 3) as usize];
+    let (w, h) = (look.width(), look.height());
+    let mut pixels = vec![0u8; (w * h * 3) as usize];
     {
-        let root = BitMapBackend::with_buffer(&mut pixels, (WIDTH, HEIGHT)).into_drawing_area();
-        draw(&root, chart)?;
+        let root = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
+        draw(&root, chart, look)?;
         root.present().map_err(draw_err)?;
     }
     let mut out = Vec::new();
-    let mut encoder = png::Encoder::new(&mut out, WIDTH, HEIGHT);
+    let mut encoder = png::Encoder::new(&mut out, w, h);
     encoder.set_color(png::ColorType::Rgb);
     encoder.set_depth(png::BitDepth::Eight);
     let mut writer = encoder
@@ -83,44 +122,52 @@ pub(super) fn png(chart: &Chart) -> Result<Vec<u8>, PlotError> {
     Ok(out)
 }
 
-/// A legend entry: colour, label, and whether it is a line (else a swatch).
-type Entry<'a> = (Rgb, &'a str, bool);
+/// A legend entry: colour, label, and the line's style index (`None`: a bar's swatch).
+type Entry<'a> = (Rgb, &'a str, Option<usize>);
 
-fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, chart: &Chart) -> Result<(), PlotError> {
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    chart: &Chart,
+    look: &Look,
+) -> Result<(), PlotError> {
     root.fill(&WHITE).map_err(draw_err)?;
     let (title, entries): (&str, Vec<Entry>) = match chart {
         Chart::Line(c) => (
             &c.title,
             c.series
                 .iter()
-                .filter_map(|s| s.label.as_deref().map(|l| (s.colour, l, true)))
+                .filter_map(|s| s.label.as_deref().map(|l| (s.colour, l, Some(s.style))))
                 .collect(),
         ),
         Chart::Bar(c) => (
             &c.title,
             c.series
                 .iter()
-                .filter_map(|s| s.label.as_deref().map(|l| (s.colour, l, false)))
+                .filter_map(|s| s.label.as_deref().map(|l| (s.colour, l, None)))
                 .collect(),
         ),
     };
-    let body = draw_title(root, title)?;
+    let body = if look.title {
+        draw_title(root, title, look)?
+    } else {
+        root.split_vertically(look.i(8)).1
+    };
     let plot_area = if entries.is_empty() {
         body
     } else {
-        let style: TextStyle = (FAMILY, LEGEND_PX).into_font().into();
+        let style: TextStyle = (FAMILY, look.px(LEGEND_PX)).into_font().into();
         let mut widest = 0;
         for (_, label, _) in &entries {
             widest = widest.max(body.estimate_text_size(label, &style).map_err(draw_err)?.0);
         }
-        let width = (widest + 64).min(WIDTH * 2 / 5);
-        let (plot_area, legend) = body.split_horizontally(WIDTH - width);
-        draw_legend(&legend, &entries)?;
+        let width = (widest + look.u(64)).min(look.width() * 2 / 5);
+        let (plot_area, legend) = body.split_horizontally(look.width() - width);
+        draw_legend(&legend, &entries, look)?;
         plot_area
     };
     match chart {
-        Chart::Line(c) => draw_lines(&plot_area, c),
-        Chart::Bar(c) => draw_bars(&plot_area, c),
+        Chart::Line(c) => draw_lines(&plot_area, c, look),
+        Chart::Bar(c) => draw_bars(&plot_area, c, look),
     }
 }
 
@@ -142,23 +189,24 @@ fn split_title(title: &str) -> Option<(&str, &str)> {
 fn draw_title<'a, DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &'a str,
+    look: &Look,
 ) -> Result<DrawingArea<DB, Shift>, PlotError> {
-    let room = WIDTH - 24;
+    let room = look.width() - look.u(24);
     let width = |t: &str, px: f64| -> Result<u32, PlotError> {
         let style: TextStyle = (FAMILY, px).into_font().into();
         Ok(root.estimate_text_size(t, &style).map_err(draw_err)?.0)
     };
     let mut lines: Vec<&'a str> = vec![title];
-    let mut px = TITLE_PX;
-    while width(title, px)? > room && px > 19.0 {
-        px -= 2.0;
+    let mut px = look.px(TITLE_PX);
+    while width(title, px)? > room && px > look.px(19.0) {
+        px -= look.px(2.0);
     }
     if width(title, px)? > room {
         if let Some((a, b)) = split_title(title) {
             lines = vec![a, b];
-            px = TITLE_PX - 4.0;
-            while lines.iter().any(|l| width(l, px).is_ok_and(|w| w > room)) && px > 14.0 {
-                px -= 2.0;
+            px = look.px(TITLE_PX - 4.0);
+            while lines.iter().any(|l| width(l, px).is_ok_and(|w| w > room)) && px > look.px(14.0) {
+                px -= look.px(2.0);
             }
         }
     }
@@ -170,38 +218,165 @@ fn draw_title<'a, DB: DrawingBackend>(
     for (i, l) in lines.iter().enumerate() {
         root.draw(&Text::new(
             l.to_string(),
-            ((WIDTH / 2) as i32, 10 + line_px * i as i32),
+            ((look.width() / 2) as i32, look.i(10) + line_px * i as i32),
             style.clone(),
         ))
         .map_err(draw_err)?;
     }
-    let used = 10 + line_px * lines.len() as i32 + 8;
+    let used = look.i(10) + line_px * lines.len() as i32 + look.i(8);
     Ok(root.split_vertically(used).1)
 }
 
 fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     entries: &[Entry],
+    look: &Look,
 ) -> Result<(), PlotError> {
-    let style = (FAMILY, LEGEND_PX)
+    let style = (FAMILY, look.px(LEGEND_PX))
         .into_font()
         .color(&INK)
         .pos(Pos::new(HPos::Left, VPos::Center));
-    let step = (LEGEND_PX * 1.6) as i32;
+    let step = look.px(LEGEND_PX * 1.6) as i32;
     for (i, (colour, label, line)) in entries.iter().enumerate() {
-        let y = 24 + step * i as i32;
+        let y = look.i(24) + step * i as i32;
         let c = rgb(*colour);
-        if *line {
-            area.draw(&PathElement::new(vec![(4, y), (34, y)], c.stroke_width(3)))
+        match line {
+            Some(k) => {
+                let (x0, x1) = (look.i(2), look.i(36));
+                dashed(
+                    area,
+                    &[(x0, y), (x1, y)],
+                    *k,
+                    c.stroke_width(look.u(3)),
+                    look,
+                )?;
+                marker(area, (look.i(19), y), *k, look.i(5), c.filled())?;
+            }
+            None => {
+                area.draw(&Rectangle::new(
+                    [(look.i(8), y - look.i(8)), (look.i(30), y + look.i(8))],
+                    c.filled(),
+                ))
                 .map_err(draw_err)?;
-        } else {
-            area.draw(&Rectangle::new([(8, y - 8), (30, y + 8)], c.filled()))
-                .map_err(draw_err)?;
+            }
         }
-        area.draw(&Text::new(label.to_string(), (42, y), style.clone()))
-            .map_err(draw_err)?;
+        area.draw(&Text::new(
+            label.to_string(),
+            (look.i(42), y),
+            style.clone(),
+        ))
+        .map_err(draw_err)?;
     }
     Ok(())
+}
+
+/// Dash and gap lengths of the line styles, pixels at scale 1: solid, long dashes, short
+/// dashes. A line's style index picks one (index modulo 3) and a marker (index modulo 5), so
+/// fifteen series look different even where their lines coincide.
+const DASHES: [Option<(f64, f64)>; 3] = [None, Some((14.0, 7.0)), Some((4.0, 5.0))];
+
+/// Draws the polyline `pts` (pixels of `area`) in style `k`: solid or dashed.
+fn dashed<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    pts: &[(i32, i32)],
+    k: usize,
+    style: ShapeStyle,
+    look: &Look,
+) -> Result<(), PlotError> {
+    let pts: Vec<(f64, f64)> = pts
+        .iter()
+        .map(|&(x, y)| (f64::from(x), f64::from(y)))
+        .collect();
+    for seg in dash_segments(&pts, DASHES[k % DASHES.len()], look.scale) {
+        let seg: Vec<(i32, i32)> = seg
+            .iter()
+            .map(|&(x, y)| (x.round() as i32, y.round() as i32))
+            .collect();
+        area.draw(&PathElement::new(seg, style)).map_err(draw_err)?;
+    }
+    Ok(())
+}
+
+/// The pieces of a polyline that are drawn under a dash pattern of `(on, off)` lengths at
+/// scale 1 (`None`: the whole line).
+fn dash_segments(pts: &[(f64, f64)], dash: Option<(f64, f64)>, scale: f64) -> Vec<Vec<(f64, f64)>> {
+    let Some((on, off)) = dash else {
+        return vec![pts.to_vec()];
+    };
+    let (on, off) = (on * scale, off * scale);
+    let mut out = Vec::new();
+    let mut current: Vec<(f64, f64)> = Vec::new();
+    let (mut drawing, mut left) = (true, on);
+    for w in pts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
+        if drawing && current.is_empty() {
+            current.push(a);
+        }
+        let mut at = 0.0;
+        while len - at > left {
+            at += left;
+            let t = at / len;
+            let p = (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t);
+            current.push(p);
+            if drawing {
+                out.push(std::mem::take(&mut current));
+            } else {
+                current = vec![p];
+            }
+            drawing = !drawing;
+            left = if drawing { on } else { off };
+        }
+        left -= len - at;
+        if drawing {
+            current.push(b);
+        } else {
+            current.clear();
+        }
+    }
+    if drawing && current.len() >= 2 {
+        out.push(current);
+    }
+    out
+}
+
+/// Draws a marker of style `k` (circle, triangle, square, diamond, cross) centred at `at`
+/// (pixels of `area`), `r` pixels in radius.
+fn marker<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    at: (i32, i32),
+    k: usize,
+    r: i32,
+    style: ShapeStyle,
+) -> Result<(), PlotError> {
+    let (x, y) = at;
+    let shift = |pts: &[(i32, i32)]| -> Vec<(i32, i32)> {
+        pts.iter().map(|(dx, dy)| (x + dx, y + dy)).collect()
+    };
+    match k % 5 {
+        0 => area.draw(&Circle::new(at, r, style)),
+        1 => area.draw(&Polygon::new(
+            shift(&[(0, -r - 1), (r + 1, r), (-r - 1, r)]),
+            style,
+        )),
+        2 => area.draw(&Rectangle::new([(x - r, y - r), (x + r, y + r)], style)),
+        3 => area.draw(&Polygon::new(
+            shift(&[(0, -r - 2), (r + 2, 0), (0, r + 2), (-r - 2, 0)]),
+            style,
+        )),
+        _ => area
+            .draw(&PathElement::new(
+                shift(&[(-r, -r), (r, r)]),
+                style.stroke_width(3),
+            ))
+            .and_then(|_| {
+                area.draw(&PathElement::new(
+                    shift(&[(-r, r), (r, -r)]),
+                    style.stroke_width(3),
+                ))
+            }),
+    }
+    .map_err(draw_err)
 }
 
 /// Decimals for tick labels over a span (so neighbouring ticks read differently).
@@ -256,6 +431,7 @@ fn finite(p: &LinePoint) -> bool {
 fn draw_lines<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     c: &LineChart,
+    look: &Look,
 ) -> Result<(), PlotError> {
     let points = c
         .series
@@ -284,10 +460,10 @@ fn draw_lines<DB: DrawingBackend>(
     match (log, &c.log_ticks) {
         (true, Some(t)) => {
             let x = x.log_scale().with_key_points(t.clone());
-            line_panel(area, c, x, y, &x_fmt, &y_fmt)
+            line_panel(area, c, x, y, &x_fmt, &y_fmt, look)
         }
-        (true, None) => line_panel(area, c, x.log_scale(), y, &x_fmt, &y_fmt),
-        (false, _) => line_panel(area, c, x, y, &x_fmt, &y_fmt),
+        (true, None) => line_panel(area, c, x.log_scale(), y, &x_fmt, &y_fmt, look),
+        (false, _) => line_panel(area, c, x, y, &x_fmt, &y_fmt, look),
     }
 }
 
@@ -298,6 +474,7 @@ fn line_panel<DB, X>(
     y: Range<f64>,
     x_fmt: &dyn Fn(&f64) -> String,
     y_fmt: &dyn Fn(&f64) -> String,
+    look: &Look,
 ) -> Result<(), PlotError>
 where
     DB: DrawingBackend,
@@ -305,17 +482,17 @@ where
     X::CoordDescType: ValueFormatter<f64>,
 {
     let mut chart = ChartBuilder::on(area)
-        .margin(16)
-        .x_label_area_size(64)
-        .y_label_area_size(84)
+        .margin(look.u(16))
+        .x_label_area_size(look.u(64))
+        .y_label_area_size(look.u(84))
         .build_cartesian_2d(x, y)
         .map_err(draw_err)?;
     chart
         .configure_mesh()
         .x_desc(c.x_label.as_str())
         .y_desc(c.y_label.as_str())
-        .axis_desc_style((FAMILY, AXIS_PX).into_font().color(&INK))
-        .label_style((FAMILY, TICK_PX).into_font().color(&INK))
+        .axis_desc_style((FAMILY, look.px(AXIS_PX)).into_font().color(&INK))
+        .label_style((FAMILY, look.px(TICK_PX)).into_font().color(&INK))
         .bold_line_style(GRID)
         .light_line_style(WHITE)
         .x_labels(8)
@@ -324,7 +501,17 @@ where
         .y_label_formatter(y_fmt)
         .draw()
         .map_err(draw_err)?;
-    for s in &c.series {
+    // Markers of coinciding points are dodged sideways, a few pixels per series, so that
+    // identical series still show every policy's marker.
+    let marked: Vec<usize> = (0..c.series.len())
+        .filter(|&i| c.series[i].markers)
+        .collect();
+    let dodge = |i: usize| -> i32 {
+        let rank = marked.iter().position(|&m| m == i).unwrap_or(0) as f64;
+        let mid = (marked.len().max(1) - 1) as f64 / 2.0;
+        (f64::from(look.i(11)) * (rank - mid)).round() as i32
+    };
+    for (index, s) in c.series.iter().enumerate() {
         let colour = rgb(s.colour);
         // Bands: one polygon per run of consecutive points that have one.
         let mut run: Vec<&LinePoint> = Vec::new();
@@ -352,22 +539,33 @@ where
                     .map(|poly| Polygon::new(poly, colour.mix(0.2 * s.opacity).filled())),
             )
             .map_err(draw_err)?;
-        let style = colour.mix(s.opacity).stroke_width(s.width);
-        chart
-            .draw_series(LineSeries::new(
-                s.points.iter().filter(|p| finite(p)).map(|p| (p.x, p.y)),
-                style,
-            ))
-            .map_err(draw_err)?;
+        // Lines and markers in pixels, so that dashes keep their length on any axis.
+        let pixels = chart.plotting_area().strip_coord_spec();
+        let (bx, by) = pixels.get_base_pixel();
+        let at: Vec<(i32, i32)> = s
+            .points
+            .iter()
+            .filter(|p| finite(p))
+            .map(|p| {
+                let (x, y) = chart.backend_coord(&(p.x, p.y));
+                (x - bx, y - by)
+            })
+            .collect();
+        let style = colour.mix(s.opacity).stroke_width(look.u(s.width));
+        // Thin context lines (raw curves behind a moving mean) stay solid.
+        let k = if s.width >= 2 { s.style } else { 0 };
+        dashed(&pixels, &at, k, style, look)?;
         if s.markers {
-            chart
-                .draw_series(
-                    s.points
-                        .iter()
-                        .filter(|p| finite(p))
-                        .map(|p| Circle::new((p.x, p.y), 4, colour.mix(s.opacity).filled())),
-                )
-                .map_err(draw_err)?;
+            let dx = dodge(index);
+            for &(x, y) in &at {
+                marker(
+                    &pixels,
+                    (x + dx, y),
+                    s.style,
+                    look.i(5),
+                    colour.mix(s.opacity).filled(),
+                )?;
+            }
         }
     }
     Ok(())
@@ -380,6 +578,7 @@ fn band(p: &LinePoint) -> f64 {
 fn draw_bars<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     c: &BarChart,
+    look: &Look,
 ) -> Result<(), PlotError> {
     let n = c.groups.len().max(1);
     let (mut lo, mut hi) = (0.0f64, 0.0f64);
@@ -409,9 +608,9 @@ fn draw_bars<DB: DrawingBackend>(
         }
     };
     let mut chart = ChartBuilder::on(area)
-        .margin(16)
-        .x_label_area_size(64)
-        .y_label_area_size(84)
+        .margin(look.u(16))
+        .x_label_area_size(look.u(64))
+        .y_label_area_size(look.u(84))
         .build_cartesian_2d(-0.5..n as f64 - 0.5, y)
         .map_err(draw_err)?;
     chart
@@ -419,8 +618,8 @@ fn draw_bars<DB: DrawingBackend>(
         .disable_x_mesh()
         .x_desc(c.x_label.as_str())
         .y_desc(c.y_label.as_str())
-        .axis_desc_style((FAMILY, AXIS_PX).into_font().color(&INK))
-        .label_style((FAMILY, TICK_PX).into_font().color(&INK))
+        .axis_desc_style((FAMILY, look.px(AXIS_PX)).into_font().color(&INK))
+        .label_style((FAMILY, look.px(TICK_PX)).into_font().color(&INK))
         .bold_line_style(GRID)
         .light_line_style(WHITE)
         .x_labels(n)
@@ -457,7 +656,7 @@ fn draw_bars<DB: DrawingBackend>(
             if let Some(e) = b.ci.filter(|e| e.is_finite() && *e > 0.0) {
                 let xm = (x0 + x1) / 2.0;
                 let cap = (x1 - x0) * 0.25;
-                let style = INK.stroke_width(2);
+                let style = INK.stroke_width(look.u(2));
                 chart
                     .draw_series([
                         PathElement::new(vec![(xm, b.value - e), (xm, b.value + e)], style),
@@ -495,6 +694,7 @@ mod tests {
                 width: 3,
                 opacity: 1.0,
                 markers: true,
+                style: 1,
                 points: [(5.0, 90.0), (50.0, 95.0), (200.0, 99.0)]
                     .iter()
                     .map(|&(x, y)| LinePoint {
@@ -520,12 +720,12 @@ mod tests {
     #[test]
     fn the_same_chart_gives_the_same_bytes() {
         let c = line();
-        let a = svg(&c).unwrap();
-        assert_eq!(a, svg(&c).unwrap());
+        let a = svg(&c, &Look::default()).unwrap();
+        assert_eq!(a, svg(&c, &Look::default()).unwrap());
         assert!(a.contains("fleet size [drones]"), "{a}");
         assert!(a.contains("<polygon") || a.contains("<path"), "{a}");
-        let p = png(&c).unwrap();
-        assert_eq!(p, png(&c).unwrap());
+        let p = png(&c, &Look::default()).unwrap();
+        assert_eq!(p, png(&c, &Look::default()).unwrap());
         assert_eq!(&p[1..4], b"PNG");
     }
 
@@ -551,8 +751,8 @@ mod tests {
             })
         };
         for c in [bars(Some("a")), bars(None)] {
-            assert!(svg(&c).unwrap().contains("battery [%]"));
-            assert!(png(&c).unwrap().len() > 1000);
+            assert!(svg(&c, &Look::default()).unwrap().contains("battery [%]"));
+            assert!(png(&c, &Look::default()).unwrap().len() > 1000);
         }
     }
 }

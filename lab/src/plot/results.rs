@@ -129,6 +129,9 @@ pub struct Sweep {
     pub point_axes: Vec<String>,
     /// Every row.
     pub rows: Vec<SummaryRow>,
+    /// Runs finished when the sweep is incomplete (its folder has no `summary.csv` yet, and
+    /// the summary was rebuilt from the runs on disk); `None` for a finished sweep.
+    pub partial: Option<usize>,
 }
 
 /// Splits one CSV line (RFC 4180 quoting; no line breaks inside fields).
@@ -222,7 +225,22 @@ impl Sweep {
             manifest,
             point_axes,
             rows,
+            partial: None,
         })
+    }
+
+    /// An interrupted sweep: its manifest and the runs finished so far (their summary is
+    /// computed here, as `sweep` would at the end).
+    pub fn parse_partial(
+        manifest: &str,
+        records: &[crate::sweep::RunRecord],
+    ) -> Result<Sweep, PlotError> {
+        let m: Manifest = serde_json::from_str(manifest)
+            .map_err(|e| PlotError::parse("manifest.json", Some(e.line()), e.to_string()))?;
+        let summary = crate::sweep::tables::summary_csv(&m.point_axes, &m.policies, records);
+        let mut s = Sweep::parse(manifest, &summary)?;
+        s.partial = Some(records.len());
+        Ok(s)
     }
 
     /// Policies: the manifest's order, then any others in order of appearance.

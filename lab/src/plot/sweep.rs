@@ -4,8 +4,8 @@
 //! numeric point axis gets grouped bars (points × policies) instead.
 
 use super::chart::{
-    Bar, BarChart, BarSeries, Chart, Figure, LineChart, LinePoint, LineSeries, XScale, axis_label,
-    metric_label, policy_colour,
+    Bar, BarChart, BarSeries, Chart, Figure, LineChart, LinePoint, LineSeries, XScale, applies,
+    axis_label, metric_label, policy_colour, policy_style,
 };
 use super::results::Sweep;
 use super::{PlotError, SWEEP_METRICS};
@@ -74,6 +74,7 @@ pub(super) fn figures(s: &Sweep, metrics: Option<&[String]>) -> Result<Vec<Figur
             let series = policies
                 .iter()
                 .enumerate()
+                .filter(|(_, pol)| applies(m, pol))
                 .map(|(i, pol)| BarSeries {
                     label: Some(pol.clone()),
                     colour: policy_colour(pol, i),
@@ -143,6 +144,7 @@ pub(super) fn figures(s: &Sweep, metrics: Option<&[String]>) -> Result<Vec<Figur
             let series = policies
                 .iter()
                 .enumerate()
+                .filter(|(_, pol)| applies(m, pol))
                 .map(|(i, pol)| {
                     let mut pts: Vec<LinePoint> = points
                         .iter()
@@ -163,6 +165,7 @@ pub(super) fn figures(s: &Sweep, metrics: Option<&[String]>) -> Result<Vec<Figur
                         width: 3,
                         opacity: 1.0,
                         markers: true,
+                        style: policy_style(pol, i),
                         points: pts,
                     }
                 })

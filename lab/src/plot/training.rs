@@ -53,6 +53,7 @@ fn raw_and_smooth(
     run: &TrainingRun,
     ys: &[f64],
     colour: Rgb,
+    style: usize,
     name: Option<&str>,
 ) -> Vec<LineSeries> {
     let xs: Vec<f64> = run.points.iter().map(|p| p.episodes as f64).collect();
@@ -64,6 +65,7 @@ fn raw_and_smooth(
             width: 2,
             opacity: 1.0,
             markers: ys.len() <= 30,
+            style,
             points: points(&xs, ys),
         }];
     }
@@ -77,6 +79,7 @@ fn raw_and_smooth(
             width: 1,
             opacity: 0.4,
             markers: false,
+            style,
             points: points(&xs, ys),
         },
         LineSeries {
@@ -88,6 +91,7 @@ fn raw_and_smooth(
             width: 3,
             opacity: 1.0,
             markers: false,
+            style,
             points: points(&xs, &smooth(ys, w)),
         },
     ]
@@ -120,7 +124,7 @@ fn scalar(
     for (i, run) in runs.iter().enumerate() {
         let ys: Vec<f64> = run.points.iter().map(f).collect();
         let label = (runs.len() > 1).then_some(run.name.as_str());
-        for s in raw_and_smooth(run, &ys, run_colour(&run.name, i), label) {
+        for s in raw_and_smooth(run, &ys, run_colour(&run.name, i), i, label) {
             if s.width == 1 {
                 raw.push(s)
             } else {
@@ -159,6 +163,7 @@ fn channels(
                 width: 1,
                 opacity: 0.25,
                 markers: false,
+                style: k,
                 points: points(&xs, ys),
             });
         }
@@ -168,6 +173,7 @@ fn channels(
             width: 3,
             opacity: 1.0,
             markers: false,
+            style: k,
             points: points(&xs, &smooth(ys, w)),
         });
     }
@@ -216,7 +222,7 @@ pub(super) fn figures(runs: &[TrainingRun]) -> Vec<Figure> {
             &runs,
             "battery",
             "Battery consumption over training",
-            "battery used per drone [% of capacity]",
+            "energy used per drone [% of one battery capacity]",
             |p| p.battery_pct,
         ),
         scalar(

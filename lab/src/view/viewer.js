@@ -505,6 +505,9 @@
   const clockLabel = document.getElementById('clock');
   const speedSel = document.getElementById('speed');
   const panesBox = document.getElementById('panes');
+  // Two episodes side by side: each pane stacks its panel under its map, so the map gets
+  // the pane's width and the drone table is never clipped.
+  panesBox.classList.toggle('pair', panes.length > 1);
   const timelines = document.getElementById('timelines');
 
   panes.forEach((pane) => {
@@ -636,5 +639,13 @@
   setTime(start === 'end' ? clock.end : Number(start) || 0);
   if (opts.get('focus') === 'next') stepMarker(1);
   if (opts.has('autoplay')) play();
+  // Layout, for the browser test: the narrowest map, and whether any drone table runs past
+  // its pane (clipped).
+  const widths = panes.map((p) => p.root.querySelector('.map svg').getBoundingClientRect().width);
+  body.dataset.mapPx = String(Math.round(Math.min(...widths)));
+  body.dataset.clipped = String(panes.some((p) => {
+    const t = p.root.querySelector('table.drones');
+    return t && t.getBoundingClientRect().right > p.root.getBoundingClientRect().right + 0.5;
+  }));
   body.dataset.ready = 'true';
 })();
