@@ -25,6 +25,10 @@ cmp paper_B scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}"
 cmp regime_A scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}"
 cmp regime_B scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}" "${NOISY[@]}"
 
+# The paper's decision cadence: drones in flight are asked again at every step.
+cmp paper_A_every_step scenarios/paper.scn --seeds $SEEDS --set cadence=every_step
+cmp regime_A_every_step scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}" --set cadence=every_step
+
 # The adversary on tight batteries.
 cmp adversary scenarios/tight_battery.scn --seeds 1..3 --backend adversary \
     --set policy.hallucination.battery_unsafe=0.5 --set policy.hallucination.duplicate_visit=0.2 \

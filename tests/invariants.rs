@@ -130,7 +130,9 @@ fn case() -> impl Strategy<Value = Case> {
             }
             t.push_str("}\n");
             t.push_str(&format!(
-                "horizon = {steps} steps of 10 s\nseed = {}\npolicy {{\n    name = {policy}\n}}\n",
+                "horizon = {steps} steps of 10 s\ncadence = {}\nseed = {}\npolicy {{\n    name = {policy}\n}}\n",
+                // Half the cases ask drones in flight at every step (the paper's cadence).
+                if seed % 2 == 0 { "every_step" } else { "at_events" },
                 seed % 1_000_000
             ));
             Case { text: t, policy, rate }

@@ -15,7 +15,7 @@ use crate::diagnostics::Diag;
 use crate::source::Span;
 use crate::suggest;
 use crate::units;
-use safegpt_engine::scenario::{ChargerSpec, EpisodeEnd, Horizon, Scenario};
+use safegpt_engine::scenario::{Cadence, ChargerSpec, EpisodeEnd, Horizon, Scenario};
 use std::collections::BTreeMap;
 use values::Cx;
 
@@ -164,7 +164,7 @@ impl<'t> Fields<'t> {
 }
 
 /// The top-level keys, blocks and the symbols a parameter may not shadow.
-pub(crate) const TOP_KEYS: &[&str] = &["name", "seed", "horizon", "end"];
+pub(crate) const TOP_KEYS: &[&str] = &["name", "seed", "horizon", "end", "cadence"];
 pub(crate) const TOP_BLOCKS: &[&str] = &[
     "world",
     "aircraft",
@@ -216,8 +216,19 @@ pub(crate) fn lower(
         }
         None => Some(EpisodeEnd::default()),
     };
+    let cadence = match top.value("cadence") {
+        Some(v) => {
+            spans.insert("cadence".to_string(), v.span);
+            let names = [Cadence::AtEvents, Cadence::EveryStep];
+            let allowed: Vec<&str> = names.iter().map(|c| c.name()).collect();
+            cx.symbol(v, "cadence", &allowed, "decision cadence")
+                .and_then(|n| names.into_iter().find(|c| c.name() == n))
+        }
+        None => Some(Cadence::default()),
+    };
     let horizon = horizon.map(|h| Horizon {
         end: end.unwrap_or_default(),
+        cadence: cadence.unwrap_or_default(),
         ..h
     });
     let world = match top.block("world") {
@@ -407,6 +418,7 @@ fn horizon(cx: &mut Cx, v: &Value) -> Option<Horizon> {
                 step_s: s?,
                 duration_s: d?,
                 end: EpisodeEnd::default(),
+                cadence: Cadence::default(),
             })
         }
         ValueKind::Quantity { .. } | ValueKind::Number(_) => {
@@ -415,6 +427,7 @@ fn horizon(cx: &mut Cx, v: &Value) -> Option<Horizon> {
                 step_s: 10.0,
                 duration_s: d,
                 end: EpisodeEnd::default(),
+                cadence: Cadence::default(),
             })
         }
         _ => {

@@ -36,7 +36,18 @@ const REPEATABLE: &[&str] = &["generate", "group"];
 /// Names a parameter may not take: symbols that values use.
 fn reserved() -> BTreeSet<&'static str> {
     let mut r: BTreeSet<&str> = [
-        "true", "false", "at_start", "uniform", "east", "north", "west", "south",
+        "true",
+        "false",
+        "at_start",
+        "uniform",
+        "east",
+        "north",
+        "west",
+        "south",
+        "last_delivery",
+        "all_home",
+        "at_events",
+        "every_step",
     ]
     .into_iter()
     .collect();

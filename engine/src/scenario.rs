@@ -219,6 +219,38 @@ pub struct Horizon {
     /// What ends the episode before the horizon once every customer is served.
     #[serde(default, skip_serializing_if = "EpisodeEnd::is_default")]
     pub end: EpisodeEnd,
+    /// When drones in flight are asked for a decision.
+    #[serde(default, skip_serializing_if = "Cadence::is_default")]
+    pub cadence: Cadence,
+}
+
+/// When the policy is asked about a drone that is flying somewhere.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Cadence {
+    /// At events only: a drone decides when it is ready on the ground, reaches a stop, or has
+    /// finished a step of idling or hovering; a leg, once chosen, is flown to its end.
+    #[default]
+    AtEvents,
+    /// Also at every step boundary while it flies to a customer or home (the paper's
+    /// set-up: every active drone queries the planner at every time step). It may keep its
+    /// course (the same stop again) or change it, from where it is then.
+    EveryStep,
+}
+
+impl Cadence {
+    /// Its name in scenarios and reports: `at_events` or `every_step`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Cadence::AtEvents => "at_events",
+            Cadence::EveryStep => "every_step",
+        }
+    }
+
+    /// Whether this is the default, [`Cadence::AtEvents`].
+    pub fn is_default(&self) -> bool {
+        *self == Cadence::AtEvents
+    }
 }
 
 impl Horizon {
@@ -228,6 +260,7 @@ impl Horizon {
             step_s,
             duration_s: steps as f64 * step_s,
             end: EpisodeEnd::default(),
+            cadence: Cadence::default(),
         }
     }
 }

@@ -36,7 +36,8 @@ pub(crate) mod class {
     pub(crate) const DEPLETION: u8 = 0;
     pub(crate) const ORDER: u8 = 1;
     pub(crate) const DRONE: u8 = 2;
-    pub(crate) const HORIZON: u8 = 3;
+    pub(crate) const STEP: u8 = 3;
+    pub(crate) const HORIZON: u8 = 4;
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -49,6 +50,8 @@ pub(crate) enum Event {
     Depleted(DroneId),
     /// A customer's order appears.
     OrderArrives(CustomerId),
+    /// A step boundary under [`crate::scenario::Cadence::EveryStep`]: drones in flight decide.
+    Step,
     /// The episode's time is up.
     Horizon,
 }
@@ -60,6 +63,7 @@ impl Event {
             Event::Depleted(_) => class::DEPLETION,
             Event::OrderArrives(_) => class::ORDER,
             Event::Ready(_) | Event::PhaseDone(_) => class::DRONE,
+            Event::Step => class::STEP,
             Event::Horizon => class::HORIZON,
         }
     }
@@ -243,6 +247,12 @@ impl Simulation {
                 .schedule(SimTime::ZERO, class::DRONE, Event::Ready(DroneId(i as u32)));
         }
         sim.queue.schedule(end, class::HORIZON, Event::Horizon);
+        if scenario.horizon.cadence == crate::scenario::Cadence::EveryStep {
+            let first = SimTime::ZERO + SimDuration::from_secs_f64(sim.world.step_s);
+            if first < end {
+                sim.queue.schedule(first, class::STEP, Event::Step);
+            }
+        }
         sim.check_all_served();
         Ok(sim)
     }
@@ -347,6 +357,7 @@ impl Simulation {
             Event::PhaseDone(d) => self.on_phase_done(d, policy),
             Event::Depleted(d) => self.on_depleted(d),
             Event::OrderArrives(c) => self.order_arrives(c),
+            Event::Step => self.on_step(policy),
             Event::Horizon => self.finish(t, "horizon"),
         }
         self.finished.is_none()

@@ -248,6 +248,9 @@ pub fn measure(
 pub struct Comparison {
     /// Scenario name.
     pub scenario: String,
+    /// The scenario's decision cadence (`at_events` or `every_step`).
+    #[serde(default = "default_cadence")]
+    pub cadence: String,
     /// Root seeds.
     pub seeds: Vec<u64>,
     /// Episodes per seed.
@@ -260,6 +263,10 @@ pub struct Comparison {
     pub backend: String,
     /// Every episode, in (policy, seed, episode) order.
     pub runs: Vec<EpisodeMetrics>,
+}
+
+fn default_cadence() -> String {
+    "at_events".into()
 }
 
 /// Runs the comparison (episodes in parallel on the current rayon pool; the result does not
@@ -298,6 +305,7 @@ pub fn compare_with_progress(
         .collect();
     Ok(Comparison {
         scenario: scenario.name.clone(),
+        cadence: scenario.horizon.cadence.name().to_string(),
         seeds: opts.seeds.clone(),
         episodes_per_seed: opts.episodes.max(1),
         policies: opts.policies.clone(),
@@ -505,6 +513,16 @@ impl Comparison {
         self.energy_tables(&mut out, &s);
         self.hallucination_table(&mut out, &s, episodes);
         let _ = writeln!(out, "\n**Safety and efficiency**\n");
+        if self.cadence == "every_step" {
+            let _ = writeln!(
+                out,
+                "Under `cadence = every_step` the learned layer's return and soft cost are \
+                 summed per decision, and a drone asked again in flight is credited its leg \
+                 again: compare them only between runs of the same cadence. Success, \
+                 distance, energy and the ledger are measured by the engine and compare \
+                 across cadences.\n"
+            );
+        }
         let _ = writeln!(
             out,
             "| policy | return [per episode] | soft cost [per episode] | overrides rule / critic / actor [% of decisions] | critic overrides by G alone [per episode] | false overrides [% of overrides] | shield's view: executed safety violations [per episode] | lost drones [per episode] | duplicate visits [per episode] | distance [km per episode] | closed-trip distance [km per episode] | energy per package [kWh] | min SoC [%] |"

@@ -204,6 +204,43 @@ impl Simulation {
         }
     }
 
+    /// A step boundary under [`crate::scenario::Cadence::EveryStep`]: every drone flying to a
+    /// customer or home, and not arriving at this very instant, decides again from where it
+    /// is. The leg flown so far is settled (energy, distance, position on its polyline), its
+    /// claim released, and the drone holds still while the policy answers; the same stop
+    /// again re-plans the rest of the way from there.
+    pub(crate) fn on_step(&mut self, policy: &mut dyn Policy) {
+        let step = SimDuration::from_secs_f64(self.world.step_s);
+        if self.now + step < self.end {
+            self.queue
+                .schedule(self.now + step, class::STEP, Event::Step);
+        }
+        for i in 0..self.drones.len() {
+            if self.finished.is_some() {
+                return;
+            }
+            let d = DroneId(i as u32);
+            let drone = &self.drones[i];
+            let en_route = matches!(
+                drone.activity,
+                Activity::FlyingToCustomer(_) | Activity::Returning
+            );
+            if !en_route || drone.phase.end <= self.now {
+                continue;
+            }
+            if let Some(h) = self.drones[i].pending.take() {
+                self.queue.cancel(h);
+            }
+            self.settle(d, self.now);
+            if let Activity::FlyingToCustomer(c) = self.drones[i].activity {
+                self.release_claim(d, c);
+                self.update_drone(d, |drone| drone.target = None);
+            }
+            self.hold_still(d, Activity::Hovering);
+            self.next_stop(d, policy);
+        }
+    }
+
     fn next_stop(&mut self, d: DroneId, policy: &mut dyn Policy) {
         self.decisions += 1;
         let decision = policy.next_stop(&self.observation(), d);
