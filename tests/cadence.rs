@@ -134,13 +134,13 @@ fn the_cadence_is_read_from_scenario_files() {
     .unwrap();
     assert_eq!(loaded.scenario.horizon.cadence, Cadence::EveryStep);
     assert!(!text.contains("cadence"), "paper.scn keeps the default");
-    let bad = safegpt_dsl::load_file_in(
+    let Err(bad) = safegpt_dsl::load_file_in(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")),
         std::path::Path::new("scenarios/paper.scn"),
         &["cadence=every_stpe".to_string()],
-    )
-    .err()
-    .expect("an unknown cadence is an error");
+    ) else {
+        panic!("an unknown cadence is an error");
+    };
     assert!(
         bad.render_human().contains("every_step"),
         "{}",
