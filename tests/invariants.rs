@@ -28,14 +28,6 @@ use safegpt_llm::{Backend, Call, Completion, LlmConfig, LlmError};
 use safegpt_policies::{GptPlanner, GptRules, PolicyContext, SafeGpt, build_learned};
 use std::sync::{Arc, Mutex};
 
-/// Cases per property unless `PROPTEST_CASES` says otherwise.
-fn cases(default: u32) -> u32 {
-    std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
-
 /// One generated scenario: its text and the synthetic model's hallucination rate.
 #[derive(Clone, Debug)]
 struct Case {
@@ -164,7 +156,7 @@ fn assert_shield_held(policy: &str, report: &EpisodeReport) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: cases(64), ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: common::proptest_cases(64), ..ProptestConfig::default() })]
 
     #[test]
     fn every_episode_keeps_the_invariants_and_the_shield_holds_at_any_rate(c in case()) {

@@ -29,13 +29,6 @@ const EVENTS_PER_CUSTOMER: f64 = 12.0;
 /// Wall-clock time one episode may take before the test calls it a hang.
 const WATCHDOG: Duration = Duration::from_secs(60);
 
-fn cases(default: u32) -> u32 {
-    std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
-
 #[derive(Clone, Debug)]
 struct Case {
     text: String,
@@ -136,7 +129,7 @@ fn run_with_watchdog(c: &Case) -> Option<EpisodeReport> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: cases(48), ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: common::proptest_cases(48), ..ProptestConfig::default() })]
 
     #[test]
     fn every_episode_ends_and_its_events_stay_bounded(c in case()) {

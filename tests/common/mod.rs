@@ -3,6 +3,14 @@
 
 pub(crate) mod fake_llm;
 
+/// Cases per property test unless `PROPTEST_CASES` says otherwise.
+pub(crate) fn proptest_cases(default: u32) -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
 use safegpt_llm::synthetic::HallucinationRates;
 use safegpt_llm::{BackendKind, LlmConfig};
 use safegpt_policies::PolicyContext;

@@ -24,16 +24,26 @@ fn bar(e: &Estimate) -> Option<Bar> {
     })
 }
 
-/// Battery used by drone `i` of policy `p`: per-seed means, then the estimate over seeds.
-fn drone_estimate(c: &Comparison, p: &str, i: usize) -> Estimate {
+/// The estimate over seeds of the per-seed means of `f` over policy `p`'s episodes (episodes
+/// where `f` is `None` are left out).
+fn per_seed_estimate(
+    c: &Comparison,
+    p: &str,
+    f: impl Fn(&crate::compare::EpisodeMetrics) -> Option<f64>,
+) -> Estimate {
     let mut by_seed: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
     for r in c.runs.iter().filter(|r| r.policy == p) {
-        if let Some(v) = r.battery_pct.get(i) {
-            by_seed.entry(r.seed).or_default().push(*v);
+        if let Some(v) = f(r) {
+            by_seed.entry(r.seed).or_default().push(v);
         }
     }
     let means: Vec<f64> = by_seed.values().map(|v| Estimate::of(v).mean).collect();
     Estimate::of(&means)
+}
+
+/// Battery used by drone `i` of policy `p`: per-seed means, then the estimate over seeds.
+fn drone_estimate(c: &Comparison, p: &str, i: usize) -> Estimate {
+    per_seed_estimate(c, p, |r| r.battery_pct.get(i).copied())
 }
 
 fn context(c: &Comparison) -> String {
@@ -204,17 +214,8 @@ fn ledger_label(kind: &str) -> &str {
 /// their 95 % intervals over seeds.
 fn ledger(c: &Comparison, s: &[PolicySummary]) -> Figure {
     let kinds = SafetyLedger::NAMES;
-    let estimate = |p: &str, k: usize| {
-        let mut by_seed: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
-        for r in c.runs.iter().filter(|r| r.policy == p) {
-            by_seed
-                .entry(r.seed)
-                .or_default()
-                .push(f64::from(r.safety.counts()[k]));
-        }
-        let means: Vec<f64> = by_seed.values().map(|v| Estimate::of(v).mean).collect();
-        Estimate::of(&means)
-    };
+    let estimate =
+        |p: &str, k: usize| per_seed_estimate(c, p, |r| Some(f64::from(r.safety.counts()[k])));
     Figure::new(
         "executed_violations",
         Chart::Bar(BarChart {
