@@ -242,3 +242,25 @@ fn view_reads_the_scenario_from_the_run_manifest() {
     );
     assert!(dir.join("view.html").exists());
 }
+
+/// `run`'s table shows what the policy saw: hallucinations by kind and overrides by layer.
+#[test]
+fn the_run_table_shows_the_shield() {
+    let out = safegpt(&["run", "scenarios/paper.scn", "--set", "policy=safegpt"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    for want in [
+        "hallucinations (proposals breaking a rule, of ",
+        "overrides by layer: rule ",
+        "critic overrides of ",
+        "gpt: ",
+        "safety ledger (engine): lost 0",
+        "% of one battery capacity per drone",
+    ] {
+        assert!(text.contains(want), "{want} in\n{text}");
+    }
+}

@@ -366,6 +366,43 @@ fn comparison_figures_and_the_report_equals_compare_markdown() {
         "hallucinations",
         &["hallucinations [% of decisions]", "gpt_only", "gpt_rules"],
     );
+    // The paper's central claim, from the engine's ledger of what was flown.
+    check_both(
+        &plots,
+        "executed_violations",
+        &[
+            "executed violations [per episode]",
+            "duplicate",
+            "no-fly",
+            "gpt_only",
+        ],
+    );
+    // For print: twice the size, no title.
+    let print = dir.join("print");
+    ok(&safegpt(&[
+        "plot",
+        s(&dir),
+        "--out",
+        s(&print),
+        "--scale",
+        "2",
+        "--no-title",
+    ]));
+    let png = std::fs::read(print.join("success_pct.png")).unwrap();
+    let header = png::Decoder::new(std::io::Cursor::new(png))
+        .read_info()
+        .unwrap()
+        .info()
+        .clone();
+    assert_eq!((header.width, header.height), (1920, 1200));
+    let svg = std::fs::read_to_string(print.join("success_pct.svg")).unwrap();
+    assert!(!svg.contains("Delivery success ("), "the title is left out");
+    assert!(
+        std::fs::read_to_string(plots.join("success_pct.svg"))
+            .unwrap()
+            .contains("Delivery success ("),
+        "and drawn by default"
+    );
     let md = ok(&safegpt(&["report", s(&dir)]));
     assert_eq!(
         md,

@@ -708,6 +708,53 @@ mod tests {
     }
 
     #[test]
+    fn dashes_split_a_line_and_solid_keeps_it_whole() {
+        let line = [(0.0, 0.0), (100.0, 0.0)];
+        assert_eq!(dash_segments(&line, None, 1.0), vec![line.to_vec()]);
+        let long = dash_segments(&line, DASHES[1], 1.0);
+        // 14 on, 7 off over 100 px: 5 dashes.
+        assert_eq!(long.len(), 5, "{long:?}");
+        assert!(long.iter().all(|d| d.len() >= 2));
+        let drawn: f64 = long.iter().map(|d| d[d.len() - 1].0 - d[0].0).sum();
+        assert!((drawn - 70.0).abs() < 1e-9, "{drawn}");
+        // Twice the scale, twice the dash.
+        assert_eq!(dash_segments(&line, DASHES[1], 2.0).len(), 3);
+    }
+
+    #[test]
+    fn each_policy_has_its_own_marker_and_dash() {
+        use crate::plot::chart::policy_style;
+        let names = safegpt_policies::registry::names();
+        let styles: Vec<(usize, usize)> = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| {
+                let k = policy_style(n, i);
+                (k % 5, k % DASHES.len())
+            })
+            .collect();
+        for (i, a) in styles.iter().enumerate() {
+            for b in &styles[i + 1..] {
+                assert_ne!(a, b, "two policies look alike: {styles:?}");
+            }
+        }
+        // The style shows in the drawing: a dashed series is many path pieces.
+        let mut c = line();
+        let one = svg(&c, &Look::default())
+            .unwrap()
+            .matches("<polyline")
+            .count();
+        if let Chart::Line(l) = &mut c {
+            l.series[0].style = 0;
+        }
+        let solid = svg(&c, &Look::default())
+            .unwrap()
+            .matches("<polyline")
+            .count();
+        assert!(one > solid, "{one} pieces dashed, {solid} solid");
+    }
+
+    #[test]
     fn ticks_read_cleanly() {
         assert_eq!(tick(10.0, 1), "10");
         assert_eq!(tick(2.50, 2), "2.5");
