@@ -70,8 +70,10 @@ fn case() -> impl Strategy<Value = Case> {
                  chargers {{\n    count = 1\n    power = 360 kW\n}}\n\
                  customers {{\n    generate {{\n        count = {count}\n    }}\n    \
                  generate rush {{\n        arrivals = poisson(rate = 3 /min, from = 0 min, until = 2 min)\n    }}\n}}\n\
-                 horizon = {steps} steps of {step_s} s\nseed = {}\n\
+                 horizon = {steps} steps of {step_s} s\ncadence = {}\nseed = {}\n\
                  policy {{\n    name = {}\n}}\n",
+                // Half the cases ask drones in flight at every step as well.
+                if seed % 2 == 0 { "every_step" } else { "at_events" },
                 seed % 1_000_000,
                 if policy == "chaos" { "greedy" } else { policy },
             );
