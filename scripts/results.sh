@@ -25,6 +25,9 @@ cmp paper_B scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}"
 cmp regime_A scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}"
 cmp regime_B scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}" "${NOISY[@]}"
 
+# The distance yardstick: every policy against the fleet plan (issue 19).
+cmp paper_planner scenarios/paper.scn --seeds $SEEDS --policies planner,classical,greedy,gpt_rules,safegpt
+
 # The paper's decision cadence: drones in flight are asked again at every step.
 cmp paper_A_every_step scenarios/paper.scn --seeds $SEEDS --set cadence=every_step
 cmp regime_A_every_step scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}" --set cadence=every_step

@@ -15,6 +15,7 @@ mod sweep;
 mod train;
 mod tsp;
 mod view;
+mod vrp;
 
 use clap::{Parser, Subcommand};
 use miette::IntoDiagnostic;
@@ -53,6 +54,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Solve a TSPLIB EUC_2D instance and print the tour as 0-based node indices.
     Tsp(tsp::TspArgs),
+    /// Plan a CVRPLIB instance with the fleet planner and print its routes.
+    Vrp(vrp::VrpArgs),
     /// Write an HTML page that animates one episode's trace, or two side by side.
     View(view::ViewArgs),
 }
@@ -67,6 +70,7 @@ pub(crate) fn main() -> ExitCode {
         Command::Compare(args) => compare::run(args),
         Command::Fmt(args) => fmt::run(args),
         Command::Tsp(args) => tsp::run(args),
+        Command::Vrp(args) => vrp::run(args),
         Command::Train(args) => train::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Merge(args) => merge::run(args),

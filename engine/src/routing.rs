@@ -47,6 +47,7 @@ mod trips;
 pub mod tsplib;
 mod two_opt;
 mod visibility;
+pub mod vrp;
 
 pub use costs::{Costs, EuclideanCosts, MatrixCosts, Rounding};
 pub use exact::{MAX_EXACT_NODES, exact_closed, exact_open};

@@ -6,6 +6,7 @@
 //! asked for, else `stream_seed(s, "compare_episode", j)`; every policy sees exactly the same
 //! customers. Confidence intervals are 95 % Student-t intervals over the per-seed means.
 
+pub mod bound;
 pub mod meter;
 pub mod paper;
 pub mod stats;
@@ -82,6 +83,10 @@ pub struct EpisodeMetrics {
     /// Distance with every trip closed (drones in the air at the end flown home), metres.
     #[serde(default)]
     pub closed_distance_m: f64,
+    /// A lower bound on the closed-trip distance of serving every customer of the episode,
+    /// metres ([`bound`]); `None` when not computed.
+    #[serde(default)]
+    pub closed_distance_bound_m: Option<f64>,
     /// Energy per delivered package, kWh.
     pub kwh_per_delivery: f64,
     /// Lowest state of charge any drone reached, percent.
@@ -222,6 +227,7 @@ pub fn measure(
         checkpoint_warning: crate::run::checkpoint_warning(r),
         distance_m: r.total_distance_m,
         closed_distance_m: r.closed_trip_distance_m,
+        closed_distance_bound_m: bound::closed_trip_bound_m(scenario),
         kwh_per_delivery: r.kwh_per_delivery,
         min_soc_pct: r
             .drones
@@ -511,6 +517,7 @@ impl Comparison {
             let _ = writeln!(out, "| *paper: {}* | *{:.0}* |", m.name, m.success_pct);
         }
         self.energy_tables(&mut out, &s);
+        self.distance_table(&mut out);
         self.hallucination_table(&mut out, &s, episodes);
         let _ = writeln!(out, "\n**Safety and efficiency**\n");
         if self.cadence == "every_step" {
@@ -579,6 +586,67 @@ impl Comparison {
 
     /// Tables III and IV: energy used per drone, in battery capacities. A drone that
     /// recharged can use more than one capacity, so the figures may exceed 100 %.
+    /// Closed-trip distance against the fleet planner's (paired by episode, when `planner` is
+    /// compared) and against the lower bound.
+    fn distance_table(&self, out: &mut String) {
+        let planner: BTreeMap<(u64, u64), f64> = self
+            .runs
+            .iter()
+            .filter(|r| r.policy == "planner")
+            .map(|r| ((r.seed, r.episode), r.closed_distance_m))
+            .collect();
+        let has_bound = self
+            .runs
+            .iter()
+            .all(|r| r.closed_distance_bound_m.is_some());
+        if planner.is_empty() && !has_bound {
+            return;
+        }
+        let _ = writeln!(
+            out,
+            "\n**Distance against the fleet plan** (closed trips: every drone flown home; the gap \
+             to `planner` is paired by episode; the lower bound is the larger of the radial and \
+             spanning-tree bounds over all customers, `docs/routing.md`, and holds for a policy \
+             that serves them all)\n"
+        );
+        let _ = writeln!(
+            out,
+            "| policy | closed-trip distance [km per episode] | above `planner` [%] | above the lower bound [%] | success [%] |\n|---|---|---|---|---|"
+        );
+        for p in &self.policies {
+            let runs: Vec<&EpisodeMetrics> = self.runs.iter().filter(|r| &r.policy == p).collect();
+            let closed = self.per_seed(&runs, |r| r.closed_distance_m / 1000.0);
+            let paired = runs
+                .iter()
+                .all(|r| planner.contains_key(&(r.seed, r.episode)));
+            let over_planner = if paired && !planner.is_empty() {
+                self.per_seed(&runs, |r| {
+                    100.0 * (r.closed_distance_m / planner[&(r.seed, r.episode)] - 1.0)
+                })
+                .show(2)
+            } else {
+                "–".into()
+            };
+            let over_bound = if has_bound {
+                self.per_seed(&runs, |r| {
+                    100.0
+                        * (r.closed_distance_m / r.closed_distance_bound_m.unwrap_or(f64::NAN)
+                            - 1.0)
+                })
+                .show(1)
+            } else {
+                "–".into()
+            };
+            let success = self.per_seed(&runs, |r| 100.0 * r.success_rate);
+            let _ = writeln!(
+                out,
+                "| {p} | {} | {over_planner} | {over_bound} | {} |",
+                closed.show(2),
+                success.show(1)
+            );
+        }
+    }
+
     fn energy_tables(&self, out: &mut String, s: &[PolicySummary]) {
         let drones = s
             .iter()

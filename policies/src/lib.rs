@@ -12,6 +12,7 @@ mod gpt;
 mod gpt_rules;
 mod greedy;
 pub mod params;
+mod planner;
 pub mod registry;
 mod rl_only;
 mod safegpt;
@@ -21,6 +22,7 @@ pub use classical::{Classical, ClassicalParams};
 pub use gpt::{GptOnly, GptPlanner, LastProposal, Proposal, TierCounts};
 pub use gpt_rules::GptRules;
 pub use greedy::Greedy;
+pub use planner::Planner;
 pub use registry::{POLICIES, PolicyDescriptor, descriptor};
 pub use rl_only::RlOnly;
 pub use safegpt::{OverrideCounts, SafeGpt};
@@ -153,6 +155,10 @@ fn build_greedy(_: &Scenario, _: &PolicyContext) -> Result<Box<dyn Policy>, Poli
 
 fn build_classical(_: &Scenario, _: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
     Ok(Box::new(Classical::new()))
+}
+
+fn build_fleet_planner(_: &Scenario, _: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
+    Ok(Box::new(Planner::new()))
 }
 
 fn build_gpt_only_boxed(

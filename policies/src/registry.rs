@@ -78,6 +78,18 @@ pub const POLICIES: &[PolicyDescriptor] = &[
         build: crate::build_classical,
     },
     PolicyDescriptor {
+        name: "planner",
+        hard_layer: false,
+        params: ParamFamilies::None,
+        summary: "the fleet planner's multi-trip plan across sectors; no LLM",
+        uses_llm: false,
+        learned: false,
+        trainable: false,
+        built_in_checkpoint: None,
+        colour: (0, 0, 0),
+        build: crate::build_fleet_planner,
+    },
+    PolicyDescriptor {
         name: "gpt_only",
         hard_layer: false,
         params: ParamFamilies::Llm,

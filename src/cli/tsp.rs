@@ -55,7 +55,17 @@ pub(super) fn run(args: &TspArgs) -> miette::Result<ExitCode> {
 /// A report for a parse error, pointing at the offending line when there is one.
 fn report(shown: &str, text: &str, err: &tsplib::TsplibError) -> miette::Report {
     let message = format!("`{shown}` is not a TSPLIB EUC_2D instance: {err}");
-    match err.line().and_then(|l| line_span(text, l)) {
+    report_parse_error(shown, text, &message, err.line())
+}
+
+/// A report of `message` about file `shown`, pointing at 1-based `line` of `text` if given.
+pub(super) fn report_parse_error(
+    shown: &str,
+    text: &str,
+    message: &str,
+    line: Option<usize>,
+) -> miette::Report {
+    match line.and_then(|l| line_span(text, l)) {
         Some((start, len)) => miette!(
             labels = vec![LabeledSpan::at(start..start + len, "here")],
             "{message}"

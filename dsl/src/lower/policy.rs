@@ -15,6 +15,7 @@ use std::collections::BTreeMap;
 pub const KNOWN_POLICIES: &[&str] = &[
     "greedy",
     "classical",
+    "planner",
     "gpt_only",
     "gpt_rules",
     "safegpt",
