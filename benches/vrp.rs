@@ -52,18 +52,7 @@ fn instance(s: &Scenario) -> (Vec<Point>, WorldCosts, u32, TripLimit) {
     let world = World::new(s);
     let points: Vec<Point> = demand::generate(s).iter().map(|c| c.position).collect();
     let costs = WorldCosts::new(&world, &points).expect("routable");
-    let capacity = world
-        .aircraft
-        .iter()
-        .map(|m| m.spec.capacity_packages)
-        .min()
-        .unwrap();
-    let limit = world
-        .aircraft
-        .iter()
-        .map(TripLimit::of_aircraft)
-        .reduce(TripLimit::tighter)
-        .unwrap();
+    let (capacity, limit) = TripLimit::of_fleet(&world.aircraft).expect("an aircraft");
     (points, costs, capacity, limit)
 }
 

@@ -50,6 +50,7 @@ fn case() -> impl Strategy<Value = Case> {
         prop::sample::select(vec![
             "greedy",
             "classical",
+            "planner",
             "gpt_only",
             "gpt_rules",
             "safegpt",

@@ -53,6 +53,7 @@ fn case() -> impl Strategy<Value = Case> {
         prop::sample::select(vec![
             "greedy",
             "classical",
+            "planner",
             "gpt_only",
             "gpt_rules",
             "safegpt",

@@ -17,23 +17,13 @@ use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
 use safegpt_engine::trace::{TraceKind, trace_hash};
 use safegpt_policies::{Classical, ClassicalParams, Greedy, PolicyContext};
 use std::collections::BTreeMap;
-use std::path::PathBuf;
 
 fn scenario(file: &str, seed: u64) -> Scenario {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
-        .join(file);
-    let mut s = safegpt_dsl::load_file(&path, &[])
-        .unwrap_or_else(|e| panic!("{file} does not load: {e:?}"))
-        .scenario;
-    s.seed = seed;
-    s
+    common::shipped_scenario(file, seed)
 }
 
 fn run(s: &Scenario, policy: &mut dyn Policy) -> EpisodeOutcome {
-    Simulation::new(s, SimOptions { trace: true })
-        .expect("valid scenario")
-        .run_to_end(policy)
+    common::run_traced(s, policy)
 }
 
 fn metres_per_delivery(r: &EpisodeReport) -> f64 {

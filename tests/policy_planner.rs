@@ -7,27 +7,17 @@ mod common;
 use common::check_invariants;
 use safegpt_engine::policy::Policy;
 use safegpt_engine::scenario::Scenario;
-use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
+use safegpt_engine::sim::EpisodeOutcome;
 use safegpt_engine::trace::{TraceKind, trace_hash};
 use safegpt_policies::{Classical, Planner};
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::PathBuf;
 
 fn scenario(file: &str, seed: u64) -> Scenario {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
-        .join(file);
-    let mut s = safegpt_dsl::load_file(&path, &[])
-        .unwrap_or_else(|e| panic!("{file} does not load: {e:?}"))
-        .scenario;
-    s.seed = seed;
-    s
+    common::shipped_scenario(file, seed)
 }
 
 fn run(s: &Scenario, policy: &mut dyn Policy) -> EpisodeOutcome {
-    Simulation::new(s, SimOptions { trace: true })
-        .expect("valid scenario")
-        .run_to_end(policy)
+    common::run_traced(s, policy)
 }
 
 fn stat(out: &EpisodeOutcome, name: &str) -> u64 {
@@ -124,6 +114,8 @@ fn orders_that_arrive_later_are_inserted_by_repair() {
     let s = scenario("rush_hour.scn", 1);
     let out = run(&s, &mut Planner::new());
     assert!(stat(&out, "replans") > 0, "{}", out.report.policy_stats);
+    // Some join a trip already in the air instead of waiting for a take-off.
+    assert!(stat(&out, "absorbed") > 0, "{}", out.report.policy_stats);
     assert!(out.report.delivered > 0);
 }
 

@@ -195,18 +195,26 @@ fn random_plan(
     trips
 }
 
-#[test]
-fn the_same_options_give_the_same_plan_and_another_seed_may_not() {
+/// X-n101-k25 (Uchoa et al. 2017) and its costs.
+fn x_n101_k25() -> (cvrplib::CvrpInstance, EuclideanCosts) {
     let text = std::fs::read_to_string("tests/data/cvrplib/X-n101-k25.vrp").unwrap();
     let inst = cvrplib::parse(&text).unwrap();
     let c = inst.costs();
-    let p = VrpProblem::new(
-        &c,
-        inst.demands.clone(),
-        inst.capacity,
-        TripLimit::Unlimited,
-    )
-    .unwrap();
+    (inst, c)
+}
+
+/// The instance with its own demands and capacity, no trip limit.
+fn as_given<'a>(
+    inst: &cvrplib::CvrpInstance,
+    c: &'a EuclideanCosts,
+) -> VrpProblem<'a, EuclideanCosts> {
+    VrpProblem::new(c, inst.demands.clone(), inst.capacity, TripLimit::Unlimited).unwrap()
+}
+
+#[test]
+fn the_same_options_give_the_same_plan_and_another_seed_may_not() {
+    let (inst, c) = x_n101_k25();
+    let p = as_given(&inst, &c);
     let a = solve_vrp(&p, &options(3000, 7));
     let b = solve_vrp(&p, &options(3000, 7));
     assert_eq!(a, b);
@@ -222,17 +230,9 @@ fn the_same_options_give_the_same_plan_and_another_seed_may_not() {
 /// first local optimum; with no trials it does not reach that.
 #[test]
 fn x_n101_k25_comes_within_two_percent_of_the_optimum() {
-    let text = std::fs::read_to_string("tests/data/cvrplib/X-n101-k25.vrp").unwrap();
-    let inst = cvrplib::parse(&text).unwrap();
+    let (inst, c) = x_n101_k25();
     assert_eq!((inst.xs.len(), inst.capacity), (101, 206));
-    let c = inst.costs();
-    let p = VrpProblem::new(
-        &c,
-        inst.demands.clone(),
-        inst.capacity,
-        TripLimit::Unlimited,
-    )
-    .unwrap();
+    let p = as_given(&inst, &c);
     let s = solve_vrp(&p, &VrpOptions::default());
     check_solution(&p, &s).unwrap();
     assert!(s.length <= 27_591.0 * 1.02, "length {}", s.length);
@@ -338,16 +338,8 @@ fn cvrplib_errors_name_the_line() {
 
 #[test]
 fn the_bound_is_below_every_plan_and_the_optimum() {
-    let text = std::fs::read_to_string("tests/data/cvrplib/X-n101-k25.vrp").unwrap();
-    let inst = cvrplib::parse(&text).unwrap();
-    let c = inst.costs();
-    let p = VrpProblem::new(
-        &c,
-        inst.demands.clone(),
-        inst.capacity,
-        TripLimit::Unlimited,
-    )
-    .unwrap();
+    let (inst, c) = x_n101_k25();
+    let p = as_given(&inst, &c);
     let b = lower_bound(&p);
     assert!(b.value() < 27_591.0);
     assert!(

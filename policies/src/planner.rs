@@ -19,7 +19,11 @@
 //!
 //! **In the air** the drone flies its trip's customers in order, skipping any that is no
 //! longer waiting, as long as the next leg, the drop and the way home keep the reserve, and
-//! returns when the trip is done.
+//! returns when the trip is done. An order that appears is first offered to the trips in the
+//! air: it joins the one where it adds the least distance, after the stop the drone is flying
+//! to, if that drone has a spare package, the battery keeps the reserve with it, and the
+//! detour is cheaper than its cheapest place in the queued trips (or a trip of its own).
+//! Orders arrive in id order, so the policy finds new ones without scanning all customers.
 //!
 //! **Determinism.** The planner runs with an iteration count and no time limit, customers are
 //! taken in id order, so the same episode gives the same plan on every machine.
@@ -31,7 +35,6 @@ use safegpt_engine::routing::vrp::{
     TripLimit, VrpOptions, VrpProblem, WorldCosts, repair, solve_vrp,
 };
 use safegpt_shield::constraints::path_keeps_reserve;
-use std::collections::BTreeSet;
 
 /// Ruin-and-recreate trials per customer planned, and at most in one plan.
 const TRIALS_PER_CUSTOMER: u64 = 200;
@@ -44,6 +47,10 @@ pub struct Planner {
     queue: Vec<Vec<CustomerId>>,
     /// Per drone: what is left of the trip it flies.
     flying: Vec<Vec<CustomerId>>,
+    /// The lowest customer id not yet seen (ids follow arrival order).
+    next_id: u32,
+    /// Customers a drone brought home unserved, to plan again.
+    left_over: Vec<CustomerId>,
     stats: PlannerStats,
 }
 
@@ -51,6 +58,7 @@ pub struct Planner {
 struct PlannerStats {
     plans: u64,
     replans: u64,
+    absorbed: u64,
 }
 
 impl Planner {
@@ -59,41 +67,115 @@ impl Planner {
         Planner::default()
     }
 
-    /// Re-plans the queue when waiting orders exist that no trip covers.
+    /// Orders that appeared since the last look, and those brought home unserved.
+    fn fresh_orders(&mut self, obs: &Observation<'_>) -> Vec<CustomerId> {
+        let mut fresh = std::mem::take(&mut self.left_over);
+        while let Some(v) = obs.customer(CustomerId(self.next_id)) {
+            fresh.push(v.id);
+            self.next_id += 1;
+        }
+        fresh.retain(|&c| open(obs, c));
+        fresh.sort();
+        fresh.dedup();
+        fresh
+    }
+
+    /// Takes in the orders that appeared: each goes to an airborne drone's trip when that
+    /// costs less than its cheapest place in the queued trips (and the drone has the package
+    /// and the battery), the rest are inserted into the queue and the queue repaired.
     fn refresh_plan(&mut self, obs: &Observation<'_>) {
-        let covered: BTreeSet<CustomerId> = self
-            .queue
-            .iter()
-            .chain(&self.flying)
-            .flatten()
-            .copied()
-            .collect();
-        let mut fresh: Vec<CustomerId> = obs
-            .waiting()
-            .filter(|c| c.claimed_by.is_none() && !covered.contains(&c.id))
-            .map(|c| c.id)
-            .collect();
+        let fresh = self.fresh_orders(obs);
         if fresh.is_empty() {
             return;
         }
-        let open = |c: &CustomerId| {
-            obs.customer(*c)
-                .is_some_and(|v| !v.served && v.claimed_by.is_none())
-        };
+        let mut rest = Vec::new();
+        for c in fresh {
+            if !self.absorb(obs, c) {
+                rest.push(c);
+            }
+        }
+        if rest.is_empty() {
+            return;
+        }
         let kept: Vec<Vec<CustomerId>> = self
             .queue
             .drain(..)
-            .map(|t| t.into_iter().filter(open).collect::<Vec<_>>())
+            .map(|t| t.into_iter().filter(|&c| open(obs, c)).collect::<Vec<_>>())
             .filter(|t| !t.is_empty())
             .collect();
         let mut pool: Vec<CustomerId> = kept.iter().flatten().copied().collect();
-        pool.append(&mut fresh);
+        pool.append(&mut rest);
         pool.sort();
         pool.dedup();
         self.queue = plan(obs, &pool, &kept);
         self.stats.plans += 1;
         self.stats.replans += u64::from(!kept.is_empty());
     }
+
+    /// Puts customer `c` into the trip of an airborne drone if that is cheaper than its
+    /// cheapest insertion into the queued trips (or a trip of its own).
+    fn absorb(&mut self, obs: &Observation<'_>, c: CustomerId) -> bool {
+        let world = obs.world();
+        let home = world.warehouse();
+        let Some(target) = obs.customer(c).map(|v| v.position) else {
+            return false;
+        };
+        let at = |x: CustomerId| obs.customer(x).map_or(home, |v| v.position);
+        let leg = |a: Point, b: Point| world.leg_length_m(&a, &b);
+        let insertion = |stops: &[Point], i: usize| {
+            let prev = stops[i - 1];
+            let next = stops.get(i).copied().unwrap_or(home);
+            leg(prev, target) + leg(target, next) - leg(prev, next)
+        };
+        let capacity = fleet_limits(obs).0 as usize;
+        let mut best_queue = 2.0 * leg(home, target);
+        for t in self.queue.iter().filter(|t| t.len() < capacity) {
+            let stops: Vec<Point> = std::iter::once(home)
+                .chain(t.iter().map(|&x| at(x)))
+                .collect();
+            for i in 1..=t.len() {
+                best_queue = best_queue.min(insertion(&stops, i));
+            }
+        }
+        let mut best: Option<(f64, usize, usize)> = None;
+        for d in obs.drones() {
+            let slot = d.id.index();
+            let (Some(trip), Some(model)) = (self.flying.get(slot), obs.aircraft(d.id)) else {
+                continue;
+            };
+            if trip.is_empty() || d.packages as usize <= trip.len() || !d.activity.airborne() {
+                continue;
+            }
+            // The drone's position, then its trip; the new order goes after the stop it is
+            // flying to.
+            let stops: Vec<Point> = std::iter::once(d.position)
+                .chain(trip.iter().map(|&x| at(x)))
+                .collect();
+            for i in 2..=trip.len() + 1 {
+                let delta = insertion(&stops, i);
+                if best.is_some_and(|(b, _, _)| b <= delta) || delta >= best_queue {
+                    continue;
+                }
+                let mut route: Vec<Point> = stops[1..].to_vec();
+                route.insert(i - 1, target);
+                if path_keeps_reserve(world, model, d.battery_j, d.position, &route) {
+                    best = Some((delta, slot, i - 1));
+                }
+            }
+        }
+        let Some((_, slot, i)) = best else {
+            return false;
+        };
+        self.flying[slot].insert(i, c);
+        self.stats.absorbed += 1;
+        true
+    }
+}
+
+/// Whether customer `c` is waiting and unclaimed.
+fn open(obs: &Observation<'_>, c: CustomerId) -> bool {
+    obs.customer(c)
+        .is_some_and(|v| !v.served && v.claimed_by.is_none())
 }
 
 /// The trips for `pool`, from the fleet planner: a plan from scratch, or `kept` (trips over
@@ -145,18 +227,8 @@ fn plan(
 /// The packages every drone can carry and the longest trip every drone can fly on a full
 /// charge, by number of drops.
 fn fleet_limits(obs: &Observation<'_>) -> (u32, TripLimit) {
-    let models: Vec<_> = obs.drones().filter_map(|d| obs.aircraft(d.id)).collect();
-    let capacity = models
-        .iter()
-        .map(|m| m.spec.capacity_packages)
-        .min()
-        .unwrap_or(0);
-    let limit = models
-        .iter()
-        .map(|m| TripLimit::of_aircraft(m))
-        .reduce(TripLimit::tighter)
-        .unwrap_or_default();
-    (capacity, limit)
+    TripLimit::of_fleet(obs.drones().filter_map(|d| obs.aircraft(d.id)))
+        .unwrap_or((0, TripLimit::Unlimited))
 }
 
 impl Policy for Planner {
@@ -169,7 +241,8 @@ impl Policy for Planner {
         if self.flying.len() <= slot {
             self.flying.resize(slot + 1, Vec::new());
         }
-        self.flying[slot].clear();
+        let left: Vec<CustomerId> = self.flying[slot].drain(..).collect();
+        self.left_over.extend(left);
         self.refresh_plan(obs);
         let (Some(me), Some(model)) = (obs.drone(drone), obs.aircraft(drone)) else {
             return SectorDecision::Idle;
@@ -196,6 +269,7 @@ impl Policy for Planner {
     }
 
     fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+        self.refresh_plan(obs);
         let (Some(me), Some(model)) = (obs.drone(drone), obs.aircraft(drone)) else {
             return StopDecision::ReturnToBase;
         };
@@ -231,6 +305,7 @@ impl Policy for Planner {
         crate::PolicyStats {
             replans: Some(self.stats.replans),
             sortie_plans: Some(self.stats.plans),
+            absorbed: Some(self.stats.absorbed),
             ..Default::default()
         }
         .to_value()

@@ -30,15 +30,18 @@ pub struct PolicyStats {
     /// Overrides by layer (`safegpt`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub overrides: Option<OverrideCounts>,
-    /// `classical`: sorties re-planned after new orders.
+    /// `classical`: sorties re-planned after new orders; `planner`: queue repairs.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub replans: Option<u64>,
     /// `classical`: tours cut short to keep the reserve.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shortened: Option<u64>,
-    /// `classical`: sortie plans made.
+    /// `classical`: sortie plans made; `planner`: fleet plans and repairs made.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sortie_plans: Option<u64>,
+    /// `planner`: new orders added to a trip already in the air.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub absorbed: Option<u64>,
 }
 
 impl PolicyStats {

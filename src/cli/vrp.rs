@@ -173,16 +173,9 @@ fn from_scenario(args: &VrpArgs) -> miette::Result<Instance> {
     let shown = args.file.display().to_string();
     let costs = WorldCosts::new(&world, &points)
         .map_err(|e| miette!("`{shown}`: the customers cannot be routed: {e}"))?;
-    let models = &world.aircraft;
-    let capacity = args
-        .capacity
-        .or_else(|| models.iter().map(|m| m.spec.capacity_packages).min())
-        .ok_or_else(|| miette!("`{shown}` has no aircraft"))?;
-    let limit = models
-        .iter()
-        .map(TripLimit::of_aircraft)
-        .reduce(TripLimit::tighter)
-        .unwrap_or_default();
+    let (fleet_capacity, limit) =
+        TripLimit::of_fleet(&world.aircraft).ok_or_else(|| miette!("`{shown}` has no aircraft"))?;
+    let capacity = args.capacity.unwrap_or(fleet_capacity);
     if let Some(out) = &args.write_vrp {
         let text = cvrplib_text(
             &scenario.name,

@@ -169,3 +169,25 @@ pub(crate) fn shipped_report(file: &str, sets: &[&str]) -> safegpt_engine::repor
     .expect("runs")
     .report
 }
+
+/// The shipped `scenarios/FILE` with root seed `seed`.
+pub(crate) fn shipped_scenario(file: &str, seed: u64) -> safegpt_engine::scenario::Scenario {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(file);
+    let mut s = safegpt_dsl::load_file(&path, &[])
+        .unwrap_or_else(|e| panic!("{file} does not load: {e:?}"))
+        .scenario;
+    s.seed = seed;
+    s
+}
+
+/// One episode of `s` under `policy`, with its trace.
+pub(crate) fn run_traced(
+    s: &safegpt_engine::scenario::Scenario,
+    policy: &mut dyn safegpt_engine::policy::Policy,
+) -> safegpt_engine::sim::EpisodeOutcome {
+    safegpt_engine::sim::Simulation::new(s, safegpt_engine::sim::SimOptions { trace: true })
+        .expect("valid scenario")
+        .run_to_end(policy)
+}

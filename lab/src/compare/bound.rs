@@ -26,18 +26,8 @@ pub fn closed_trip_bound_m(scenario: &Scenario) -> Option<f64> {
         return None;
     }
     let world = World::new(scenario);
-    let capacity = world
-        .aircraft
-        .iter()
-        .map(|m| m.spec.capacity_packages)
-        .min()?;
+    let (capacity, limit) = TripLimit::of_fleet(&world.aircraft)?;
     let costs = WorldCosts::new(&world, &points).ok()?;
-    let limit = world
-        .aircraft
-        .iter()
-        .map(TripLimit::of_aircraft)
-        .reduce(TripLimit::tighter)
-        .unwrap_or_default();
     let problem = VrpProblem::unit(&costs, capacity, limit).ok()?;
     Some(lower_bound(&problem).value())
 }

@@ -27,6 +27,25 @@ pub const EXACT_STOPS: usize = 12;
 /// Improvements smaller than this are not moves (they would let rounding cycle).
 const EPS: f64 = 1e-7;
 
+/// Where two customers are: their trips and positions.
+struct Places {
+    tu: usize,
+    tv: usize,
+    pu: usize,
+    pv: usize,
+}
+
+impl Places {
+    fn of(plan: &Plan, u: u32, v: u32) -> Places {
+        Places {
+            tu: plan.trip_of[u as usize] as usize,
+            tv: plan.trip_of[v as usize] as usize,
+            pu: plan.pos_of[u as usize] as usize,
+            pv: plan.pos_of[v as usize] as usize,
+        }
+    }
+}
+
 /// A candidate: the new stop lists of one or two trips.
 struct Scratch {
     a: Vec<u32>,
@@ -129,10 +148,7 @@ fn try_pair<C: Costs + ?Sized>(
     u: u32,
     v: u32,
 ) -> bool {
-    let (tu, tv) = (
-        plan.trip_of[u as usize] as usize,
-        plan.trip_of[v as usize] as usize,
-    );
+    let Places { tu, tv, .. } = Places::of(plan, u, v);
     for len in 1..=3 {
         for before in [false, true] {
             for reversed in [false, true] {
@@ -208,11 +224,7 @@ fn relocate<C: Costs + ?Sized>(
     before: bool,
     reversed: bool,
 ) -> bool {
-    let (tu, tv) = (
-        plan.trip_of[u as usize] as usize,
-        plan.trip_of[v as usize] as usize,
-    );
-    let pu = plan.pos_of[u as usize] as usize;
+    let Places { tu, tv, pu, .. } = Places::of(plan, u, v);
     let trip_u = &plan.trips[tu];
     if pu + len > trip_u.len() {
         return false;
@@ -259,14 +271,7 @@ fn exchange<C: Costs + ?Sized>(
     la: usize,
     lb: usize,
 ) -> bool {
-    let (tu, tv) = (
-        plan.trip_of[u as usize] as usize,
-        plan.trip_of[v as usize] as usize,
-    );
-    let (pu, pv) = (
-        plan.pos_of[u as usize] as usize,
-        plan.pos_of[v as usize] as usize,
-    );
+    let Places { tu, tv, pu, pv } = Places::of(plan, u, v);
     let (a, b) = (&plan.trips[tu], &plan.trips[tv]);
     if pu + la > a.len() || pv + lb > b.len() {
         return false;
@@ -291,14 +296,7 @@ fn two_opt_star<C: Costs + ?Sized>(
     v: u32,
     crossed: bool,
 ) -> bool {
-    let (tu, tv) = (
-        plan.trip_of[u as usize] as usize,
-        plan.trip_of[v as usize] as usize,
-    );
-    let (pu, pv) = (
-        plan.pos_of[u as usize] as usize,
-        plan.pos_of[v as usize] as usize,
-    );
+    let Places { tu, tv, pu, pv } = Places::of(plan, u, v);
     let (a, b) = (&plan.trips[tu], &plan.trips[tv]);
     s.a.clear();
     s.b.clear();
@@ -324,11 +322,7 @@ fn two_opt<C: Costs + ?Sized>(
     u: u32,
     v: u32,
 ) -> bool {
-    let t = plan.trip_of[u as usize] as usize;
-    let (pu, pv) = (
-        plan.pos_of[u as usize] as usize,
-        plan.pos_of[v as usize] as usize,
-    );
+    let Places { tu: t, pu, pv, .. } = Places::of(plan, u, v);
     let (i, j) = (pu.min(pv), pu.max(pv));
     if j <= i + 1 {
         return false;

@@ -36,6 +36,20 @@ impl TripLimit {
         )
     }
 
+    /// The packages and the trip limit a mixed fleet can all fly: the smallest capacity and
+    /// the tighter limit of every aircraft in `models`; `None` for no aircraft.
+    pub fn of_fleet<'m>(
+        models: impl IntoIterator<Item = &'m AircraftModel>,
+    ) -> Option<(u32, TripLimit)> {
+        models.into_iter().fold(None, |acc, m| {
+            let own = (m.spec.capacity_packages, TripLimit::of_aircraft(m));
+            Some(match acc {
+                None => own,
+                Some((c, l)) => (c.min(own.0), l.tighter(own.1)),
+            })
+        })
+    }
+
     /// The limit that satisfies both `self` and `other` (for a trip any of two aircraft can
     /// fly).
     pub fn tighter(self, other: TripLimit) -> TripLimit {
