@@ -170,6 +170,20 @@ fn paper_classical() {
 }
 
 #[test]
+fn paper_planner() {
+    let mut s = Scenario::paper();
+    s.policy.name = "planner".into();
+    check("paper_planner", &s, &PolicyContext::default());
+}
+
+#[test]
+fn rush_hour_planner() {
+    let mut s = scn("rush_hour.scn", &[]);
+    s.policy.name = "planner".into();
+    check("rush_hour_planner", &s, &PolicyContext::default());
+}
+
+#[test]
 fn paper_safegpt_replayed_from_real_smollm2() {
     // The checkpoint the cassette was recorded with, so retraining the built-in one does not
     // change the prompts this replay asks for.
