@@ -54,7 +54,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Solve a TSPLIB EUC_2D instance and print the tour as 0-based node indices.
     Tsp(tsp::TspArgs),
-    /// Plan a CVRPLIB instance with the fleet planner and print its routes.
+    /// Plan a CVRPLIB instance or a scenario's customers with the fleet planner and print the
+    /// routes.
     Vrp(vrp::VrpArgs),
     /// Write an HTML page that animates one episode's trace, or two side by side.
     View(view::ViewArgs),

@@ -27,7 +27,8 @@ use std::time::{Duration, Instant};
 /// Arguments of `safegpt vrp`.
 #[derive(Debug, clap::Args)]
 pub(super) struct VrpArgs {
-    /// A CVRPLIB file (TYPE CVRP, EDGE_WEIGHT_TYPE EUC_2D).
+    /// A CVRPLIB file (TYPE CVRP, EDGE_WEIGHT_TYPE EUC_2D), or a scenario (.scn) whose
+    /// customers are planned.
     pub file: PathBuf,
     /// Ruin-and-recreate trials after the first local optimum (0: construction and local
     /// search only). With no time limit the plan is the same on every run.
