@@ -145,11 +145,7 @@ pub fn solve_vrp<C: Costs + ?Sized>(
     best.compact();
     let length = best.exact_length(problem);
     VrpSolution {
-        trips: best
-            .trips
-            .iter()
-            .map(|t| t.iter().map(|&c| c as usize).collect())
-            .collect(),
+        trips: best.node_trips(),
         length,
         unservable,
         first_length,
@@ -167,6 +163,32 @@ pub fn repair<C: Costs + ?Sized>(
     trips: &[Vec<usize>],
     neighbours: usize,
 ) -> Result<VrpSolution, VrpError> {
+    let (plan, first_length) = repair_plan(problem, trips, neighbours)?;
+    Ok(finished(problem, &plan, first_length))
+}
+
+/// A repaired or improved `plan` as a solution (no trials).
+fn finished<C: Costs + ?Sized>(
+    problem: &VrpProblem<'_, C>,
+    plan: &plan::Plan,
+    first_length: f64,
+) -> VrpSolution {
+    let n = problem.costs.len();
+    VrpSolution {
+        trips: plan.node_trips(),
+        length: plan.exact_length(problem),
+        unservable: (1..n).filter(|&c| !problem.servable(c)).collect(),
+        first_length,
+        trials: 0,
+    }
+}
+
+/// [`repair`]'s work: the repaired plan, and its length after the insertions.
+fn repair_plan<C: Costs + ?Sized>(
+    problem: &VrpProblem<'_, C>,
+    trips: &[Vec<usize>],
+    neighbours: usize,
+) -> Result<(plan::Plan, f64), VrpError> {
     let n = problem.costs.len();
     let mut plan = plan::Plan::empty(n);
     for (t, trip) in trips.iter().enumerate() {
@@ -189,7 +211,6 @@ pub fn repair<C: Costs + ?Sized>(
             plan.add_trip(problem, &stops);
         }
     }
-    let unservable: Vec<usize> = (1..n).filter(|&c| !problem.servable(c)).collect();
     let missing: Vec<u32> = (1..n as u32)
         .filter(|&c| plan.trip_of[c as usize] == NONE && problem.servable(c as usize))
         .collect();
@@ -206,17 +227,7 @@ pub fn repair<C: Costs + ?Sized>(
     let first_length = plan.exact_length(problem);
     local::improve_around(problem, &near, &mut plan, &missing);
     plan.compact();
-    Ok(VrpSolution {
-        trips: plan
-            .trips
-            .iter()
-            .map(|t| t.iter().map(|&c| c as usize).collect())
-            .collect(),
-        length: plan.exact_length(problem),
-        unservable,
-        first_length,
-        trials: 0,
-    })
+    Ok((plan, first_length))
 }
 
 /// Neighbour lists for a local repair: the `k` nearest nodes of each customer in `missing`
@@ -280,22 +291,12 @@ pub fn improve<C: Costs + ?Sized>(
     trips: &[Vec<usize>],
     neighbours: usize,
 ) -> Result<VrpSolution, VrpError> {
-    let mut s = repair(problem, trips, neighbours)?;
+    let (mut plan, first_length) = repair_plan(problem, trips, neighbours)?;
     let n = problem.costs.len();
-    let mut plan = plan::Plan::empty(n);
-    for t in &s.trips {
-        plan.add_trip(problem, &t.iter().map(|&c| c as u32).collect::<Vec<_>>());
-    }
     let near = problem.costs.neighbours(neighbours.clamp(1, n.max(2) - 1));
     local::improve(problem, &near, &mut plan);
     plan.compact();
-    s.trips = plan
-        .trips
-        .iter()
-        .map(|t| t.iter().map(|&c| c as usize).collect())
-        .collect();
-    s.length = plan.exact_length(problem);
-    Ok(s)
+    Ok(finished(problem, &plan, first_length))
 }
 
 /// Whether `solution` serves every servable customer of `problem` exactly once, with every

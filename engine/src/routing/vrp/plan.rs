@@ -31,6 +31,14 @@ impl Plan {
         }
     }
 
+    /// The trips as customer node indices, for a [`super::VrpSolution`].
+    pub(crate) fn node_trips(&self) -> Vec<Vec<usize>> {
+        self.trips
+            .iter()
+            .map(|t| t.iter().map(|&c| c as usize).collect())
+            .collect()
+    }
+
     /// Total length of all trips.
     pub(crate) fn length(&self) -> f64 {
         self.lengths.iter().sum()
