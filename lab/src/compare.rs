@@ -84,7 +84,8 @@ pub struct EpisodeMetrics {
     #[serde(default)]
     pub closed_distance_m: f64,
     /// A lower bound on the closed-trip distance of serving every customer of the episode,
-    /// metres ([`bound`]); `None` when not computed.
+    /// metres ([`bound`]), filled in by [`compare`] once per scenario seed; `None` when not
+    /// computed (single runs and sweeps).
     #[serde(default)]
     pub closed_distance_bound_m: Option<f64>,
     /// Energy per delivered package, kWh.
@@ -126,12 +127,17 @@ fn run_one(
     episode: u64,
 ) -> Result<EpisodeMetrics, RunError> {
     let mut scenario = for_policy(base, policy_name, &opts.checkpoints);
-    scenario.seed = if opts.episodes <= 1 {
+    scenario.seed = episode_seed(opts, seed, episode);
+    measure(&scenario, ctx, SimOptions::default(), seed, episode).map(|(m, _)| m)
+}
+
+/// The scenario seed of episode `episode` of root seed `seed`.
+fn episode_seed(opts: &CompareOptions, seed: u64, episode: u64) -> u64 {
+    if opts.episodes <= 1 {
         seed
     } else {
         stream_seed(seed, "compare_episode", episode)
-    };
-    measure(&scenario, ctx, SimOptions::default(), seed, episode).map(|(m, _)| m)
+    }
 }
 
 /// `base` set up for `policy_name`: the policy named, the parameters of other policies
@@ -227,7 +233,7 @@ pub fn measure(
         checkpoint_warning: crate::run::checkpoint_warning(r),
         distance_m: r.total_distance_m,
         closed_distance_m: r.closed_trip_distance_m,
-        closed_distance_bound_m: bound::closed_trip_bound_m(scenario),
+        closed_distance_bound_m: None,
         kwh_per_delivery: r.kwh_per_delivery,
         min_soc_pct: r
             .drones
@@ -309,6 +315,22 @@ pub fn compare_with_progress(
             r
         })
         .collect();
+    let mut runs: Vec<EpisodeMetrics> = runs.into_iter().collect::<Result<_, _>>()?;
+    // The bound depends on the customers only: once per scenario seed, not per policy.
+    let mut scenario_seeds: Vec<u64> = runs.iter().map(|r| r.scenario_seed).collect();
+    scenario_seeds.sort_unstable();
+    scenario_seeds.dedup();
+    let bounds: BTreeMap<u64, Option<f64>> = scenario_seeds
+        .par_iter()
+        .map(|&seed| {
+            let mut s = scenario.clone();
+            s.seed = seed;
+            (seed, bound::closed_trip_bound_m(&s))
+        })
+        .collect();
+    for r in &mut runs {
+        r.closed_distance_bound_m = bounds.get(&r.scenario_seed).copied().flatten();
+    }
     Ok(Comparison {
         scenario: scenario.name.clone(),
         cadence: scenario.horizon.cadence.name().to_string(),
@@ -317,7 +339,7 @@ pub fn compare_with_progress(
         policies: opts.policies.clone(),
         safegpt_version: env!("CARGO_PKG_VERSION").to_string(),
         backend: format!("{:?}", ctx.llm.backend).to_lowercase(),
-        runs: runs.into_iter().collect::<Result<_, _>>()?,
+        runs,
     })
 }
 
