@@ -3,6 +3,7 @@
 //! - [`proposal`]: the planner's output as the shield receives it;
 //! - [`constraints`]: one function per constraint, shared with `safegpt calibrate`;
 //! - [`hard`]: the hard layer, rules with safe fallbacks;
+//! - [`fleet_plan`]: the fleet's multi-trip route plan, kept up to date as orders arrive;
 //! - [`learned`]: the learned layer, a Lagrangian actor-critic with its features, networks,
 //!   multipliers, replay buffer and checkpoint format.
 //!
@@ -10,6 +11,7 @@
 //! leave it as JSON text.
 
 pub mod constraints;
+pub mod fleet_plan;
 pub mod hard;
 pub mod learned;
 pub mod proposal;
