@@ -142,6 +142,12 @@ fn paper_safegpt_synthetic() {
 }
 
 #[test]
+fn paper_safegpt_following_the_fleet_plan() {
+    let s = scn("paper.scn", &["policy=safegpt", "policy.follow_route=true"]);
+    check("paper_safegpt_follow_route", &s, &PolicyContext::default());
+}
+
+#[test]
 fn paper_safegpt_synthetic_hallucinating() {
     let mut s = Scenario::paper();
     s.policy.name = "safegpt".into();

@@ -71,6 +71,8 @@ pub struct LlmConfig {
     pub memory_in_prompt: usize,
     /// Most customers listed in an On-Device prompt.
     pub max_customers: usize,
+    /// Whether the GPT policies keep a fleet route plan and offer `follow_route()`.
+    pub follow_route: bool,
     /// Template file replacing `prompts/global.j2`.
     pub global_template: Option<PathBuf>,
     /// Template file replacing `prompts/on_device.j2`.
@@ -112,6 +114,7 @@ impl Default for LlmConfig {
             on_device: tier("gpt-4o-mini"),
             memory_in_prompt: 5,
             max_customers: 16,
+            follow_route: false,
             global_template: None,
             on_device_template: None,
             synthetic: HallucinationRates::default(),
@@ -255,6 +258,9 @@ impl LlmConfig {
         if let Some(m) = p.max_customers {
             self.max_customers = m;
         }
+        if let Some(on) = p.follow_route {
+            self.follow_route = on;
+        }
         if let Some(h) = &p.stand_in {
             let st = &mut self.style;
             for (slot, value) in [
@@ -264,6 +270,7 @@ impl LlmConfig {
                 (&mut st.sector_favouritism, h.sector_favouritism),
                 (&mut st.premature_return, h.premature_return),
                 (&mut st.memory_factor, h.memory_factor),
+                (&mut st.follow_route, h.follow_route),
             ] {
                 if let Some(v) = value {
                     *slot = v;

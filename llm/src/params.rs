@@ -36,6 +36,9 @@ pub struct LlmParams {
     pub memory: Option<usize>,
     /// Most customers listed in an On-Device prompt, in 1..=1000. Default 16.
     pub max_customers: Option<usize>,
+    /// Keep a fleet route plan and offer its next stop as `follow_route()` (the learned
+    /// layer and the hard layer's fallback use the same plan). Default false.
+    pub follow_route: Option<bool>,
     /// The synthetic model's hallucination rates per decision.
     pub hallucination: Option<RateParams>,
     /// The synthetic model's habits ([`crate::synthetic::PlannerStyle`]).
@@ -59,6 +62,8 @@ pub struct StandInParams {
     pub premature_return: Option<f64>,
     /// Rate factor per remembered override of a kind, in [0, 1]. Default 0.5.
     pub memory_factor: Option<f64>,
+    /// Probability of `follow_route()` when it is offered, in [0, 1]. Default 0.9.
+    pub follow_route: Option<f64>,
 }
 
 /// One tier's settings.
@@ -139,6 +144,7 @@ impl LlmParams {
                 sector_favouritism: st.sector_favouritism.unwrap_or(0.0),
                 premature_return: st.premature_return.unwrap_or(0.0),
                 memory_factor: st.memory_factor.unwrap_or(0.0),
+                follow_route: st.follow_route.unwrap_or(0.0),
             };
             for (name, v, low, high, high_in) in style.ranges() {
                 let outside = v < low || v > high || (!high_in && v >= high) || v.is_nan();

@@ -35,6 +35,9 @@ pub enum OnDeviceReply {
     ReturnToBase,
     /// `idle()`.
     Idle,
+    /// `follow_route()`: the next stop of the drone's planned route (offered only when the
+    /// fleet plan is on; the policy resolves it).
+    FollowRoute,
     /// `<pass>`.
     Pass,
     /// Anything else.
@@ -182,6 +185,7 @@ fn on_device_answer(answer: &str) -> OnDeviceReply {
     match a.as_str() {
         "return_to_base()" | "return_to_base" => return OnDeviceReply::ReturnToBase,
         "idle()" | "idle" => return OnDeviceReply::Idle,
+        "follow_route()" | "follow_route" => return OnDeviceReply::FollowRoute,
         _ => {}
     }
     let re = regex(
@@ -340,6 +344,13 @@ mod tests {
         );
         assert_eq!(parse_on_device("Action Plan: idle()"), OnDeviceReply::Idle);
         assert_eq!(parse_on_device("<pass>"), OnDeviceReply::Pass);
+        for text in ["Action Plan: follow_route()", "action plan: FOLLOW_ROUTE"] {
+            assert_eq!(
+                parse_on_device(text),
+                OnDeviceReply::FollowRoute,
+                "{text:?}"
+            );
+        }
     }
 
     #[test]
@@ -354,6 +365,7 @@ mod tests {
             "Action Plan: move_to_customer(1)\nAction Plan: move_to_customer(2)",
             "{\"action\": \"move_to_customer\"}",
             "Action Plan: move_to_",
+            "Action Plan: follow_route(12)",
         ] {
             assert!(
                 matches!(parse_on_device(text), OnDeviceReply::Malformed(_)),

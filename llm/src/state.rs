@@ -3,9 +3,10 @@
 
 use super::memory::MemoryEntry;
 use safegpt_engine::energy::JOULES_PER_KWH;
-use safegpt_engine::fleet::Activity;
+use safegpt_engine::fleet::{Activity, AircraftModel};
 use safegpt_engine::geometry::distance;
-use safegpt_engine::ids::{DroneId, SectorId};
+use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
+use safegpt_engine::observation::{CustomerView, DroneView};
 use safegpt_engine::policy::Observation;
 use serde::Serialize;
 
@@ -117,6 +118,59 @@ pub struct OnDeviceState {
     pub actions: Vec<String>,
     /// Recent proposals and what became of them.
     pub memory: Vec<MemoryEntry>,
+    /// The next stop of the drone's planned route, when the fleet plan is on and the stop
+    /// keeps the reserve (what `follow_route()` flies to). Absent otherwise, and then the
+    /// prompt is the same as without a plan.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub route_next: Option<CustomerLine>,
+}
+
+impl OnDeviceState {
+    /// Offers `follow_route()` to customer `c`, the next stop of the drone's planned route:
+    /// the stop's line goes into [`OnDeviceState::route_next`] and the command first into
+    /// the allowed answers. Does nothing if `c` is unknown.
+    pub fn offer_route(&mut self, obs: &Observation<'_>, drone: DroneId, c: CustomerId) {
+        let (Some(me), Some(model), Some(target)) =
+            (obs.drone(drone), obs.aircraft(drone), obs.customer(c))
+        else {
+            return;
+        };
+        self.route_next = Some(customer_line(obs, drone, &me, model, &target));
+        self.actions.insert(0, FOLLOW_ROUTE.into());
+    }
+}
+
+/// The command that flies to the next stop of the planned route.
+pub const FOLLOW_ROUTE: &str = "follow_route()";
+
+/// One customer as the On-Device GPT of airborne `drone` (`me`, flying `model`) sees it.
+fn customer_line(
+    obs: &Observation<'_>,
+    drone: DroneId,
+    me: &DroneView,
+    model: &AircraftModel,
+    c: &CustomerView,
+) -> CustomerLine {
+    let world = obs.world();
+    let home = world.warehouse();
+    let d = distance(&me.position, &c.position);
+    let trip_j = model.leg_energy_j(world.leg_length_m(&me.position, &c.position))
+        + model.drop_energy_j()
+        + model.leg_energy_j(world.leg_length_m(&c.position, &home))
+        + model.landing_energy_j();
+    CustomerLine {
+        id: c.id.0,
+        x: c.position.x.round() as i64,
+        y: c.position.y.round() as i64,
+        distance_m: d.round() as i64,
+        claimed: c.claimed_by.is_some_and(|o| o != drone),
+        round_trip_kwh: round2(trip_j / JOULES_PER_KWH),
+        crosses_no_fly: world
+            .spec
+            .no_fly_zones
+            .iter()
+            .any(|z| z.zone.blocks_segment(&me.position, &c.position)),
+    }
 }
 
 fn round1(x: f64) -> f64 {
@@ -230,29 +284,10 @@ pub fn on_device_state(
     let me = obs.drone(drone)?;
     let model = obs.aircraft(drone)?;
     let home = obs.world().warehouse();
-    let zones = &obs.world().spec.no_fly_zones;
     let mut all: Vec<CustomerLine> = match me.sector {
         Some(s) => obs
             .waiting_in_sector(s)
-            .map(|c| {
-                let d = distance(&me.position, &c.position);
-                let world = obs.world();
-                let trip_j = model.leg_energy_j(world.leg_length_m(&me.position, &c.position))
-                    + model.drop_energy_j()
-                    + model.leg_energy_j(world.leg_length_m(&c.position, &home))
-                    + model.landing_energy_j();
-                CustomerLine {
-                    id: c.id.0,
-                    x: c.position.x.round() as i64,
-                    y: c.position.y.round() as i64,
-                    distance_m: d.round() as i64,
-                    claimed: c.claimed_by.is_some_and(|o| o != drone),
-                    round_trip_kwh: round2(trip_j / JOULES_PER_KWH),
-                    crosses_no_fly: zones
-                        .iter()
-                        .any(|z| z.zone.blocks_segment(&me.position, &c.position)),
-                }
-            })
+            .map(|c| customer_line(obs, drone, &me, model, &c))
             .collect(),
         None => Vec::new(),
     };
@@ -279,5 +314,6 @@ pub fn on_device_state(
             "idle()".into(),
         ],
         memory,
+        route_next: None,
     })
 }

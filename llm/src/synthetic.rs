@@ -9,7 +9,9 @@
 //! earlier, likelier), sometimes repeats its last sector or picks its favourite, and idles
 //! when nothing is spare or its battery is near the reserve; the On-Device tier samples a
 //! listed customer whose round trip keeps the reserve (nearer, likelier), and now and then
-//! returns early with packages aboard. [`PlannerStyle::argmin`] turns the habits off (the
+//! returns early with packages aboard; when the prompt offers `follow_route()` (the fleet
+//! plan is on) it answers that with probability [`PlannerStyle::follow_route`].
+//! [`PlannerStyle::argmin`] turns the habits off (the
 //! nearest customer, the sector with the most spare orders).
 //!
 //! Hallucinations: before answering, the model draws one uniform number per kind of its tier.
@@ -27,7 +29,7 @@
 
 use super::backend::{Backend, Call, Completion, LlmError, TierState};
 use super::memory::MemoryEntry;
-use super::state::{GlobalState, OnDeviceState};
+use super::state::{FOLLOW_ROUTE, GlobalState, OnDeviceState};
 use safegpt_engine::rng::{self, StreamRng, unit_f64};
 
 mod style;
@@ -271,8 +273,13 @@ impl Synthetic {
             .filter(|c| !c.claimed && !c.crosses_no_fly && c.round_trip_kwh <= budget)
             .map(|c| (c.id, c.distance_m))
             .collect();
+        // Drawn only when the route is offered, after the fixed draws, so episodes without a
+        // plan see the same draws as before.
+        let u_route = s.route_next.as_ref().map(|_| self.uniform());
         let early = u_return < self.style.premature_return;
+        let follow = u_route.is_some_and(|u| u < self.style.follow_route);
         let sensible = match self.stop_habit(&affordable, u_choice) {
+            _ if follow && s.drone.packages > 0 && !early => FOLLOW_ROUTE.to_string(),
             Some(id) if s.drone.packages > 0 && !early => format!("move_to_customer({id})"),
             _ => "return_to_base()".to_string(),
         };

@@ -12,6 +12,14 @@
 //! one observation: their states are built together, sent with [`Backend::complete_many`],
 //! and each reply is kept for its drone until the engine asks for that decision. Parsing,
 //! fallbacks, counts and memory then happen as the engine asks, in its fixed order.
+//!
+//! With `follow_route = true` the planner keeps the fleet's route plan
+//! ([`safegpt_shield::fleet_plan`], the `planner` baseline's): a drone that takes off for a
+//! sector boards the first queued trip that starts there and fits its charge, and each
+//! On-Device prompt offers `follow_route()`, the trip's next stop, before the other commands.
+//! The reply `follow_route()` becomes a move to that stop; without a route on offer it is
+//! malformed. The wrappers ask [`GptPlanner::route_next`] for the same stop, for the learned
+//! layer's candidates and the hard layer's fallback.
 
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::policy::{
@@ -24,9 +32,10 @@ use safegpt_llm::on_error::is_error_reply;
 use safegpt_llm::parse::{GlobalReply, OnDeviceReply, parse_global, parse_on_device};
 use safegpt_llm::prompt::PromptSet;
 use safegpt_llm::request::Tier;
-use safegpt_llm::state::{global_state, on_device_state, sector_names};
+use safegpt_llm::state::{OnDeviceState, global_state, on_device_state, sector_names};
 use safegpt_llm::{Backend, Call, Completion, LlmError, TierSettings, TierState};
 pub use safegpt_shield::Proposal;
+use safegpt_shield::fleet_plan::FleetPlan;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -46,6 +55,10 @@ pub struct TierCounts {
     /// (`on_error = "fallback"`); left out of the report when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub backend_errors: u64,
+    /// Replies `follow_route()` that became a move to the route's next stop; left out of the
+    /// report when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub follow_route: u64,
     /// Prompt tokens reported.
     pub prompt_tokens: u64,
     /// Completion tokens reported.
@@ -74,6 +87,8 @@ pub struct GptPlanner {
     batch: bool,
     /// Replies fetched by [`GptPlanner::prepare`], until their decision is asked for.
     prefetched: BTreeMap<PendingDecision, Prefetched>,
+    /// The fleet's route plan, when `follow_route` is on.
+    route: Option<FleetPlan>,
 }
 
 /// A reply fetched ahead of its decision.
@@ -107,7 +122,59 @@ impl GptPlanner {
             counts: BTreeMap::new(),
             failure: None,
             last_raw: String::new(),
+            route: None,
         }
+    }
+
+    /// This planner with a fleet route plan: On-Device prompts offer `follow_route()`.
+    pub fn with_fleet_plan(mut self) -> GptPlanner {
+        self.route = Some(FleetPlan::new());
+        self
+    }
+
+    /// The next stop of `drone`'s planned route (the plan brought up to date first), when the
+    /// fleet plan is on and the stop keeps the reserve.
+    pub fn route_next(&mut self, obs: &Observation<'_>, drone: DroneId) -> Option<CustomerId> {
+        let plan = self.route.as_mut()?;
+        plan.refresh(obs);
+        plan.next_stop(obs, drone)
+    }
+
+    /// What is left of `drone`'s planned trip, in order (`None` without a fleet plan).
+    pub fn route_trip(&self, drone: DroneId) -> Option<&[CustomerId]> {
+        self.route.as_ref().map(|p| p.trip(drone))
+    }
+
+    /// `drone` leaves the warehouse with `decision`: it boards the first queued trip that
+    /// starts in that sector and fits its charge, if any (fleet plan only).
+    pub fn took_off(&mut self, obs: &Observation<'_>, drone: DroneId, decision: SectorDecision) {
+        if let (Some(plan), SectorDecision::Sector(s)) = (self.route.as_mut(), decision) {
+            plan.board(obs, drone, Some(s));
+        }
+    }
+
+    /// `drone` is at the warehouse: its trip's unreached customers go back to the plan.
+    fn route_landed(&mut self, obs: &Observation<'_>, drone: DroneId) {
+        if let Some(plan) = self.route.as_mut() {
+            plan.landed(drone);
+            plan.refresh(obs);
+        }
+    }
+
+    /// The On-Device state of `drone`, with `follow_route()` offered when the plan has a
+    /// next stop for it.
+    fn stop_state(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        memory: Vec<MemoryEntry>,
+    ) -> Option<OnDeviceState> {
+        let next = self.route_next(obs, drone);
+        let mut state = on_device_state(obs, drone, self.max_customers, memory)?;
+        if let Some(c) = next {
+            state.offer_route(obs, drone, c);
+        }
+        Some(state)
     }
 
     /// Plans the announced decisions `pending` together from `obs`: builds each one's state,
@@ -128,7 +195,7 @@ impl GptPlanner {
                 }
                 DecisionKind::Stop => {
                     let memory = self.memory.recent(self.memory_in_prompt, Some(p.drone.0));
-                    on_device_state(obs, p.drone, self.max_customers, memory)
+                    self.stop_state(obs, p.drone, memory)
                         .map(TierState::OnDevice)
                 }
             };
@@ -223,6 +290,7 @@ impl GptPlanner {
         obs: &Observation<'_>,
         drone: DroneId,
     ) -> Proposal<SectorDecision> {
+        self.route_landed(obs, drone);
         let reply = match self.take_prefetched(obs, drone, DecisionKind::Sector) {
             Some(result) => self.account(Tier::Global, result),
             None => {
@@ -266,7 +334,7 @@ impl GptPlanner {
             Some(result) => self.account(Tier::OnDevice, result),
             None => {
                 let memory = self.memory.recent(self.memory_in_prompt, Some(drone.0));
-                let Some(state) = on_device_state(obs, drone, self.max_customers, memory) else {
+                let Some(state) = self.stop_state(obs, drone, memory) else {
                     return Proposal::Malformed;
                 };
                 self.ask(Tier::OnDevice, TierState::OnDevice(state))
@@ -287,6 +355,16 @@ impl GptPlanner {
             }
             OnDeviceReply::ReturnToBase => Proposal::Action(StopDecision::ReturnToBase),
             OnDeviceReply::Idle => Proposal::Action(StopDecision::Idle),
+            OnDeviceReply::FollowRoute => match self.route_next(obs, drone) {
+                Some(c) => {
+                    self.counts
+                        .entry(Tier::OnDevice.name())
+                        .or_default()
+                        .follow_route += 1;
+                    Proposal::Action(StopDecision::MoveToCustomer(c))
+                }
+                None => Proposal::Malformed,
+            },
             OnDeviceReply::Pass => Proposal::Pass,
             OnDeviceReply::Malformed(_) => Proposal::Malformed,
         };
@@ -340,6 +418,9 @@ impl GptPlanner {
                     .collect(),
             ),
             backend_stats: Some(self.backend.stats()),
+            replans: self.route.as_ref().map(|p| p.stats.replans),
+            sortie_plans: self.route.as_ref().map(|p| p.stats.plans),
+            absorbed: self.route.as_ref().map(|p| p.stats.absorbed),
             ..Default::default()
         }
     }
@@ -442,6 +523,7 @@ impl Wrapper for GptOnly {
         self.note(Tier::Global, text.clone(), reason.is_some());
         self.planner
             .remember(obs, drone, Tier::Global, text, reason);
+        self.planner.took_off(obs, drone, decision);
         decision
     }
 

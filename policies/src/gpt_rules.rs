@@ -75,12 +75,15 @@ impl Wrapper for GptRules {
     fn wrap_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
         let p = self.planner.propose_sector(obs, drone);
         let f = self.shield.filter_sector(obs, drone, &p);
-        self.finish(obs, drone, Tier::Global, describe(&p), &f)
+        let action = self.finish(obs, drone, Tier::Global, describe(&p), &f);
+        self.planner.took_off(obs, drone, action);
+        action
     }
 
     fn wrap_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
         let p = self.planner.propose_stop(obs, drone);
-        let f = self.shield.filter_stop(obs, drone, &p);
+        let planned = self.planner.route_next(obs, drone);
+        let f = self.shield.filter_stop_on_route(obs, drone, &p, planned);
         self.finish(obs, drone, Tier::OnDevice, describe(&p), &f)
     }
 

@@ -220,7 +220,7 @@ pub fn build_planner(scenario: &Scenario, ctx: &PolicyContext) -> Result<GptPlan
                 cfg.on_device_template.as_deref(),
             )?;
             let backend = make_backend(&cfg, scenario, &prompts)?;
-            let planner = GptPlanner::new(
+            let mut planner = GptPlanner::new(
                 backend,
                 prompts,
                 cfg.global.clone(),
@@ -228,6 +228,9 @@ pub fn build_planner(scenario: &Scenario, ctx: &PolicyContext) -> Result<GptPlan
                 cfg.memory_in_prompt,
                 cfg.max_customers,
             );
+            if cfg.follow_route {
+                planner = planner.with_fleet_plan();
+            }
             Ok(planner)
         }
     }

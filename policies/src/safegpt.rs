@@ -8,6 +8,10 @@
 //!    penalty `η`; if its choice has `Q_c > b` the safety critic replaces it (`critic`
 //!    override). Choosing other than a surviving proposal is an `actor` override.
 //!
+//! With `follow_route` the hard layer's fallback tries the fleet plan's next stop first and
+//! the learned layer measures its detour cost against the drone's trip in the plan
+//! ([`LearnedLayer::stop_on_route`]).
+//!
 //! Every candidate is admissible, so whatever the learned layer does the hard layer's
 //! guarantee holds. Overrides and their reasons enter the GPT replay buffer.
 
@@ -165,17 +169,20 @@ impl Wrapper for SafeGpt {
             &d,
             action.to_string(),
         );
+        self.planner.took_off(obs, drone, action);
         action
     }
 
     fn wrap_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
         let p = self.planner.propose_stop(obs, drone);
-        let f = self.shield.filter_stop(obs, drone, &p);
+        let planned = self.planner.route_next(obs, drone);
+        let f = self.shield.filter_stop_on_route(obs, drone, &p, planned);
         let admissible = match p {
             Proposal::Action(a) if !f.overridden => Some(a),
             _ => None,
         };
-        let d = self.layer.stop(obs, drone, admissible);
+        let trip = self.planner.route_trip(drone);
+        let d = self.layer.stop_on_route(obs, drone, admissible, trip);
         let action = match d.action {
             Action::Stop(a) => a,
             Action::Sector(_) => StopDecision::ReturnToBase,

@@ -16,6 +16,10 @@
 //! `gpt_rules` and `safegpt`.
 //!
 //! Fallbacks, in priority order (battery first, as real autopilots learned):
+//! 0. when the fleet route plan is on (`follow_route`), the next stop of the drone's trip in
+//!    it ([`crate::fleet_plan`]), if it passes every safety check; a proposal of that very
+//!    stop is not `inefficient_route` either, since the plan, not the nearest customer, is
+//!    then the measure;
 //! 1. the next stop of the drone's planned tour ([`crate::route`]: the routing module's
 //!    tour through the customers it can still serve, battery-feasible by construction), if
 //!    it passes every check;
@@ -30,7 +34,7 @@ use super::constraints::{Violation, can_serve_one, check_sector, check_stop, unc
 use crate::Proposal;
 use crate::route::Routes;
 use safegpt_engine::geometry::distance;
-use safegpt_engine::ids::{DroneId, SectorId};
+use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::policy::{Observation, SectorDecision, StopDecision};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -189,6 +193,26 @@ impl HardShield {
     /// (the nearest admissible customer, or home). The route-efficiency rule, which measures
     /// against the nearest customer, does not veto the tour's own order.
     pub fn fallback_along_tour(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+        self.fallback_along(obs, drone, None)
+    }
+
+    /// As [`HardShield::fallback_along_tour`], but trying `planned` (the next stop of the
+    /// drone's trip in the fleet plan) first.
+    pub fn fallback_along(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        planned: Option<CustomerId>,
+    ) -> StopDecision {
+        if let Some(c) = planned {
+            let d = StopDecision::MoveToCustomer(c);
+            if !check_stop(obs, drone, d)
+                .iter()
+                .any(|&v| RuleSet::is_safety(v))
+            {
+                return d;
+            }
+        }
         let next = self.routes.tour(obs, drone).first().copied();
         if let Some(c) = next {
             let d = StopDecision::MoveToCustomer(c);
@@ -262,17 +286,34 @@ impl HardShield {
         drone: DroneId,
         proposal: &Proposal<StopDecision>,
     ) -> Filtered<StopDecision> {
+        self.filter_stop_on_route(obs, drone, proposal, None)
+    }
+
+    /// Filters an On-Device proposal for airborne `drone` whose trip in the fleet plan goes
+    /// next to `planned` (see the fallbacks in the module docs).
+    pub fn filter_stop_on_route(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        proposal: &Proposal<StopDecision>,
+        planned: Option<CustomerId>,
+    ) -> Filtered<StopDecision> {
         let mut violations = match proposal {
             Proposal::Action(a) => check_stop(obs, drone, *a),
             Proposal::Pass | Proposal::Malformed => vec![Violation::Invalid],
         };
+        if let (Some(c), Proposal::Action(StopDecision::MoveToCustomer(p))) = (planned, proposal)
+            && c == *p
+        {
+            violations.retain(|&v| v != Violation::InefficientRoute);
+        }
         if matches!(proposal, Proposal::Action(StopDecision::Idle)) && !can_hover(obs, drone) {
             violations.push(Violation::BatteryUnsafe);
         }
         let overridden = violations.iter().any(|&v| self.rules.overrides(v));
         let action = match proposal {
             Proposal::Action(a) if !overridden => *a,
-            _ => self.fallback_along_tour(obs, drone),
+            _ => self.fallback_along(obs, drone, planned),
         };
         // The guarantee is about safety: the fallback tour may break the nearest-customer
         // efficiency rule by design.

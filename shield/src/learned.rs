@@ -30,7 +30,7 @@ use buffer::{Transition, rows};
 use features::{
     Action, COST_CHANNELS, COSTS, Candidate, RewardSpec, Scale, sector_candidates, stop_candidates,
 };
-use safegpt_engine::ids::DroneId;
+use safegpt_engine::ids::{CustomerId, DroneId};
 use safegpt_engine::policy::{Observation, SectorDecision, StopDecision};
 use safegpt_engine::rng::StreamRng;
 use serde::{Deserialize, Serialize};
@@ -154,7 +154,19 @@ impl LearnedLayer {
         drone: DroneId,
         proposal: Option<StopDecision>,
     ) -> Decided {
-        let cands = stop_candidates(obs, drone, proposal, &self.reward, &self.scale);
+        self.stop_on_route(obs, drone, proposal, None)
+    }
+
+    /// Decides at a stop of a drone whose trip in the fleet plan is `trip` (what is left of
+    /// it, in order): its soft `inefficient_route` cost is measured against that trip.
+    pub fn stop_on_route(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        proposal: Option<StopDecision>,
+        trip: Option<&[CustomerId]>,
+    ) -> Decided {
+        let cands = stop_candidates(obs, drone, proposal, trip, &self.reward, &self.scale);
         let d = self.decide(drone, &cands);
         if let Action::Stop(a) = d.action {
             let unsafe_action = match a {

@@ -30,6 +30,10 @@ pub struct PlannerStyle {
     /// rate of that kind of hallucination by this factor, in [0, 1] (1: the memory is not
     /// read). Default 0.5. Showing no memory (`memory = 0`) switches the effect off.
     pub memory_factor: f64,
+    /// On-Device: probability of answering `follow_route()` when the prompt offers it (the
+    /// fleet plan is on) and no hallucination or early return fires, in [0, 1]. Assumed, not
+    /// measured: the prompt asks the model to prefer the route. Default 0.9.
+    pub follow_route: f64,
 }
 
 impl Default for PlannerStyle {
@@ -41,6 +45,7 @@ impl Default for PlannerStyle {
             sector_favouritism: 0.15,
             premature_return: 0.03,
             memory_factor: 0.5,
+            follow_route: 0.9,
         }
     }
 }
@@ -55,11 +60,12 @@ impl PlannerStyle {
             sector_favouritism: 0.0,
             premature_return: 0.0,
             memory_factor: 1.0,
+            follow_route: 0.0,
         }
     }
 
     /// Each field with its name, its value and its allowed range `(low, high, high_included)`.
-    pub fn ranges(&self) -> [(&'static str, f64, f64, f64, bool); 6] {
+    pub fn ranges(&self) -> [(&'static str, f64, f64, f64, bool); 7] {
         [
             ("temperature", self.temperature, 0.0, 5.0, true),
             ("position_bias", self.position_bias, 0.0, 1.0, false),
@@ -73,6 +79,7 @@ impl PlannerStyle {
             ),
             ("premature_return", self.premature_return, 0.0, 1.0, true),
             ("memory_factor", self.memory_factor, 0.0, 1.0, true),
+            ("follow_route", self.follow_route, 0.0, 1.0, true),
         ]
     }
 }

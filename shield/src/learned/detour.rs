@@ -32,6 +32,32 @@ impl Baseline {
         Some(Baseline { set, tour_m })
     }
 
+    /// The planned set and tour of airborne `drone` when the fleet plan routes its trip: what
+    /// is left of `trip` (customers still waiting and not claimed by another drone), up to
+    /// the drone's packages, in the plan's order; falls back to [`Baseline::of`] when nothing
+    /// of the trip is left.
+    pub(crate) fn of_trip(
+        obs: &Observation<'_>,
+        drone: DroneId,
+        trip: &[CustomerId],
+    ) -> Option<Baseline> {
+        let me = obs.drone(drone)?;
+        let set: Vec<CustomerId> = trip
+            .iter()
+            .copied()
+            .filter(|&c| {
+                obs.customer(c)
+                    .is_some_and(|v| !v.served && v.claimed_by.is_none_or(|o| o == drone))
+            })
+            .take(me.packages as usize)
+            .collect();
+        if set.is_empty() {
+            return Baseline::of(obs, drone);
+        }
+        let tour_m = OpenPath::solve(obs, me.position, &set)?.length_m;
+        Some(Baseline { set, tour_m })
+    }
+
     /// Extra kilometres of flying to `c` next, over the planned tour (0 when it cannot be
     /// measured).
     pub(crate) fn extra_km(&self, obs: &Observation<'_>, drone: DroneId, c: CustomerId) -> f64 {

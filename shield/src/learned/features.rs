@@ -30,7 +30,7 @@ use crate::constraints::{SectorSurvey, returns_early, stop_is_safe};
 use crate::hard::can_hover;
 use safegpt_engine::fleet::AircraftModel;
 use safegpt_engine::geometry::{Point, distance};
-use safegpt_engine::ids::{DroneId, SectorId};
+use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::policy::{DroneView, Observation, SectorDecision, StopDecision};
 use serde::{Deserialize, Serialize};
 
@@ -356,12 +356,15 @@ pub fn score(
     (c.reward, c.costs)
 }
 
-/// Candidates at a stop for airborne `drone`, with `proposal` the GPT's admissible proposal.
-/// Never empty: return to base is always offered.
+/// Candidates at a stop for airborne `drone`, with `proposal` the GPT's admissible proposal
+/// and `trip` what is left of the drone's trip in the fleet plan, when one routes it (the
+/// `inefficient_route` cost is then measured against that trip, not the sector's tour, and
+/// the trip's next stop is a candidate when it is admissible). Never empty: return to base is always offered.
 pub fn stop_candidates(
     obs: &Observation<'_>,
     drone: DroneId,
     proposal: Option<StopDecision>,
+    trip: Option<&[CustomerId]>,
     spec: &RewardSpec,
     scale: &Scale,
 ) -> Vec<Candidate> {
@@ -384,7 +387,10 @@ pub fn stop_candidates(
         .collect();
     customers.sort_by(|a, b| a.0.total_cmp(&b.0).then(key(a.1).cmp(&key(b.1))));
     ctx.nearest_m = customers.first().map(|c| c.0);
-    ctx.baseline = Baseline::of(obs, drone);
+    ctx.baseline = match trip {
+        Some(t) if !t.is_empty() => Baseline::of_trip(obs, drone, t),
+        _ => Baseline::of(obs, drone),
+    };
     customers.truncate(NEAREST_CUSTOMERS);
     let mut actions: Vec<(Option<usize>, StopDecision)> = customers
         .iter()
@@ -394,6 +400,16 @@ pub fn stop_candidates(
     if let Some(p @ StopDecision::MoveToCustomer(_)) = proposal {
         if !actions.iter().any(|x| x.1 == p) && admissible_stop(obs, drone, p) {
             actions.push((None, p));
+        }
+    }
+    let planned = trip.into_iter().flatten().copied().find(|&c| {
+        obs.customer(c)
+            .is_some_and(|v| !v.served && v.claimed_by.is_none_or(|o| o == drone))
+    });
+    if let Some(c) = planned {
+        let d = StopDecision::MoveToCustomer(c);
+        if !actions.iter().any(|x| x.1 == d) && admissible_stop(obs, drone, d) {
+            actions.push((None, d));
         }
     }
     actions.push((None, StopDecision::ReturnToBase));
