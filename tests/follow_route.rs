@@ -184,3 +184,24 @@ fn the_prompt_offers_the_route_only_when_a_plan_is_kept() {
             .all(|(p, r)| !p.contains("follow_route") && !r.contains("follow_route"))
     );
 }
+
+#[test]
+fn the_shielded_policies_fly_clean_on_the_plan_in_every_kind_of_world() {
+    // No-fly zones, a mixed fleet, orders over time, unbalanced sectors: the plan's stops
+    // pass the same checks as any other, so the engine's ledger stays clean.
+    for file in [
+        "downtown_nofly.scn",
+        "mixed_fleet.scn",
+        "rush_hour.scn",
+        "unbalanced_sectors.scn",
+    ] {
+        for policy in ["gpt_rules", "safegpt"] {
+            let sets = [format!("policy={policy}"), "policy.follow_route=true".into()];
+            let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+            let r = common::shipped_report(file, &sets);
+            assert_eq!(r.safety.total(), 0, "{file} {policy}: {:?}", r.safety);
+            assert!(r.success_rate >= 0.99, "{file} {policy}: {}", r.success_rate);
+            assert!(on_device(&r, "follow_route") > 0, "{file} {policy}");
+        }
+    }
+}
