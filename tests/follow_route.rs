@@ -103,6 +103,13 @@ fn the_stand_in_takes_the_offer_at_its_rate_and_never_without_a_plan() {
         "{taken} of {calls}"
     );
     assert!(on.policy_stats["sortie_plans"].as_u64().unwrap() >= 1);
+    // Most take-offs board a trip of the plan (25 of 26 on this seed).
+    let boarded = on.policy_stats["boarded"].as_u64().unwrap();
+    let trips: u64 = on.drones.iter().map(|d| u64::from(d.trips)).sum();
+    assert!(
+        boarded <= trips && boarded * 10 >= trips * 8,
+        "{boarded} of {trips}"
+    );
     let never = report(
         &paper(
             &[
@@ -196,11 +203,18 @@ fn the_shielded_policies_fly_clean_on_the_plan_in_every_kind_of_world() {
         "unbalanced_sectors.scn",
     ] {
         for policy in ["gpt_rules", "safegpt"] {
-            let sets = [format!("policy={policy}"), "policy.follow_route=true".into()];
+            let sets = [
+                format!("policy={policy}"),
+                "policy.follow_route=true".into(),
+            ];
             let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
             let r = common::shipped_report(file, &sets);
             assert_eq!(r.safety.total(), 0, "{file} {policy}: {:?}", r.safety);
-            assert!(r.success_rate >= 0.99, "{file} {policy}: {}", r.success_rate);
+            assert!(
+                r.success_rate >= 0.99,
+                "{file} {policy}: {}",
+                r.success_rate
+            );
             assert!(on_device(&r, "follow_route") > 0, "{file} {policy}");
         }
     }

@@ -421,6 +421,7 @@ impl GptPlanner {
             replans: self.route.as_ref().map(|p| p.stats.replans),
             sortie_plans: self.route.as_ref().map(|p| p.stats.plans),
             absorbed: self.route.as_ref().map(|p| p.stats.absorbed),
+            boarded: self.route.as_ref().map(|p| p.stats.boarded),
             ..Default::default()
         }
     }

@@ -42,6 +42,10 @@ pub struct PolicyStats {
     /// `planner`: new orders added to a trip already in the air.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub absorbed: Option<u64>,
+    /// GPT policies with `follow_route`: take-offs that boarded a trip of the fleet plan (the
+    /// rest flew off the plan, to a sector where no queued trip starts).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub boarded: Option<u64>,
 }
 
 impl PolicyStats {

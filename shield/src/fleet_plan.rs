@@ -66,6 +66,8 @@ pub struct FleetPlanStats {
     pub replans: u64,
     /// New orders that joined a trip in the air.
     pub absorbed: u64,
+    /// Take-offs that boarded a queued trip.
+    pub boarded: u64,
 }
 
 impl FleetPlan {
@@ -243,6 +245,7 @@ impl FleetPlan {
             sector.is_none_or(|s| first_sector(obs, t) == s)
         })?;
         let trip = self.queue.remove(k);
+        self.stats.boarded += 1;
         let start = first_sector(obs, &trip);
         let slot = drone.index();
         if self.flying.len() <= slot {
