@@ -204,26 +204,18 @@ impl HardShield {
         drone: DroneId,
         planned: Option<CustomerId>,
     ) -> StopDecision {
-        if let Some(c) = planned {
-            let d = StopDecision::MoveToCustomer(c);
-            if !check_stop(obs, drone, d)
+        let safe = |d: &StopDecision| {
+            !check_stop(obs, drone, *d)
                 .iter()
                 .any(|&v| RuleSet::is_safety(v))
-            {
-                return d;
-            }
+        };
+        if let Some(d) = planned.map(StopDecision::MoveToCustomer).filter(safe) {
+            return d;
         }
         let next = self.routes.tour(obs, drone).first().copied();
-        if let Some(c) = next {
-            let d = StopDecision::MoveToCustomer(c);
-            if !check_stop(obs, drone, d)
-                .iter()
-                .any(|&v| RuleSet::is_safety(v))
-            {
-                return d;
-            }
-        }
-        fallback_stop(obs, drone, self.rules)
+        next.map(StopDecision::MoveToCustomer)
+            .filter(safe)
+            .unwrap_or_else(|| fallback_stop(obs, drone, self.rules))
     }
 
     /// A shield enforcing `rules`.
