@@ -27,6 +27,7 @@ cmp regime_B scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}" "${NOISY[@
 
 # The distance yardstick: every policy against the fleet plan (issue 19).
 cmp paper_planner scenarios/paper.scn --seeds $SEEDS --policies planner,classical,greedy,gpt_rules,safegpt
+cmp paper_follow_route scenarios/paper.scn --seeds $SEEDS --policies planner,gpt_only,gpt_rules,safegpt --set policy.follow_route=true
 
 # The paper's decision cadence: drones in flight are asked again at every step.
 cmp paper_A_every_step scenarios/paper.scn --seeds $SEEDS --set cadence=every_step
