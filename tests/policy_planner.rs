@@ -126,3 +126,39 @@ fn the_same_episode_gives_the_same_trace() {
     let b = run(&s, &mut Planner::new());
     assert_eq!(trace_hash(&a.trace), trace_hash(&b.trace));
 }
+
+#[test]
+fn in_a_mixed_fleet_the_plan_is_made_for_the_largest_aircraft_and_smaller_ones_fly_part_of_a_trip()
+{
+    // Measured on seeds 1-3: -4.3 %, +2.0 % and +1.3 % against classical (checked at 3 %).
+    for seed in 1..=3 {
+        let s = scenario("mixed_fleet.scn", seed);
+        let c = run(&s, &mut Classical::new()).report;
+        let out = run(&s, &mut Planner::new());
+        check_invariants(&out.report, &out.trace);
+        let p = &out.report;
+        assert_eq!(p.delivered, c.delivered, "seed {seed}");
+        assert_eq!(p.safety.total(), 0, "seed {seed}: {:?}", p.safety);
+        assert!(stat(&out, "split") > 0, "{}", p.policy_stats);
+        // The lower bound `compare` reports holds for both (it once used the smallest
+        // capacity, which put it above every policy here).
+        let bound = safegpt_lab::compare::bound::closed_trip_bound_m(&s).expect("a bound");
+        for (name, r) in [("planner", p), ("classical", &c)] {
+            assert!(
+                r.closed_trip_distance_m >= bound,
+                "seed {seed}: {name} {:.0} m under the bound {bound:.0} m",
+                r.closed_trip_distance_m
+            );
+        }
+        println!(
+            "seed {seed}: planner {:.0} m, classical {:.0} m",
+            p.closed_trip_distance_m, c.closed_trip_distance_m
+        );
+        assert!(
+            p.closed_trip_distance_m <= 1.03 * c.closed_trip_distance_m,
+            "seed {seed}: planner {:.0} m vs classical {:.0} m",
+            p.closed_trip_distance_m,
+            c.closed_trip_distance_m
+        );
+    }
+}

@@ -422,6 +422,7 @@ impl GptPlanner {
             sortie_plans: self.route.as_ref().map(|p| p.stats.plans),
             absorbed: self.route.as_ref().map(|p| p.stats.absorbed),
             boarded: self.route.as_ref().map(|p| p.stats.boarded),
+            split: self.route.as_ref().map(|p| p.stats.split),
             ..Default::default()
         }
     }

@@ -55,6 +55,7 @@ impl Policy for Planner {
             replans: Some(stats.replans),
             sortie_plans: Some(stats.plans),
             absorbed: Some(stats.absorbed),
+            split: Some(stats.split),
             ..Default::default()
         }
         .to_value()

@@ -46,6 +46,10 @@ pub struct PolicyStats {
     /// rest flew off the plan, to a sector where no queued trip starts).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub boarded: Option<u64>,
+    /// `planner` and GPT policies with `follow_route`: boarded trips longer than the drone's
+    /// load (a smaller aircraft in a mixed fleet), of which it flew the first stops.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub split: Option<u64>,
 }
 
 impl PolicyStats {

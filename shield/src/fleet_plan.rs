@@ -6,8 +6,9 @@
 //! one multi-trip problem by the routing module's fleet planner
 //! (`safegpt_engine::routing::vrp`): trips from the warehouse across any sectors, at most the
 //! aircraft's packages each, and short enough for their number of drops to keep the battery
-//! reserve on a full charge (in a mixed fleet, the smallest capacity and the shortest limit,
-//! so any drone can fly any trip). Leg lengths go around the no-fly zones when there are any.
+//! reserve on a full charge (in a mixed fleet, the largest capacity and that aircraft's
+//! limit: a smaller drone boards a trip's first stops, as many as it carries, and the rest
+//! stays queued). Leg lengths go around the no-fly zones when there are any.
 //! The result is a queue of trips, kept in the planner's order.
 //!
 //! **Boarding.** At the warehouse a drone takes the first queued trip that its present
@@ -31,6 +32,7 @@
 //! taken in id order, so the same episode gives the same plan on every machine.
 
 use crate::constraints::path_keeps_reserve;
+use safegpt_engine::fleet::AircraftModel;
 use safegpt_engine::geometry::Point;
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::policy::Observation;
@@ -68,6 +70,8 @@ pub struct FleetPlanStats {
     pub absorbed: u64,
     /// Take-offs that boarded a queued trip.
     pub boarded: u64,
+    /// Of those, trips longer than the drone's load: it took their first stops.
+    pub split: u64,
 }
 
 impl FleetPlan {
@@ -212,12 +216,14 @@ impl FleetPlan {
             return None;
         };
         let charge = me.battery_j - model.takeoff_energy_j();
+        let load = boarding_load(model);
         let fits = |trip: &Vec<CustomerId>| {
-            let stops: Vec<Point> = trip
+            let part = &trip[..trip.len().min(load)];
+            let stops: Vec<Point> = part
                 .iter()
                 .filter_map(|&c| obs.customer(c).map(|v| v.position))
                 .collect();
-            stops.len() == trip.len()
+            stops.len() == part.len()
                 && path_keeps_reserve(obs.world(), model, charge, me.position, &stops)
         };
         self.queue
@@ -244,7 +250,14 @@ impl FleetPlan {
         let k = self.first_fitting(obs, drone, |t| {
             sector.is_none_or(|s| first_sector(obs, t) == s)
         })?;
-        let trip = self.queue.remove(k);
+        let mut trip = self.queue.remove(k);
+        let load = obs.aircraft(drone).map_or(trip.len(), boarding_load);
+        if trip.len() > load {
+            // A smaller aircraft than the plan's: it flies the trip's first stops, and the
+            // rest stays queued in the trip's place.
+            self.queue.insert(k, trip.split_off(load));
+            self.stats.split += 1;
+        }
         self.stats.boarded += 1;
         let start = first_sector(obs, &trip);
         let slot = drone.index();
@@ -346,9 +359,16 @@ fn plan(
         .collect()
 }
 
-/// The packages every drone can carry and the longest trip every drone can fly on a full
-/// charge, by number of drops.
+/// The trips' size and length limit: the fleet's largest capacity, and the longest trip
+/// every aircraft of that capacity can fly on a full charge, by number of drops. A smaller
+/// aircraft flies the first stops of a trip ([`FleetPlan::board`]).
 fn fleet_limits(obs: &Observation<'_>) -> (u32, TripLimit) {
-    TripLimit::of_fleet(obs.drones().filter_map(|d| obs.aircraft(d.id)))
+    TripLimit::of_largest(obs.drones().filter_map(|d| obs.aircraft(d.id)))
         .unwrap_or((0, TripLimit::Unlimited))
+}
+
+/// How many stops of a trip an aircraft of `model` boards: the packages it takes off with
+/// (at least one).
+fn boarding_load(model: &AircraftModel) -> usize {
+    (model.spec.capacity_packages as usize).max(1)
 }

@@ -1,6 +1,7 @@
 //! A lower bound on the closed-trip distance of any policy that serves every customer of a
 //! scenario: the fleet planner's bound (`routing::vrp::lower_bound`, the larger of the radial
-//! and spanning-tree bounds) over all its customers, with the fleet's smallest capacity.
+//! and spanning-tree bounds) over all its customers, with the fleet's largest capacity (no
+//! trip carries more; the smallest, used at first, overstated the bound for a mixed fleet).
 //!
 //! A policy that leaves customers unserved can fly less than the bound; the table that shows
 //! the gap says so.
@@ -26,7 +27,7 @@ pub fn closed_trip_bound_m(scenario: &Scenario) -> Option<f64> {
         return None;
     }
     let world = World::new(scenario);
-    let (capacity, limit) = TripLimit::of_fleet(&world.aircraft)?;
+    let (capacity, limit) = TripLimit::of_largest(&world.aircraft)?;
     let costs = WorldCosts::new(&world, &points).ok()?;
     let problem = VrpProblem::unit(&costs, capacity, limit).ok()?;
     Some(lower_bound(&problem).value())

@@ -50,6 +50,22 @@ impl TripLimit {
         })
     }
 
+    /// The packages and the trip limit of a mixed fleet's largest aircraft: the largest
+    /// capacity in `models` and the tighter limit of the aircraft that have it; `None` for no
+    /// aircraft. No trip of any aircraft carries more, so the radial bound with this capacity
+    /// holds for the whole fleet; a smaller aircraft flies part of such a trip.
+    pub fn of_largest<'m>(
+        models: impl IntoIterator<Item = &'m AircraftModel>,
+    ) -> Option<(u32, TripLimit)> {
+        let models: Vec<&AircraftModel> = models.into_iter().collect();
+        let largest = models.iter().map(|m| m.spec.capacity_packages).max()?;
+        TripLimit::of_fleet(
+            models
+                .into_iter()
+                .filter(|m| m.spec.capacity_packages == largest),
+        )
+    }
+
     /// The limit that satisfies both `self` and `other` (for a trip any of two aircraft can
     /// fly).
     pub fn tighter(self, other: TripLimit) -> TripLimit {
