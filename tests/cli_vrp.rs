@@ -89,4 +89,51 @@ fn bad_input_names_the_line_or_the_option() {
     let out = safegpt(&["vrp", "tests/data/cvrplib/X-n101-k25.vrp", "--seed", "3"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("apply to a scenario"));
+    let out = safegpt(&["vrp", "tests/data/cvrplib/X-n101-k25.vrp", "--energy"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("apply to a scenario"));
+    let out = safegpt(&["vrp", "tests/data/cvrplib/X-n101-k25.vrp", "--trip-cost=-5"]);
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("cost per trip")
+            && String::from_utf8_lossy(&out.stderr).contains("got -5"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// `--energy` prices every trip at its take-off and landing (about 5.4 km of cruise for the
+/// paper's aircraft); on `paper.scn` the plan needs its 25 trips either way, so the routes are
+/// the same and only the objective grows.
+#[test]
+fn the_energy_objective_prices_every_trip() {
+    let field = |err: &str, key: &str| -> f64 {
+        err.split_whitespace()
+            .find_map(|kv| kv.strip_prefix(key)?.strip_prefix('='))
+            .unwrap_or_else(|| panic!("{key} in {err}"))
+            .parse()
+            .unwrap()
+    };
+    let run = |extra: &[&str]| {
+        let mut args = vec!["vrp", "scenarios/paper.scn", "--iterations", "300"];
+        args.extend_from_slice(extra);
+        let out = safegpt(&args);
+        let (trips, cost) = routes(&ok(&out));
+        (
+            trips,
+            cost,
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (trips, cost, err) = run(&[]);
+    let (energy_trips, energy_cost, energy_err) = run(&["--energy"]);
+    assert_eq!(field(&err, "trip_cost"), 0.0);
+    let per_trip = field(&energy_err, "trip_cost");
+    assert!((5_000.0..6_000.0).contains(&per_trip), "{energy_err}");
+    assert_eq!((trips.len(), energy_trips.len()), (25, 25));
+    assert!(
+        (cost - energy_cost).abs() < 1e-6 * cost,
+        "{cost} vs {energy_cost}"
+    );
+    let objective = field(&energy_err, "objective");
+    assert!((objective - (energy_cost + 25.0 * per_trip)).abs() < 1e-3 * objective);
 }

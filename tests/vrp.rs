@@ -111,6 +111,70 @@ proptest! {
         prop_assert!(own.is_ok(), "{:?}", own);
         prop_assert!(fixed.length <= fixed.first_length + 1e-6);
     }
+
+    /// With a cost per trip, local search from a random feasible plan never makes its
+    /// objective (length plus the cost of every trip) worse, and the plan stays feasible.
+    #[test]
+    fn local_search_never_worsens_the_objective_with_a_trip_cost(
+        (pts, dem, cap, lim) in instance(),
+        order_seed in any::<u64>(),
+        trip_cost in 0.0f64..500.0,
+    ) {
+        let c = costs(&pts);
+        let p = VrpProblem::new(&c, dem.clone(), cap, limit_of(lim, cap))
+            .unwrap()
+            .with_trip_cost(trip_cost)
+            .unwrap();
+        let start = random_plan(&p, &c, &dem, cap, &limit_of(lim, cap), order_seed);
+        let trips = start.iter().filter(|t| !t.is_empty()).count();
+        let before = length(&c, &start) + trip_cost * trips as f64;
+        let after = improve(&p, &start, 10).unwrap();
+        let own = feasible(&c, &dem, cap, &limit_of(lim, cap), &after);
+        prop_assert!(own.is_ok(), "{:?}", own);
+        let objective = after.length + trip_cost * after.trips.len() as f64;
+        prop_assert!(objective <= before + 1e-6, "{objective} > {before}");
+    }
+}
+
+/// Three pairs of customers 120° apart, 3 packages a trip: the shortest plan flies each pair
+/// on its own trip (3 trips, about 600); with a cost of 200 per trip, two trips that split one
+/// pair (about 746 long) are cheaper.
+#[test]
+fn a_trip_cost_trades_length_for_fewer_trips() {
+    let mut pts = vec![(0.0, 0.0)];
+    for k in 0..3 {
+        let a = f64::from(k) * 2.0 * std::f64::consts::PI / 3.0;
+        for off in [-1.0, 1.0] {
+            pts.push((
+                100.0 * a.cos() - off * a.sin(),
+                100.0 * a.sin() + off * a.cos(),
+            ));
+        }
+    }
+    let c = costs(&pts);
+    let plan = |trip_cost: f64| {
+        let p = VrpProblem::unit(&c, 3, TripLimit::Unlimited)
+            .unwrap()
+            .with_trip_cost(trip_cost)
+            .unwrap();
+        let s = solve_vrp(&p, &options(2_000, 1));
+        assert!(check_solution(&p, &s).is_ok());
+        s
+    };
+    let shortest = plan(0.0);
+    let fewer = plan(200.0);
+    assert_eq!(shortest.trips.len(), 3, "{:?}", shortest.trips);
+    assert_eq!(fewer.trips.len(), 2, "{:?}", fewer.trips);
+    assert!(fewer.length > shortest.length + 100.0);
+    assert!(fewer.length + 400.0 < shortest.length + 600.0);
+    for bad in [-1.0, f64::NAN, f64::INFINITY] {
+        assert!(
+            VrpProblem::unit(&c, 3, TripLimit::Unlimited)
+                .unwrap()
+                .with_trip_cost(bad)
+                .is_err()
+        );
+    }
 }
 
 /// The feasibility check again, written here without the planner's code: each servable

@@ -8,7 +8,9 @@
 //! scenario's customer ids plus one; then `Cost ...`) on stdout. The length, the lower bound,
 //! the gap to it, the trials and the time go to stderr as `key=value`. `--write-vrp OUT`
 //! writes a scenario's instance as a CVRPLIB file (coordinates in centimetres) for other
-//! solvers.
+//! solvers. `--trip-cost C` adds C per route to the objective; `--energy` sets it, for a
+//! scenario, to the take-off and landing energy in metres of cruise, so the plan minimises
+//! the energy flown.
 
 use super::tsp::report_parse_error;
 use miette::miette;
@@ -16,7 +18,8 @@ use safegpt_engine::demand;
 use safegpt_engine::geometry::Point;
 use safegpt_engine::routing::Costs;
 use safegpt_engine::routing::vrp::{
-    TripLimit, VrpOptions, VrpProblem, WorldCosts, check_solution, cvrplib, lower_bound, solve_vrp,
+    TripLimit, VrpOptions, VrpProblem, WorldCosts, check_solution, cvrplib, energy_trip_cost_m,
+    lower_bound, solve_vrp,
 };
 use safegpt_engine::world::World;
 use std::io::Write;
@@ -53,6 +56,14 @@ pub(super) struct VrpArgs {
     /// Replace the file's capacity.
     #[arg(long)]
     pub capacity: Option<u32>,
+    /// A fixed cost added to the objective for every route, in the instance's distance unit
+    /// (0: the shortest routes). The printed length stays the routes' length.
+    #[arg(long, value_name = "COST", conflicts_with = "energy")]
+    pub trip_cost: Option<f64>,
+    /// A scenario's plan by energy instead of distance: every trip also costs its take-off
+    /// and landing, as metres of cruise of the fleet's first aircraft type; `.scn` files only.
+    #[arg(long)]
+    pub energy: bool,
 }
 
 /// An instance to plan: its costs, demands, capacity and trip limit, and how its nodes are
@@ -62,6 +73,8 @@ struct Instance {
     demands: Vec<u32>,
     capacity: u32,
     limit: TripLimit,
+    /// Fixed cost per route in the objective (`--trip-cost`, or `--energy`'s).
+    trip_cost: f64,
     /// The printed number of each node.
     labels: Vec<usize>,
 }
@@ -81,9 +94,9 @@ pub(super) fn run(args: &VrpArgs) -> miette::Result<ExitCode> {
     let instance = if is_scenario {
         from_scenario(args)?
     } else {
-        if args.seed.is_some() || args.write_vrp.is_some() {
+        if args.seed.is_some() || args.write_vrp.is_some() || args.energy {
             return Err(miette!(
-                "--seed and --write-vrp apply to a scenario (.scn), not a .vrp file"
+                "--seed, --write-vrp and --energy apply to a scenario (.scn), not a .vrp file"
             ));
         }
         from_cvrplib(args)?
@@ -95,6 +108,7 @@ pub(super) fn run(args: &VrpArgs) -> miette::Result<ExitCode> {
         instance.capacity,
         instance.limit.clone(),
     )
+    .and_then(|p| p.with_trip_cost(args.trip_cost.unwrap_or(instance.trip_cost)))
     .map_err(|e| miette!("`{shown}` cannot be planned: {e}"))?;
     let options = VrpOptions {
         seed: args.search_seed,
@@ -121,9 +135,11 @@ pub(super) fn run(args: &VrpArgs) -> miette::Result<ExitCode> {
     }
     write(&mut out, format!("Cost {}", solution.length))?;
     eprintln!(
-        "length={} routes={} lower_bound={:.1} gap_to_bound_pct={:.2} first_length={} trials={} time_s={:.3}",
+        "length={} routes={} trip_cost={} objective={} lower_bound={:.1} gap_to_bound_pct={:.2} first_length={} trials={} time_s={:.3}",
         solution.length,
         solution.trips.len(),
+        problem.trip_cost(),
+        solution.length + problem.trip_cost() * solution.trips.len() as f64,
         bound,
         100.0 * (solution.length / bound - 1.0),
         solution.first_length,
@@ -157,6 +173,7 @@ fn from_cvrplib(args: &VrpArgs) -> miette::Result<Instance> {
         demands,
         capacity: args.capacity.unwrap_or(parsed.capacity),
         limit: TripLimit::Unlimited,
+        trip_cost: 0.0,
         labels: parsed.ids.iter().map(|id| id - 1).collect(),
     })
 }
@@ -193,6 +210,11 @@ fn from_scenario(args: &VrpArgs) -> miette::Result<Instance> {
         demands: (0..=points.len()).map(|i| u32::from(i > 0)).collect(),
         capacity,
         limit,
+        trip_cost: if args.energy {
+            energy_trip_cost_m(&world.aircraft[0])
+        } else {
+            0.0
+        },
         labels: (0..=points.len()).collect(),
     })
 }

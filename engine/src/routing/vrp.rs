@@ -29,7 +29,7 @@ mod savings;
 
 pub use bound::{LowerBound, MST_UP_TO, lower_bound};
 pub use local::EXACT_STOPS;
-pub use problem::{TripLimit, VrpError, VrpProblem, WorldCosts};
+pub use problem::{TripLimit, VrpError, VrpProblem, WorldCosts, energy_trip_cost_m};
 
 use super::costs::Costs;
 use plan::NONE;
@@ -100,10 +100,11 @@ pub fn solve_vrp<C: Costs + ?Sized>(
     local::improve(problem, &near, &mut best);
     best.compact();
     let first_length = best.exact_length(problem);
+    let first_objective = best.objective(problem);
     let mut rng = Pcg64Mcg::seed_from_u64(options.seed);
     let mut current = best.clone();
     let mut trial = current.clone();
-    let (mut best_len, mut current_len) = (first_length, first_length);
+    let (mut best_obj, mut current_obj) = (first_objective, first_objective);
     let per_customer = first_length / (n - 1) as f64;
     let (t0, t1) = (0.3 * per_customer, 0.003 * per_customer);
     let operator = RuinRecreate::default();
@@ -126,20 +127,20 @@ pub fn solve_vrp<C: Costs + ?Sized>(
         trial.clone_from(&current);
         operator.apply(problem, &near, &mut trial, &mut rng, &mut removed);
         trials += 1;
-        let trial_len = trial.length();
-        if trial_len < best_len - 1e-7 {
+        let trial_obj = trial.objective(problem);
+        if trial_obj < best_obj - 1e-7 {
             local::improve(problem, &near, &mut trial);
-            let polished = trial.length();
+            let polished = trial.objective(problem);
             best.clone_from(&trial);
-            best_len = polished;
+            best_obj = polished;
             current.clone_from(&trial);
-            current_len = polished;
+            current_obj = polished;
             continue;
         }
-        let threshold = current_len - temperature * rng.random::<f64>().max(1e-300).ln();
-        if trial_len < threshold {
+        let threshold = current_obj - temperature * rng.random::<f64>().max(1e-300).ln();
+        if trial_obj < threshold {
             std::mem::swap(&mut current, &mut trial);
-            current_len = trial_len;
+            current_obj = trial_obj;
         }
     }
     best.compact();

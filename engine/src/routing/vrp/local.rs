@@ -181,7 +181,8 @@ fn try_pair<C: Costs + ?Sized>(
 }
 
 /// Keeps the candidate in `s` (new trips `ta` ← `s.a`, `tb` ← `s.b` when `tb` is given) if it
-/// is feasible and shorter than the trips it replaces.
+/// is feasible and better than the trips it replaces (shorter, or with fewer trips when a
+/// trip cost is set).
 fn accept<C: Costs + ?Sized>(
     p: &VrpProblem<'_, C>,
     plan: &mut Plan,
@@ -190,8 +191,8 @@ fn accept<C: Costs + ?Sized>(
     tb: Option<usize>,
 ) -> bool {
     let la = p.trip_length(&s.a);
-    let mut old = plan.lengths[ta];
-    let mut new = la;
+    let mut old = p.trip_objective(plan.trips[ta].len(), plan.lengths[ta]);
+    let mut new = p.trip_objective(s.a.len(), la);
     if !p.fits(s.a.len(), p.load(&s.a), la) {
         return false;
     }
@@ -200,8 +201,8 @@ fn accept<C: Costs + ?Sized>(
         if !p.fits(s.b.len(), p.load(&s.b), lb) {
             return false;
         }
-        old += plan.lengths[tb];
-        new += lb;
+        old += p.trip_objective(plan.trips[tb].len(), plan.lengths[tb]);
+        new += p.trip_objective(s.b.len(), lb);
     }
     if new >= old - EPS {
         return false;

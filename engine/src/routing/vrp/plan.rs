@@ -39,9 +39,13 @@ impl Plan {
             .collect()
     }
 
-    /// Total length of all trips.
-    pub(crate) fn length(&self) -> f64 {
-        self.lengths.iter().sum()
+    /// The plan's objective: its length and the trip cost of every trip with stops.
+    pub(crate) fn objective<C: Costs + ?Sized>(&self, p: &VrpProblem<'_, C>) -> f64 {
+        self.trips
+            .iter()
+            .zip(&self.lengths)
+            .map(|(t, &l)| p.trip_objective(t.len(), l))
+            .sum()
     }
 
     /// Replaces trip `t` with `stops`, updating its load, length and the customers' places.

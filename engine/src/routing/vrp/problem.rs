@@ -93,11 +93,15 @@ impl TripLimit {
 /// comes back, and is at most as long as `limit` allows for its number of stops. Vehicles
 /// reload at the depot, so a fleet flies as many trips as the plan needs; which drone flies
 /// which trip does not change the distance.
+///
+/// The objective is the plans' length plus [`VrpProblem::with_trip_cost`]'s fixed cost for
+/// every trip (0 unless set: closed-trip distance).
 pub struct VrpProblem<'a, C: Costs + ?Sized> {
     pub(crate) costs: &'a C,
     pub(crate) demands: Vec<u32>,
     pub(crate) capacity: u32,
     pub(crate) limit: TripLimit,
+    pub(crate) trip_cost: f64,
 }
 
 /// Why an instance cannot be planned.
@@ -128,6 +132,9 @@ pub enum VrpError {
     /// A coordinate is not finite.
     #[error("a stop's coordinates are not finite")]
     NonFinite,
+    /// The fixed cost per trip is negative or not finite.
+    #[error("the cost per trip must be a finite number >= 0, got {0}")]
+    BadTripCost(f64),
     /// A customer's demand exceeds the capacity.
     #[error("customer {node} demands {demand}, more than the capacity {capacity}")]
     DemandOverCapacity {
@@ -172,7 +179,34 @@ impl<'a, C: Costs + ?Sized> VrpProblem<'a, C> {
             demands,
             capacity,
             limit,
+            trip_cost: 0.0,
         })
+    }
+
+    /// The same instance with `cost` (in the costs' unit, `>= 0`) added to the objective for
+    /// every trip. A trip's length and its limit are unchanged; only which plan is best is.
+    /// For a drone, the take-off and landing energy over the cruise energy per metre makes
+    /// the objective proportional to the energy flown ([`energy_trip_cost_m`]).
+    pub fn with_trip_cost(mut self, cost: f64) -> Result<Self, VrpError> {
+        if !(cost.is_finite() && cost >= 0.0) {
+            return Err(VrpError::BadTripCost(cost));
+        }
+        self.trip_cost = cost;
+        Ok(self)
+    }
+
+    /// The fixed cost per trip, in the costs' unit.
+    pub fn trip_cost(&self) -> f64 {
+        self.trip_cost
+    }
+
+    /// A trip's part of the objective: its `length` and, when it has stops, the trip cost.
+    pub(crate) fn trip_objective(&self, stops: usize, length: f64) -> f64 {
+        if stops == 0 {
+            0.0
+        } else {
+            length + self.trip_cost
+        }
     }
 
     /// An instance where every customer demands one unit (one package per delivery).
@@ -220,6 +254,13 @@ impl<'a, C: Costs + ?Sized> VrpProblem<'a, C> {
     pub(crate) fn fits(&self, stops: usize, load: u32, length: f64) -> bool {
         load <= self.capacity && length <= self.limit.max_length(stops) + 1e-9
     }
+}
+
+/// The fixed cost per trip, metres, that makes a plan's objective proportional to the energy
+/// an aircraft of `model` flies it with: take-off and landing energy over the cruise energy
+/// per metre. (The drops add the same energy to every plan that serves the same customers.)
+pub fn energy_trip_cost_m(model: &AircraftModel) -> f64 {
+    (model.takeoff_energy_j() + model.landing_energy_j()) / model.leg_energy_j(1.0)
 }
 
 /// Leg lengths between a world's warehouse (node 0) and stops (nodes `1..`), metres: straight

@@ -159,7 +159,7 @@ pub(crate) fn insert_cheapest<C: Costs + ?Sized>(
             }
         }
     }
-    let alone = 2.0 * p.cost(0, c);
+    let alone = 2.0 * p.cost(0, c) + p.trip_cost;
     match best {
         Some((delta, t, at)) if delta <= alone => plan.insert(p, t, at, c),
         _ => {
