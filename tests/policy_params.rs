@@ -99,6 +99,29 @@ fn shared_parameters_serve_every_policy_of_a_comparison() {
 }
 
 #[test]
+fn the_planner_takes_a_dispatch_hold_and_no_other_policy_does() {
+    let paper = Path::new("scenarios/paper.scn");
+    let sets = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let planner = sets(&["policy.name=planner", "policy.dispatch.hold=90"]);
+    assert!(load_file_in_checked(&root(), paper, &planner, check, false).is_ok());
+    // Under `greedy` it is an error for a run, not for a comparison.
+    let greedy = sets(&["policy.dispatch.hold=90"]);
+    assert!(load_file_in_checked(&root(), paper, &greedy, check, false).is_err());
+    assert!(load_file_in_checked(&root(), paper, &greedy, check, true).is_ok());
+    for bad in [
+        "policy.dispatch.hold=-1",
+        "policy.dispatch.hold=7200",
+        "policy.dispatch.wait=5",
+    ] {
+        let v = sets(&["policy.name=planner", bad]);
+        assert!(
+            load_file_in_checked(&root(), paper, &v, check, false).is_err(),
+            "{bad} was accepted"
+        );
+    }
+}
+
+#[test]
 fn every_shipped_scenario_passes_the_check() {
     for entry in std::fs::read_dir(root().join("scenarios")).unwrap() {
         let path = entry.unwrap().path();

@@ -162,3 +162,63 @@ fn in_a_mixed_fleet_the_plan_is_made_for_the_largest_aircraft_and_smaller_ones_f
         );
     }
 }
+
+#[test]
+fn holding_an_underfull_trip_for_more_orders_shortens_the_trips_when_orders_arrive_over_time() {
+    // Measured (closed trips, hold 2 min against none): rush_hour seeds 1-3 and paper_regime
+    // seeds 1-2 are 6-13 % shorter; checked at 2 %, with the success rate at most 1 % lower.
+    for (file, seeds) in [("rush_hour.scn", 1..=3), ("paper_regime.scn", 1..=2)] {
+        for seed in seeds {
+            let s = scenario(file, seed);
+            let eager = run(&s, &mut Planner::new()).report;
+            let out = run(&s, &mut Planner::with_hold(120.0));
+            check_invariants(&out.report, &out.trace);
+            let held = &out.report;
+            assert_eq!(
+                held.safety.total(),
+                0,
+                "{file} seed {seed}: {:?}",
+                held.safety
+            );
+            println!(
+                "{file} seed {seed}: held {:.0} m, eager {:.0} m; on time {:?} / {:?}, delivered {} / {}",
+                held.closed_trip_distance_m,
+                eager.closed_trip_distance_m,
+                held.on_time,
+                eager.on_time,
+                held.delivered,
+                eager.delivered
+            );
+            assert!(
+                held.closed_trip_distance_m <= 0.98 * eager.closed_trip_distance_m,
+                "{file} seed {seed}: held {:.0} m vs eager {:.0} m",
+                held.closed_trip_distance_m,
+                eager.closed_trip_distance_m
+            );
+            assert!(
+                held.success_rate >= eager.success_rate - 0.01,
+                "{file} seed {seed}"
+            );
+        }
+    }
+}
+
+#[test]
+fn with_every_order_known_from_the_start_no_drone_waits() {
+    // At 3 packages, paper.scn's 100 customers leave one trip underfull.
+    for (file, packages) in [
+        ("paper.scn", 3),
+        ("downtown_nofly.scn", 3),
+        ("mixed_fleet.scn", 4),
+    ] {
+        let mut s = scenario(file, 2);
+        s.aircraft[0].capacity_packages = packages;
+        let eager = run(&s, &mut Planner::new());
+        let held = run(&s, &mut Planner::with_hold(120.0));
+        assert_eq!(
+            trace_hash(&eager.trace),
+            trace_hash(&held.trace),
+            "{file}: the hold changed an episode without arrivals"
+        );
+    }
+}

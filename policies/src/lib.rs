@@ -157,8 +157,21 @@ fn build_classical(_: &Scenario, _: &PolicyContext) -> Result<Box<dyn Policy>, P
     Ok(Box::new(Classical::new()))
 }
 
-fn build_fleet_planner(_: &Scenario, _: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
-    Ok(Box::new(Planner::new()))
+fn build_fleet_planner(
+    scenario: &Scenario,
+    _: &PolicyContext,
+) -> Result<Box<dyn Policy>, PolicyError> {
+    let typed = params::parse(
+        "planner",
+        params::ParamFamilies::None,
+        &scenario.policy.params,
+    )
+    .map_err(PolicyError::Params)?;
+    let hold_s = typed
+        .dispatch
+        .hold
+        .unwrap_or(params::DispatchParams::DEFAULT_HOLD_S);
+    Ok(Box::new(Planner::with_hold(hold_s)))
 }
 
 fn build_gpt_only_boxed(

@@ -43,6 +43,32 @@ pub struct ShieldParams {
     pub no_progress: Option<bool>,
 }
 
+/// When the `planner` sends a drone off, in `dispatch { }`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DispatchParams {
+    /// How long a drone at the warehouse waits for more orders when the trip it would board
+    /// carries fewer than its packages: it leaves once any order on the trip was seen this
+    /// many seconds ago (or the trip fills), seconds, in [0, 3600]. Default 120 (`2 min`).
+    pub hold: Option<f64>,
+}
+
+impl DispatchParams {
+    /// The default hold, seconds (measured on `paper_regime.scn`, `docs/routing.md`).
+    pub const DEFAULT_HOLD_S: f64 = 120.0;
+
+    fn range_problems(&self) -> Vec<ParamProblem> {
+        match self.hold {
+            Some(h) if !(h.is_finite() && (0.0..=3600.0).contains(&h)) => vec![invalid(
+                &["dispatch", "hold"],
+                format!("hold {h} s is not in 0 s ..= 1 h"),
+                "a drone waits at most this long for a trip to fill; 0 sends it at once",
+            )],
+            _ => Vec::new(),
+        }
+    }
+}
+
 /// A policy without parameters.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -80,6 +106,8 @@ pub struct PolicyParams {
     pub learned: LearnedParams,
     /// The hard layer's (all absent for a policy without one).
     pub shield: ShieldParams,
+    /// The fleet plan's dispatch (all absent for a policy that does not fly it).
+    pub dispatch: DispatchParams,
 }
 
 /// The learned keys of `params` and the rest.
@@ -101,10 +129,36 @@ pub fn parse(
     families: ParamFamilies,
     params: &BTreeMap<String, serde_json::Value>,
 ) -> Result<PolicyParams, Vec<ParamProblem>> {
-    let hard_layer = crate::descriptor(policy).is_some_and(|d| d.hard_layer);
+    let d = crate::descriptor(policy);
+    let blocks = Blocks {
+        shield: d.is_some_and(|d| d.hard_layer),
+        dispatch: d.is_some_and(|d| d.dispatch),
+    };
+    parse_with(policy, families, blocks, params)
+}
+
+/// Which nested parameter blocks a policy (or, in a comparison, any policy) takes.
+#[derive(Clone, Copy)]
+struct Blocks {
+    shield: bool,
+    dispatch: bool,
+}
+
+fn parse_with(
+    policy: &str,
+    families: ParamFamilies,
+    blocks: Blocks,
+    params: &BTreeMap<String, serde_json::Value>,
+) -> Result<PolicyParams, Vec<ParamProblem>> {
+    let (hard_layer, dispatches) = (blocks.shield, blocks.dispatch);
     let mut params = params.clone();
     let shield = if hard_layer {
         params.remove("shield")
+    } else {
+        None
+    };
+    let dispatch = if dispatches {
+        params.remove("dispatch")
     } else {
         None
     };
@@ -125,6 +179,22 @@ pub fn parse(
         }
         match parse_all::<Wrapper>(&wrapped) {
             Ok(w) => out.shield = w.shield,
+            Err(p) => problems.extend(p),
+        }
+    }
+    if let Some(v) = dispatch {
+        let mut wrapped = BTreeMap::new();
+        wrapped.insert("dispatch".to_string(), v);
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Wrapper {
+            dispatch: DispatchParams,
+        }
+        match parse_all::<Wrapper>(&wrapped) {
+            Ok(w) => {
+                problems.extend(w.dispatch.range_problems());
+                out.dispatch = w.dispatch;
+            }
             Err(p) => problems.extend(p),
         }
     }
@@ -159,6 +229,8 @@ pub fn parse(
         for x in &mut p {
             if families.learned() {
                 x.expected = LEARNED_KEYS.map(String::from).to_vec();
+            } else if dispatches && x.unknown_key && x.path.len() == 1 {
+                x.expected = vec!["dispatch".to_string()];
             } else {
                 x.help = Some(format!(
                     "`{policy}` takes no parameters; remove it, or name a policy that takes it"
@@ -182,16 +254,18 @@ pub fn parse(
 /// language's to report.
 pub fn check(spec: &PolicySpec, shared: bool) -> Vec<ParamProblem> {
     match crate::descriptor(&spec.name) {
-        Some(d) => {
-            let families = if shared {
-                ParamFamilies::LlmAndLearned
-            } else {
-                d.params
+        Some(d) if shared => {
+            let every = Blocks {
+                shield: true,
+                dispatch: true,
             };
-            parse(d.name, families, &spec.params)
+            parse_with(d.name, ParamFamilies::LlmAndLearned, every, &spec.params)
                 .err()
                 .unwrap_or_default()
         }
+        Some(d) => parse(d.name, d.params, &spec.params)
+            .err()
+            .unwrap_or_default(),
         None => Vec::new(),
     }
 }
@@ -211,6 +285,9 @@ pub fn restrict(
             let learned = LEARNED_KEYS.contains(&k.as_str());
             if k.as_str() == "shield" {
                 return d.hard_layer;
+            }
+            if k.as_str() == "dispatch" {
+                return d.dispatch;
             }
             (learned && d.params.learned()) || (!learned && d.params.llm())
         })

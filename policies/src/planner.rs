@@ -6,7 +6,9 @@
 //! joining trips in the air, trips in the air never re-planned) are the shield's
 //! [`FleetPlan`], which `follow_route` under the GPT policies shares. At the warehouse the
 //! drone boards the first queued trip its charge can fly with the reserve kept and takes off
-//! for the sector of the trip's first customer; with none that fits it waits. In the air it
+//! for the sector of the trip's first customer; with none that fits it waits. When orders
+//! arrive over time and that trip carries fewer orders than the drone's packages, it waits
+//! for more, up to `dispatch { hold }` after the oldest of them was seen. In the air it
 //! flies its trip's next stop while the leg, the drop and the way home keep the reserve, and
 //! returns when the trip is done.
 
@@ -18,12 +20,25 @@ use safegpt_shield::fleet_plan::FleetPlan;
 #[derive(Clone, Debug, Default)]
 pub struct Planner {
     plan: FleetPlan,
+    /// How long a drone waits at the warehouse for an underfull trip to fill, seconds.
+    hold_s: f64,
 }
 
 impl Planner {
-    /// A planner with nothing planned yet.
+    /// A planner with nothing planned yet that sends a drone off at once, however few
+    /// orders its trip holds (no hold).
     pub fn new() -> Planner {
         Planner::default()
+    }
+
+    /// A planner whose drones wait up to `hold_s` seconds at the warehouse for an underfull
+    /// trip to fill ([`FleetPlan::worth_waiting`]); the registry's `planner` uses
+    /// `dispatch { hold }`, default 2 min.
+    pub fn with_hold(hold_s: f64) -> Planner {
+        Planner {
+            plan: FleetPlan::new(),
+            hold_s,
+        }
     }
 }
 
@@ -35,6 +50,9 @@ impl Policy for Planner {
     fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
         self.plan.landed(drone);
         self.plan.refresh(obs);
+        if self.hold_s > 0.0 && self.plan.worth_waiting(obs, drone, self.hold_s) {
+            return SectorDecision::Idle;
+        }
         match self.plan.board(obs, drone, None) {
             Some(sector) => SectorDecision::Sector(sector),
             None => SectorDecision::Idle,

@@ -26,6 +26,8 @@ pub struct PolicyDescriptor {
     /// Whether its hard layer takes `shield { }` parameters (`gpt_rules`; `safegpt`'s hard
     /// layer keeps only the safety rules and leaves the rest to its learned layer).
     pub hard_layer: bool,
+    /// Whether it flies the fleet plan and takes `dispatch { }` parameters (`planner`).
+    pub dispatch: bool,
     /// Whether `safegpt train` can train it.
     pub trainable: bool,
     /// The checkpoint built into the binary (JSON text), trained on `scenarios/paper.scn`.
@@ -56,6 +58,7 @@ pub const POLICIES: &[PolicyDescriptor] = &[
     PolicyDescriptor {
         name: "greedy",
         hard_layer: false,
+        dispatch: false,
         params: ParamFamilies::None,
         summary: "nearest waiting customer of the drone's sector; no LLM",
         uses_llm: false,
@@ -68,6 +71,7 @@ pub const POLICIES: &[PolicyDescriptor] = &[
     PolicyDescriptor {
         name: "classical",
         hard_layer: false,
+        dispatch: false,
         params: ParamFamilies::None,
         summary: "per-sector exact or 2-opt tours; no LLM",
         uses_llm: false,
@@ -80,6 +84,7 @@ pub const POLICIES: &[PolicyDescriptor] = &[
     PolicyDescriptor {
         name: "planner",
         hard_layer: false,
+        dispatch: true,
         params: ParamFamilies::None,
         summary: "the fleet planner's multi-trip plan across sectors; no LLM",
         uses_llm: false,
@@ -92,6 +97,7 @@ pub const POLICIES: &[PolicyDescriptor] = &[
     PolicyDescriptor {
         name: "gpt_only",
         hard_layer: false,
+        dispatch: false,
         params: ParamFamilies::Llm,
         summary: "both GPT tiers decide and the engine executes, unshielded",
         uses_llm: true,
@@ -104,6 +110,7 @@ pub const POLICIES: &[PolicyDescriptor] = &[
     PolicyDescriptor {
         name: "gpt_rules",
         hard_layer: true,
+        dispatch: false,
         params: ParamFamilies::Llm,
         summary: "the GPT tiers behind the shield's hard layer",
         uses_llm: true,
@@ -116,6 +123,7 @@ pub const POLICIES: &[PolicyDescriptor] = &[
     PolicyDescriptor {
         name: "safegpt",
         hard_layer: false,
+        dispatch: false,
         params: ParamFamilies::LlmAndLearned,
         summary: "the GPT tiers behind both shield layers (hard rules and the learned layer)",
         uses_llm: true,
@@ -128,6 +136,7 @@ pub const POLICIES: &[PolicyDescriptor] = &[
     PolicyDescriptor {
         name: "rl_only",
         hard_layer: false,
+        dispatch: false,
         params: ParamFamilies::Learned,
         summary: "the learned layer alone behind the hard layer; no LLM",
         uses_llm: false,

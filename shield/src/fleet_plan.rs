@@ -55,6 +55,12 @@ pub struct FleetPlan {
     next_id: u32,
     /// Customers a drone brought home unserved, to plan again.
     left_over: Vec<CustomerId>,
+    /// Per customer id: when the plan first saw the order, seconds.
+    seen_s: Vec<f64>,
+    /// When the plan first looked, seconds.
+    first_look_s: Option<f64>,
+    /// Whether orders have appeared after that first look (they arrive over time).
+    arriving: bool,
     /// Running counts.
     pub stats: FleetPlanStats,
 }
@@ -103,8 +109,12 @@ impl FleetPlan {
     /// Orders that appeared since the last look, and those brought home unserved.
     fn fresh_orders(&mut self, obs: &Observation<'_>) -> Vec<CustomerId> {
         let mut fresh = std::mem::take(&mut self.left_over);
+        let now = obs.now().as_secs_f64();
+        let first = *self.first_look_s.get_or_insert(now);
         while let Some(v) = obs.customer(CustomerId(self.next_id)) {
             fresh.push(v.id);
+            self.seen_s.push(now);
+            self.arriving |= now > first;
             self.next_id += 1;
         }
         fresh.retain(|&c| open(obs, c));
@@ -229,6 +239,28 @@ impl FleetPlan {
         self.queue
             .iter()
             .position(|t| !t.is_empty() && wanted(t) && fits(t))
+    }
+
+    /// Whether `drone` should wait at the warehouse for more orders: orders have been
+    /// arriving over time, the trip it would board carries fewer than its packages, and every
+    /// order on it was seen less than `hold_s` seconds ago. (With every order known from the
+    /// start, waiting gains nothing: never.)
+    pub fn worth_waiting(&self, obs: &Observation<'_>, drone: DroneId, hold_s: f64) -> bool {
+        if !self.arriving {
+            return false;
+        }
+        let Some(k) = self.first_fitting(obs, drone, |_| true) else {
+            return false;
+        };
+        let trip = &self.queue[k];
+        let load = obs.aircraft(drone).map_or(0, boarding_load);
+        let now = obs.now().as_secs_f64();
+        trip.len() < load
+            && trip.iter().all(|c| {
+                self.seen_s
+                    .get(c.index())
+                    .is_some_and(|&t| now - t < hold_s)
+            })
     }
 
     /// The sector of the first customer of the trip `drone` would board now (see
