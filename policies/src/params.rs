@@ -169,31 +169,25 @@ fn parse_with(
     };
     let mut problems = Vec::new();
     let mut out = PolicyParams::default();
-    if let Some(v) = shield {
-        let mut wrapped = BTreeMap::new();
-        wrapped.insert("shield".to_string(), v);
+    let nested: BTreeMap<String, serde_json::Value> = [("shield", shield), ("dispatch", dispatch)]
+        .into_iter()
+        .filter_map(|(k, v)| Some((k.to_string(), v?)))
+        .collect();
+    if !nested.is_empty() {
+        /// The nested blocks a policy took, parsed together so each problem keeps its path.
         #[derive(Deserialize)]
         #[serde(deny_unknown_fields)]
-        struct Wrapper {
+        struct Nested {
+            #[serde(default)]
             shield: ShieldParams,
-        }
-        match parse_all::<Wrapper>(&wrapped) {
-            Ok(w) => out.shield = w.shield,
-            Err(p) => problems.extend(p),
-        }
-    }
-    if let Some(v) = dispatch {
-        let mut wrapped = BTreeMap::new();
-        wrapped.insert("dispatch".to_string(), v);
-        #[derive(Deserialize)]
-        #[serde(deny_unknown_fields)]
-        struct Wrapper {
+            #[serde(default)]
             dispatch: DispatchParams,
         }
-        match parse_all::<Wrapper>(&wrapped) {
-            Ok(w) => {
-                problems.extend(w.dispatch.range_problems());
-                out.dispatch = w.dispatch;
+        match parse_all::<Nested>(&nested) {
+            Ok(n) => {
+                problems.extend(n.dispatch.range_problems());
+                out.shield = n.shield;
+                out.dispatch = n.dispatch;
             }
             Err(p) => problems.extend(p),
         }
