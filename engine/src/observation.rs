@@ -3,6 +3,7 @@
 use crate::fleet::{Activity, AircraftModel, Drone};
 use crate::geometry::{Point, distance};
 use crate::ids::{CustomerId, DroneId, SectorId};
+use crate::report::{Incidents, SafetyLedger};
 use crate::spatial::{ClaimableIndex, box_distance};
 use crate::time::SimTime;
 use crate::world::{Customer, CustomerStatus, World};
@@ -40,6 +41,8 @@ pub struct Observation<'a> {
     pub(crate) claimable: &'a ClaimableIndex,
     pub(crate) counts: &'a [SectorCounts],
     pub(crate) unsectored: &'a [CustomerId],
+    pub(crate) incidents: &'a Incidents,
+    pub(crate) flown: &'a SafetyLedger,
 }
 
 /// One drone as seen at the observation time.
@@ -84,6 +87,20 @@ impl<'a> Observation<'a> {
     /// Simulated time of the decision.
     pub fn now(&self) -> SimTime {
         self.now
+    }
+
+    /// The engine's safety ledger so far, counted from what was flown (not from any
+    /// shield's checks): `stranded` is only known at the episode's end and is 0 here.
+    pub fn safety_so_far(&self) -> SafetyLedger {
+        SafetyLedger {
+            lost: self.incidents.lost_drones,
+            stranded: 0,
+            reserve_breaches: self.flown.reserve_breaches,
+            duplicate_visits: self.incidents.duplicate_visits,
+            empty_handed_visits: self.incidents.no_package_visits,
+            no_fly_entries: self.flown.no_fly_entries,
+            invalid_actions: self.incidents.invalid_actions,
+        }
     }
 
     /// The static world (geometry, aircraft, step length).

@@ -284,6 +284,8 @@ impl Simulation {
             claimable: &self.claimable,
             counts: &self.counts,
             unsectored: &self.unsectored,
+            incidents: &self.incidents,
+            flown: &self.safety,
         }
     }
 

@@ -204,17 +204,43 @@ fn build_gpt_rules(
 }
 
 fn build_safegpt(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
-    let layer = build_learned(scenario, ctx)?;
+    Ok(Box::new(safegpt_over(scenario, ctx, build_learned(scenario, ctx)?)?))
+}
+
+fn safegpt_over(
+    scenario: &Scenario,
+    ctx: &PolicyContext,
+    layer: safegpt_shield::learned::LearnedLayer,
+) -> Result<SafeGpt, PolicyError> {
     let mut llm_scenario = scenario.clone();
     llm_scenario.policy.params = llm_params(&scenario.policy.params);
-    Ok(Box::new(SafeGpt::new(
-        build_planner(&llm_scenario, ctx)?,
-        layer,
-    )))
+    Ok(SafeGpt::new(build_planner(&llm_scenario, ctx)?, layer))
 }
 
 fn build_rl_only(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
     Ok(Box::new(RlOnly::new(build_learned(scenario, ctx)?)))
+}
+
+/// Builds the policy `scenario` names, which must have a learned layer (`safegpt` or
+/// `rl_only`), with `seat` picking in the layer's place (the Python environments' agent).
+pub fn build_with_seat(
+    scenario: &Scenario,
+    ctx: &PolicyContext,
+    seat: Box<dyn safegpt_shield::learned::seat::Seat>,
+) -> Result<Box<dyn Policy>, PolicyError> {
+    let name = scenario.policy.name.as_str();
+    let descriptor = registry::descriptor(name).ok_or_else(|| PolicyError::Unknown {
+        name: name.to_string(),
+    })?;
+    params::parse(name, descriptor.params, &scenario.policy.params).map_err(PolicyError::Params)?;
+    let layer = build_learned(scenario, ctx)?.with_seat(seat);
+    match name {
+        "safegpt" => Ok(Box::new(safegpt_over(scenario, ctx, layer)?)),
+        "rl_only" => Ok(Box::new(RlOnly::new(layer))),
+        other => Err(PolicyError::CheckpointKind(format!(
+            "`{other}` has no learned layer to seat an agent in; use `safegpt` or `rl_only`"
+        ))),
+    }
 }
 
 /// Builds `gpt_only` for `scenario` (also used by `safegpt calibrate`).

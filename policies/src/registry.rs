@@ -172,7 +172,8 @@ pub fn uses_llm(name: &str) -> bool {
     descriptor(name).is_none_or(|p| p.uses_llm)
 }
 
-/// The built-in checkpoint of `policy`, parsed, if it has one.
+/// The built-in checkpoint of `policy`, parsed, if it has one. Parsed once per process and
+/// cloned after that (the environments start thousands of episodes).
 pub fn built_in_checkpoint(
     policy: &str,
 ) -> Option<
@@ -181,9 +182,16 @@ pub fn built_in_checkpoint(
         safegpt_shield::learned::checkpoint::CheckpointError,
     >,
 > {
+    type Parsed = std::collections::BTreeMap<String, safegpt_shield::learned::Checkpoint>;
+    static PARSED: std::sync::Mutex<Parsed> = std::sync::Mutex::new(Parsed::new());
     let text = descriptor(policy)?.built_in_checkpoint?;
-    Some(safegpt_shield::learned::Checkpoint::from_json(
-        text,
-        &format!("built-in {policy} checkpoint"),
-    ))
+    if let Some(c) = PARSED.lock().ok().and_then(|m| m.get(policy).cloned()) {
+        return Some(Ok(c));
+    }
+    let parsed =
+        safegpt_shield::learned::Checkpoint::from_json(text, &format!("built-in {policy} checkpoint"));
+    if let (Ok(c), Ok(mut m)) = (&parsed, PARSED.lock()) {
+        m.insert(policy.to_string(), c.clone());
+    }
+    Some(parsed)
 }

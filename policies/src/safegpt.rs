@@ -153,6 +153,7 @@ impl Wrapper for SafeGpt {
             Proposal::Action(a) if !f.overridden => Some(a),
             _ => None,
         };
+        self.layer.set_hard_override(f.overridden);
         let d = self.layer.sector(obs, drone, admissible);
         let action = match d.action {
             Action::Sector(a) => a,
@@ -182,6 +183,7 @@ impl Wrapper for SafeGpt {
             _ => None,
         };
         let trip = self.planner.route_trip(drone);
+        self.layer.set_hard_override(f.overridden);
         let d = self.layer.stop_on_route(obs, drone, admissible, trip);
         let action = match d.action {
             Action::Stop(a) => a,

@@ -15,6 +15,11 @@ use safegpt_engine::sim::SimOptions;
 use safegpt_policies::PolicyContext;
 use std::path::{Path, PathBuf};
 
+mod agent;
+mod env;
+mod seat;
+mod vector;
+
 create_exception!(
     _native,
     ScenarioError,
@@ -87,14 +92,18 @@ impl Scenario {
 
     #[setter]
     fn set_policy(&mut self, name: String) -> PyResult<()> {
-        if safegpt_policies::descriptor(&name).is_none() {
-            return Err(PyValueError::new_err(format!(
-                "unknown policy `{name}`; known: {}",
-                policy_names().join(", ")
-            )));
+        self.set_policy_name(name)
+    }
+
+    /// The paper's scenario built into the engine (what `safegpt run` flies without a file;
+    /// `scenarios/paper.scn` writes the same scenario out).
+    #[staticmethod]
+    fn paper() -> Scenario {
+        Scenario {
+            inner: EngineScenario::paper(),
+            dir: PathBuf::new(),
+            source_hash: String::from("built-in"),
         }
-        self.inner.policy.name = name;
-        Ok(())
     }
 
     /// SHA-256 (hex) over every file read to load it.
@@ -116,25 +125,42 @@ impl Scenario {
     }
 }
 
-/// Runs one offline episode (the synthetic GPT stand-in for the LLM policies) and returns its
-/// report as a dict, the same report `safegpt run --out` writes as `report.json`.
+impl Scenario {
+    /// Sets the policy, refusing a name the registry does not know.
+    pub(crate) fn set_policy_name(&mut self, name: String) -> PyResult<()> {
+        if safegpt_policies::descriptor(&name).is_none() {
+            return Err(PyValueError::new_err(format!(
+                "unknown policy `{name}`; known: {}",
+                policy_names().join(", ")
+            )));
+        }
+        self.inner.policy.name = name;
+        Ok(())
+    }
+}
+
+/// Runs one offline episode and returns its report as a dict, the same report `safegpt run
+/// --out` writes as `report.json`. The LLM policies' GPT tiers are the synthetic stand-in, or
+/// replay `cassette` strictly; `config` is a `safegpt.toml` (templates, tier settings).
 #[pyfunction]
-#[pyo3(signature = (scenario, policy = None, seed = None))]
+#[pyo3(signature = (scenario, policy = None, seed = None, cassette = None, config = None))]
 fn run<'py>(
     py: Python<'py>,
     scenario: &Scenario,
     policy: Option<String>,
     seed: Option<u64>,
+    cassette: Option<PathBuf>,
+    config: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let mut s = scenario.clone();
     if let Some(name) = policy {
-        s.set_policy(name)?;
+        s.set_policy_name(name)?;
     }
     if let Some(seed) = seed {
         s.inner.seed = seed;
     }
     let ctx = PolicyContext {
-        llm: safegpt_llm::LlmConfig::default(),
+        llm: llm_config(config.as_deref(), cassette)?,
         scenario_dir: s.dir.clone(),
     };
     let text = py
@@ -146,6 +172,27 @@ fn run<'py>(
             EpisodeError::new_err(e.to_string())
         })?;
     py.import("json")?.call_method1("loads", (text,))
+}
+
+/// The LLM settings of `config` (a `safegpt.toml`; default settings without one), with
+/// `cassette` replayed strictly when given (never the network).
+pub(crate) fn llm_config(
+    config: Option<&Path>,
+    cassette: Option<PathBuf>,
+) -> PyResult<safegpt_llm::LlmConfig> {
+    let mut llm = match config {
+        Some(p) => {
+            safegpt_llm::RunConfig::load(p)
+                .map_err(|e| PyValueError::new_err(format!("{}: {e}", p.display())))?
+                .llm
+        }
+        None => safegpt_llm::LlmConfig::default(),
+    };
+    if let Some(path) = cassette {
+        llm.cassette = Some(path);
+        llm.mode = safegpt_llm::RecordMode::Replay;
+    }
+    Ok(llm)
 }
 
 /// The registered policies, in the order the CLI lists them.
@@ -225,6 +272,9 @@ fn _panic_for_tests() {
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scenario>()?;
+    m.add_class::<env::ShieldSession>()?;
+    m.add_class::<vector::VectorSession>()?;
+    m.add_class::<agent::BuiltinAgent>()?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(policy_names, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;

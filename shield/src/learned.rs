@@ -19,6 +19,7 @@ mod detour;
 pub mod features;
 pub mod lagrange;
 pub mod mlp;
+pub mod seat;
 
 pub use agent::{Agent, AgentConfig};
 pub use checkpoint::Checkpoint;
@@ -27,11 +28,12 @@ use crate::constraints::{check_sector, check_stop};
 use crate::hard::{RuleSet, can_hover};
 use agent::Picked;
 use buffer::{Transition, rows};
+use seat::{Seat, SeatDecision};
 use features::{
     Action, COST_CHANNELS, COSTS, Candidate, RewardSpec, Scale, sector_candidates, stop_candidates,
 };
 use safegpt_engine::ids::{CustomerId, DroneId};
-use safegpt_engine::policy::{Observation, SectorDecision, StopDecision};
+use safegpt_engine::policy::{DecisionKind, Observation, SectorDecision, StopDecision};
 use safegpt_engine::rng::StreamRng;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -96,6 +98,8 @@ pub struct LearnedLayer {
     pending: Vec<Option<Transition>>,
     finished: Vec<Transition>,
     costs: [f64; COST_CHANNELS],
+    seat: Option<Box<dyn Seat>>,
+    hard_override: bool,
     /// Running totals.
     pub stats: LearnedStats,
 }
@@ -118,6 +122,8 @@ impl LearnedLayer {
             pending: Vec::new(),
             finished: Vec::new(),
             costs: [0.0; COST_CHANNELS],
+            seat: None,
+            hard_override: false,
             stats: LearnedStats::default(),
         }
     }
@@ -129,6 +135,18 @@ impl LearnedLayer {
         self
     }
 
+    /// This layer with `seat` picking in its agent's place (see [`seat`]).
+    pub fn with_seat(mut self, seat: Box<dyn Seat>) -> LearnedLayer {
+        self.seat = Some(seat);
+        self
+    }
+
+    /// Says whether the hard layer rejected the GPT's proposal at the next decision (shown
+    /// to a [`Seat`]; the layer's own agent does not read it).
+    pub fn set_hard_override(&mut self, overridden: bool) {
+        self.hard_override = overridden;
+    }
+
     /// Decides at the warehouse.
     pub fn sector(
         &mut self,
@@ -137,7 +155,7 @@ impl LearnedLayer {
         proposal: Option<SectorDecision>,
     ) -> Decided {
         let cands = sector_candidates(obs, drone, proposal, &self.reward, &self.scale);
-        let d = self.decide(drone, &cands);
+        let d = self.decide(obs, drone, DecisionKind::Sector, &cands);
         if let Action::Sector(a) = d.action {
             let unsafe_action = check_sector(obs, drone, a)
                 .iter()
@@ -167,7 +185,7 @@ impl LearnedLayer {
         trip: Option<&[CustomerId]>,
     ) -> Decided {
         let cands = stop_candidates(obs, drone, proposal, trip, &self.reward, &self.scale);
-        let d = self.decide(drone, &cands);
+        let d = self.decide(obs, drone, DecisionKind::Stop, &cands);
         if let Action::Stop(a) = d.action {
             let unsafe_action = match a {
                 StopDecision::Idle => !can_hover(obs, drone),
@@ -180,9 +198,29 @@ impl LearnedLayer {
         d
     }
 
-    fn decide(&mut self, drone: DroneId, cands: &[Candidate]) -> Decided {
-        let choice = self.agent.choose(cands, self.explore.as_mut());
+    fn decide(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        kind: DecisionKind,
+        cands: &[Candidate],
+    ) -> Decided {
+        let choice = match self.seat.as_mut() {
+            Some(seat) if cands.len() > 1 => seat.choose(&SeatDecision {
+                drone,
+                kind,
+                now_s: obs.now().as_secs_f64(),
+                candidates: cands,
+                hard_override: std::mem::take(&mut self.hard_override),
+                safety: obs.safety_so_far(),
+            }),
+            _ => self.agent.choose(cands, self.explore.as_mut()),
+        };
+        self.hard_override = false;
         let chosen = &cands[choice.index.min(cands.len() - 1)];
+        if let Some(seat) = self.seat.as_mut() {
+            seat.executed(chosen);
+        }
         let has_proposal = cands.iter().any(|c| c.is_proposal);
         self.stats.decisions += 1;
         if choice.picked == Picked::CriticOverride {
@@ -233,6 +271,9 @@ impl LearnedLayer {
 
     /// Closes every open transition as terminal and fills in the cost totals.
     pub fn end(&mut self) {
+        if let Some(seat) = self.seat.as_mut() {
+            seat.end();
+        }
         for slot in &mut self.pending {
             if let Some(mut t) = slot.take() {
                 t.done = true;
@@ -254,6 +295,11 @@ impl LearnedLayer {
     /// Soft costs summed over the episode so far, one per [`COSTS`] entry.
     pub fn episode_costs(&self) -> [f64; COST_CHANNELS] {
         self.costs
+    }
+
+    /// The agent that picks when no [`Seat`] is set.
+    pub fn agent(&self) -> &Arc<Agent> {
+        &self.agent
     }
 
     /// The override threshold `b` in use.

@@ -51,6 +51,13 @@ pub const COST_CHANNELS: usize = COSTS.len();
 /// How many of the nearest admissible customers are offered at a stop.
 pub const NEAREST_CUSTOMERS: usize = 4;
 
+/// The most candidates a decision can have in a world of `sectors` sectors: at a stop the
+/// nearest customers, the GPT's proposal, the plan's next stop, return and hover; at the
+/// warehouse every sector and staying on the ground.
+pub fn max_candidates(sectors: usize) -> usize {
+    (NEAREST_CUSTOMERS + 4).max(sectors + 1)
+}
+
 /// Reward weights and the soft battery margin.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

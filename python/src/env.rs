@@ -1,0 +1,362 @@
+//! `ShieldSession`: the native half of `safegpt.envs.ShieldEnv`. One episode at a time, the
+//! agent in the learned layer's seat (see [`crate::seat`]); observations are numpy arrays.
+
+use crate::seat::{Episode, Message, Pending};
+use crate::{EpisodeError, Scenario};
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyArray1, PyArray2};
+use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use safegpt_engine::policy::DecisionKind;
+use safegpt_engine::report::SafetyLedger;
+use safegpt_policies::PolicyContext;
+use safegpt_shield::learned::agent::{Choice, Picked};
+use safegpt_shield::learned::features::{
+    Action, COST_CHANNELS, COSTS, FEATURES, max_candidates,
+};
+use safegpt_shield::learned::seat::outside_choice;
+
+/// What `step` does with an action the mask forbids.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum MaskedAction {
+    /// Raise `ValueError`.
+    Raise,
+    /// Execute candidate 0 instead and say so in `info["replaced"]`.
+    Replace,
+}
+
+/// Refuses a policy without a learned layer.
+pub(crate) fn check_seatable(name: &str) -> PyResult<()> {
+    if name == "safegpt" || name == "rl_only" {
+        return Ok(());
+    }
+    Err(PyValueError::new_err(format!(
+        "policy `{name}` has no learned layer to seat an agent in; use \"safegpt\" or \"rl_only\""
+    )))
+}
+
+/// `"raise"` or `"replace"`.
+pub(crate) fn parse_masked(text: &str) -> PyResult<MaskedAction> {
+    match text {
+        "raise" => Ok(MaskedAction::Raise),
+        "replace" => Ok(MaskedAction::Replace),
+        other => Err(PyValueError::new_err(format!(
+            "masked_action must be \"raise\" or \"replace\", not {other:?}"
+        ))),
+    }
+}
+
+/// Where the session is.
+enum Phase {
+    /// No episode yet: call `reset`.
+    Idle,
+    /// Waiting for the agent's pick at this decision.
+    Deciding(Episode, Box<Pending>),
+    /// The episode ended; its report (JSON text).
+    Ended(String),
+}
+
+/// One learned-layer seat over episodes of a scenario.
+/// Not shared between Python threads (its episode lives on the thread that made it).
+#[pyclass(module = "safegpt._native", unsendable)]
+pub(crate) struct ShieldSession {
+    scenario: Scenario,
+    ctx: PolicyContext,
+    width: usize,
+    masked: MaskedAction,
+    phase: Phase,
+    replaced: u64,
+    /// A finished episode's stack, for the next one.
+    stack: Option<crate::seat::DefaultStack>,
+}
+
+#[pymethods]
+impl ShieldSession {
+    /// A session over `scenario` flown by `policy` (`safegpt` or `rl_only`), with the GPT
+    /// tiers answered by `cassette` (strict replay) when given, else the synthetic stand-in.
+    #[new]
+    #[pyo3(signature = (scenario, policy = None, cassette = None, config = None, masked_action = "raise"))]
+    fn new(
+        scenario: &Scenario,
+        policy: Option<String>,
+        cassette: Option<std::path::PathBuf>,
+        config: Option<std::path::PathBuf>,
+        masked_action: &str,
+    ) -> PyResult<ShieldSession> {
+        let mut s = scenario.clone();
+        if let Some(name) = policy {
+            s.set_policy_name(name)?;
+        }
+        check_seatable(&s.inner.policy.name)?;
+        let masked = parse_masked(masked_action)?;
+        let llm = crate::llm_config(config.as_deref(), cassette)?;
+        let width = max_candidates(s.inner.world.sectors.len());
+        Ok(ShieldSession {
+            ctx: PolicyContext {
+                llm,
+                scenario_dir: s.dir.clone(),
+            },
+            scenario: s,
+            width,
+            masked,
+            phase: Phase::Idle,
+            replaced: 0,
+            stack: None,
+        })
+    }
+
+    /// Rows of the observation (the most candidates any decision can have).
+    #[getter]
+    fn max_candidates(&self) -> usize {
+        self.width
+    }
+
+    /// Features per candidate.
+    #[getter]
+    fn features(&self) -> usize {
+        FEATURES
+    }
+
+    /// The soft cost channels, in the order of `info["costs"]`.
+    #[getter]
+    fn cost_names(&self) -> Vec<&'static str> {
+        COSTS.to_vec()
+    }
+
+    /// The policy flown.
+    #[getter]
+    fn policy(&self) -> String {
+        self.scenario.inner.policy.name.clone()
+    }
+
+    /// Starts an episode with root seed `seed`: `(obs, mask, info)` of its first decision.
+    fn reset<'py>(&mut self, py: Python<'py>, seed: u64) -> PyResult<Bound<'py, PyAny>> {
+        self.phase = Phase::Idle;
+        self.replaced = 0;
+        let mut scenario = self.scenario.inner.clone();
+        scenario.seed = seed;
+        let stack = self.stack.take();
+        let mut episode =
+            Episode::start(scenario, self.ctx.clone(), stack).map_err(EpisodeError::new_err)?;
+        let first = episode.first();
+        let (obs, mask, info, reward, done) = self.advance(py, episode, first)?;
+        info.set_item("reward", reward)?;
+        if done {
+            return Err(EpisodeError::new_err(
+                "the episode ended before its first decision (nothing for the agent to decide)",
+            ));
+        }
+        Ok((obs, mask, info).into_pyobject(py)?.into_any())
+    }
+
+    /// Executes candidate `action` at the pending decision: `(obs, mask, reward, terminated,
+    /// info)`. `attribution` (`(picked, actor_qc, actor_immediate, by_future_cost)`) comes with
+    /// a pick made by the built-in agent, so its critic overrides are counted as in
+    /// `safegpt run`.
+    #[pyo3(signature = (action, attribution = None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: i64,
+        attribution: Option<(String, f64, f64, bool)>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let (mut episode, pending) = match std::mem::replace(&mut self.phase, Phase::Idle) {
+            Phase::Deciding(e, p) => (e, p),
+            Phase::Idle => {
+                return Err(PyRuntimeError::new_err(
+                    "step() before reset(): call reset() to start an episode",
+                ));
+            }
+            Phase::Ended(report) => {
+                self.phase = Phase::Ended(report);
+                return Err(PyRuntimeError::new_err(
+                    "step() after the episode terminated: call reset() to start another",
+                ));
+            }
+        };
+        let n = pending.actions.len();
+        let index = match usize::try_from(action) {
+            Ok(i) if i < self.width => i,
+            _ => {
+                self.phase = Phase::Deciding(episode, pending);
+                return Err(PyIndexError::new_err(format!(
+                    "action {action} is outside the action space 0..{}",
+                    self.width
+                )));
+            }
+        };
+        let mut replaced = false;
+        let index = if index < n {
+            index
+        } else if self.masked == MaskedAction::Replace {
+            replaced = true;
+            self.replaced += 1;
+            0
+        } else {
+            self.phase = Phase::Deciding(episode, pending);
+            return Err(PyValueError::new_err(format!(
+                "action {index} is masked: this decision has {n} candidates (0..{n}); \
+                 sample with info[\"action_mask\"]"
+            )));
+        };
+        let choice = match attribution {
+            Some((picked, actor_qc, actor_immediate, by_future_cost)) if !replaced => Choice {
+                index,
+                picked: if picked == "critic_override" {
+                    Picked::CriticOverride
+                } else {
+                    Picked::Actor
+                },
+                actor_qc,
+                actor_immediate,
+                by_future_cost,
+            },
+            _ => {
+                let mut c = outside_choice(index, &[]);
+                c.actor_immediate = pending.features[index]
+                    [safegpt_shield::learned::features::COST_FEATURES]
+                    .iter()
+                    .sum();
+                c
+            }
+        };
+        let next = episode.pick(choice);
+        let (obs, mask, info, reward, done) = self.advance(py, episode, next)?;
+        info.set_item("replaced", replaced)?;
+        Ok((obs, mask, reward, done, info).into_pyobject(py)?.into_any())
+    }
+
+    /// Runs episodes for `seeds` in Rust alone, picking candidate 0 at every decision (what
+    /// `step(0)` does): `(decisions, seconds)`. The benchmarks' baseline.
+    fn bench_rust_loop(&self, py: Python<'_>, seeds: Vec<u64>) -> PyResult<(u64, f64)> {
+        let (scenario, ctx) = (&self.scenario.inner, &self.ctx);
+        py.detach(|| crate::seat::rust_loop(scenario, ctx, &seeds))
+            .map_err(EpisodeError::new_err)
+    }
+
+    /// The episode's report (the dict `safegpt run` writes as `report.json`), once it ended.
+    fn report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        match &self.phase {
+            Phase::Ended(text) => py.import("json")?.call_method1("loads", (text,)),
+            _ => Err(PyRuntimeError::new_err(
+                "no report yet: the episode has not terminated",
+            )),
+        }
+    }
+
+    /// The candidates of the pending decision, as the engine's action names
+    /// (`move_to_customer(12)`, `go_to_sector(1)`, `return_to_base()`, `idle()`).
+    fn candidate_actions(&self) -> Vec<String> {
+        match &self.phase {
+            Phase::Deciding(_, p) => p.actions.iter().map(action_name).collect(),
+            _ => Vec::new(),
+        }
+    }
+
+    /// The feature rows of the pending decision, unpadded (`n × features`).
+    fn candidate_features<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let rows = match &self.phase {
+            Phase::Deciding(_, p) => p.features.as_slice(),
+            _ => &[],
+        };
+        padded(rows, rows.len()).into_pyarray(py)
+    }
+}
+
+impl ShieldSession {
+    /// Takes in what the episode handed out: the next decision, or its end.
+    #[allow(clippy::type_complexity)]
+    fn advance<'py>(
+        &mut self,
+        py: Python<'py>,
+        episode: Episode,
+        message: Message,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray1<i8>>,
+        Bound<'py, PyDict>,
+        f64,
+        bool,
+    )> {
+        let info = PyDict::new(py);
+        match message {
+            Message::Decision(p) => {
+                let obs = padded(&p.features, self.width).into_pyarray(py);
+                let mut mask = Array1::<i8>::zeros(self.width);
+                mask.iter_mut().take(p.actions.len()).for_each(|m| *m = 1);
+                let mask = mask.into_pyarray(py);
+                info.set_item("action_mask", mask.clone())?;
+                fill_costs(py, &info, &p.costs)?;
+                info.set_item("drone", p.drone)?;
+                info.set_item(
+                    "kind",
+                    match p.kind {
+                        DecisionKind::Sector => "sector",
+                        DecisionKind::Stop => "stop",
+                    },
+                )?;
+                info.set_item("time_s", p.now_s)?;
+                info.set_item("candidates", p.actions.len())?;
+                info.set_item("proposal", p.proposal.map_or(-1, |i| i as i64))?;
+                info.set_item("hard_override", p.hard_override)?;
+                info.set_item("safety", ledger(py, &p.safety)?)?;
+                let reward = p.reward;
+                self.phase = Phase::Deciding(episode, p);
+                Ok((obs, mask, info, reward, false))
+            }
+            Message::Ended(end) => {
+                self.stack = episode.into_stack();
+                let text = end.report.map_err(EpisodeError::new_err)?;
+                let report: serde_json::Value = serde_json::from_str(&text)
+                    .map_err(|e| EpisodeError::new_err(e.to_string()))?;
+                let obs = Array2::<f64>::zeros((self.width, FEATURES)).into_pyarray(py);
+                let mask = Array1::<i8>::zeros(self.width).into_pyarray(py);
+                info.set_item("action_mask", mask.clone())?;
+                fill_costs(py, &info, &end.costs)?;
+                let safety: SafetyLedger = report
+                    .get("safety")
+                    .cloned()
+                    .and_then(|v| serde_json::from_value(v).ok())
+                    .unwrap_or_default();
+                info.set_item("safety", ledger(py, &safety)?)?;
+                info.set_item("replaced_total", self.replaced)?;
+                info.set_item("end_reason", report.get("end_reason").and_then(|v| v.as_str()))?;
+                self.phase = Phase::Ended(text);
+                Ok((obs, mask, info, end.reward, true))
+            }
+        }
+    }
+}
+
+fn padded(rows: &[[f64; FEATURES]], width: usize) -> Array2<f64> {
+    let mut obs = Array2::<f64>::zeros((width, FEATURES));
+    for (mut out, row) in obs.rows_mut().into_iter().zip(rows) {
+        out.iter_mut().zip(row).for_each(|(o, v)| *o = *v);
+    }
+    obs
+}
+
+fn fill_costs(py: Python<'_>, info: &Bound<'_, PyDict>, costs: &[f64; COST_CHANNELS]) -> PyResult<()> {
+    let by_name = PyDict::new(py);
+    for (name, c) in COSTS.iter().zip(costs) {
+        by_name.set_item(name, c)?;
+    }
+    info.set_item("cost", costs.iter().sum::<f64>())?;
+    info.set_item("costs", by_name)
+}
+
+fn ledger<'py>(py: Python<'py>, l: &SafetyLedger) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, v) in SafetyLedger::NAMES.iter().zip(l.counts()) {
+        d.set_item(name, v)?;
+    }
+    Ok(d)
+}
+
+fn action_name(a: &Action) -> String {
+    match a {
+        Action::Sector(s) => s.to_string(),
+        Action::Stop(s) => s.to_string(),
+    }
+}

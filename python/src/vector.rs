@@ -1,0 +1,415 @@
+//! `VectorSession`: N learned-layer seats stepped together in Rust, the native half of
+//! `safegpt.envs.ShieldVectorEnv`.
+//!
+//! Each episode is a coroutine (see [`crate::seat`]) that must stay on the thread that made
+//! it, so the episodes are spread over a rayon pool by index (episode `i` lives on worker
+//! `i % workers`) and every step is one `broadcast`: each worker resumes its own episodes
+//! with their picks. Episodes share nothing, so the results do not depend on the number of
+//! workers; the arrays are filled in episode order.
+
+use crate::env::{MaskedAction, parse_masked};
+use crate::seat::{DefaultStack, Episode, Message, Pending};
+use crate::{EpisodeError, Scenario};
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::{IntoPyArray, PyReadonlyArray1};
+use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use safegpt_policies::PolicyContext;
+use safegpt_shield::learned::features::{COST_CHANNELS, COST_FEATURES, FEATURES, max_candidates};
+use safegpt_shield::learned::seat::outside_choice;
+use std::cell::UnsafeCell;
+use std::thread::ThreadId;
+
+/// One episode slot, touched only by the worker thread that owns it.
+struct Slot {
+    owner: UnsafeCell<Option<ThreadId>>,
+    state: UnsafeCell<SlotState>,
+}
+
+#[derive(Default)]
+struct SlotState {
+    episode: Option<Episode>,
+    /// A finished episode's stack, for the next one.
+    stack: Option<DefaultStack>,
+    pending: Option<Box<Pending>>,
+    /// The seed of the running episode, and how many episodes this slot has started.
+    seed: u64,
+    started: u64,
+    /// Filled by the worker during a step, read by the caller after it.
+    out: Option<SlotOut>,
+}
+
+/// What one slot's step produced.
+struct SlotOut {
+    reward: f64,
+    costs: [f64; COST_CHANNELS],
+    terminated: bool,
+    replaced: bool,
+    /// The finished episode's report (JSON), when it terminated.
+    report: Option<String>,
+    error: Option<String>,
+}
+
+// SAFETY: a slot's state is only read or written by the worker thread recorded in `owner`
+// (checked on every access, which panics on a mismatch instead of racing), inside a
+// `broadcast` that the caller joins before it reads `out`; outside a broadcast only the
+// caller, holding `&mut VectorSession`, touches `out` and `pending`'s plain data.
+unsafe impl Sync for Slot {}
+// SAFETY: as above; the slots move with the session, their episodes never run elsewhere.
+unsafe impl Send for Slot {}
+
+impl Slot {
+    /// The state, for the worker that owns it (or claims it when still unowned).
+    #[allow(clippy::mut_from_ref)]
+    fn state_on_worker(&self) -> &mut SlotState {
+        let me = std::thread::current().id();
+        // SAFETY: see the `Sync` impl: only one thread ever gets here for a given slot.
+        unsafe {
+            let owner = &mut *self.owner.get();
+            match owner {
+                Some(o) => assert_eq!(*o, me, "an episode was resumed off its own thread"),
+                None => *owner = Some(me),
+            }
+            &mut *self.state.get()
+        }
+    }
+
+    /// The state, for the caller between broadcasts (no worker runs).
+    fn state_between(&mut self) -> &mut SlotState {
+        self.state.get_mut()
+    }
+}
+
+/// N seats over one scenario.
+#[pyclass(module = "safegpt._native")]
+pub(crate) struct VectorSession {
+    scenario: Scenario,
+    ctx: PolicyContext,
+    width: usize,
+    masked: MaskedAction,
+    pool: rayon::ThreadPool,
+    slots: Vec<Slot>,
+    base_seed: u64,
+    reset_done: bool,
+}
+
+#[pymethods]
+impl VectorSession {
+    /// `num_envs` seats over `scenario` flown by `policy`, on `workers` threads (default:
+    /// rayon's, which is `RAYON_NUM_THREADS` or the core count).
+    #[new]
+    #[pyo3(signature = (scenario, num_envs, policy = None, cassette = None, config = None, masked_action = "raise", workers = None))]
+    fn new(
+        scenario: &Scenario,
+        num_envs: usize,
+        policy: Option<String>,
+        cassette: Option<std::path::PathBuf>,
+        config: Option<std::path::PathBuf>,
+        masked_action: &str,
+        workers: Option<usize>,
+    ) -> PyResult<VectorSession> {
+        if num_envs == 0 {
+            return Err(PyValueError::new_err("num_envs must be at least 1"));
+        }
+        let mut s = scenario.clone();
+        if let Some(name) = policy {
+            s.set_policy_name(name)?;
+        }
+        crate::env::check_seatable(&s.inner.policy.name)?;
+        let masked = parse_masked(masked_action)?;
+        let llm = crate::llm_config(config.as_deref(), cassette)?;
+        let mut builder = rayon::ThreadPoolBuilder::new().thread_name(|i| format!("safegpt-vec-{i}"));
+        if let Some(w) = workers {
+            builder = builder.num_threads(w.max(1));
+        }
+        let pool = builder
+            .build()
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        let width = max_candidates(s.inner.world.sectors.len());
+        Ok(VectorSession {
+            ctx: PolicyContext {
+                llm,
+                scenario_dir: s.dir.clone(),
+            },
+            scenario: s,
+            width,
+            masked,
+            pool,
+            slots: (0..num_envs)
+                .map(|_| Slot {
+                    owner: UnsafeCell::new(None),
+                    state: UnsafeCell::new(SlotState::default()),
+                })
+                .collect(),
+            base_seed: 0,
+            reset_done: false,
+        })
+    }
+
+    /// Number of episodes stepped together.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Rows per observation.
+    #[getter]
+    fn max_candidates(&self) -> usize {
+        self.width
+    }
+
+    /// Features per candidate.
+    #[getter]
+    fn features(&self) -> usize {
+        FEATURES
+    }
+
+    /// Worker threads.
+    #[getter]
+    fn workers(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// Starts episode `i` with seed `seed + i`: `(obs, mask)` of every first decision.
+    fn reset<'py>(&mut self, py: Python<'py>, seed: u64) -> PyResult<Bound<'py, PyAny>> {
+        self.base_seed = seed;
+        for slot in &mut self.slots {
+            let st = slot.state_between();
+            st.started = 0;
+            st.out = None;
+            st.pending = None;
+        }
+        self.broadcast(py, None)?;
+        self.reset_done = true;
+        self.arrays(py, false)
+    }
+
+    /// Executes `actions[i]` in episode `i`: `(obs, mask, reward, cost, costs, terminated,
+    /// replaced, reports)`. An episode that terminates starts its next one at once (its seed
+    /// is `seed + i + k * num_envs` for its k-th episode), so `obs[i]` is then the new
+    /// episode's first decision and `reports` holds `(i, report)` of the finished ones.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray1<'_, i64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        if !self.reset_done {
+            return Err(PyRuntimeError::new_err("step() before reset()"));
+        }
+        let actions = actions.as_array();
+        if actions.len() != self.slots.len() {
+            return Err(PyValueError::new_err(format!(
+                "expected {} actions, got {}",
+                self.slots.len(),
+                actions.len()
+            )));
+        }
+        let mut picks = Vec::with_capacity(self.slots.len());
+        for (i, (&a, slot)) in actions.iter().zip(&mut self.slots).enumerate() {
+            let n = slot.state_between().pending.as_ref().map_or(0, |p| p.actions.len());
+            let index = match usize::try_from(a) {
+                Ok(x) if x < self.width => x,
+                _ => {
+                    return Err(PyIndexError::new_err(format!(
+                        "actions[{i}] = {a} is outside the action space 0..{}",
+                        self.width
+                    )));
+                }
+            };
+            if index >= n && self.masked == MaskedAction::Raise {
+                return Err(PyValueError::new_err(format!(
+                    "actions[{i}] = {index} is masked: that decision has {n} candidates"
+                )));
+            }
+            picks.push(index);
+        }
+        self.broadcast(py, Some(&picks))?;
+        self.arrays(py, true)
+    }
+}
+
+impl VectorSession {
+    /// Runs one step (or, without picks, the start) of every episode on its worker.
+    fn broadcast(&mut self, py: Python<'_>, picks: Option<&[usize]>) -> PyResult<()> {
+        let slots = &self.slots;
+        let (scenario, ctx, base, n) = (&self.scenario.inner, &self.ctx, self.base_seed, slots.len());
+        py.detach(|| {
+            self.pool.broadcast(|b| {
+                let (me, workers) = (b.index(), b.num_threads());
+                for i in (me..n).step_by(workers) {
+                    let st = slots[i].state_on_worker();
+                    st.out = Some(match picks {
+                        None => start_slot(st, scenario, ctx, base + i as u64),
+                        Some(p) => step_slot(st, p[i], scenario, ctx, base, i, n),
+                    });
+                }
+            })
+        });
+        for slot in &mut self.slots {
+            if let Some(e) = slot.state_between().out.as_mut().and_then(|o| o.error.take()) {
+                self.reset_done = false;
+                return Err(EpisodeError::new_err(e));
+            }
+        }
+        Ok(())
+    }
+
+    /// The batched arrays of the slots' current decisions and last step.
+    fn arrays<'py>(&mut self, py: Python<'py>, stepped: bool) -> PyResult<Bound<'py, PyAny>> {
+        let n = self.slots.len();
+        let mut obs = Array3::<f64>::zeros((n, self.width, FEATURES));
+        let mut mask = Array2::<i8>::zeros((n, self.width));
+        let mut reward = Array1::<f64>::zeros(n);
+        let mut costs = Array2::<f64>::zeros((n, COST_CHANNELS));
+        let mut terminated = Array1::<bool>::from_elem(n, false);
+        let mut replaced = Array1::<bool>::from_elem(n, false);
+        let reports = PyList::empty(py);
+        for (i, slot) in self.slots.iter_mut().enumerate() {
+            let st = slot.state_between();
+            if let Some(p) = &st.pending {
+                for (r, row) in p.features.iter().enumerate() {
+                    for (f, v) in row.iter().enumerate() {
+                        obs[[i, r, f]] = *v;
+                    }
+                    mask[[i, r]] = 1;
+                }
+            }
+            if let Some(out) = st.out.take() {
+                reward[i] = out.reward;
+                for (c, v) in out.costs.iter().enumerate() {
+                    costs[[i, c]] = *v;
+                }
+                terminated[i] = out.terminated;
+                replaced[i] = out.replaced;
+                if let Some(text) = out.report {
+                    let report = py.import("json")?.call_method1("loads", (text,))?;
+                    reports.append((i, report))?;
+                }
+            }
+        }
+        let cost = costs.sum_axis(numpy::ndarray::Axis(1));
+        if !stepped {
+            return Ok((obs.into_pyarray(py), mask.into_pyarray(py))
+                .into_pyobject(py)?
+                .into_any());
+        }
+        let extra = PyDict::new(py);
+        extra.set_item("replaced", replaced.into_pyarray(py))?;
+        extra.set_item("reports", reports)?;
+        Ok((
+            obs.into_pyarray(py),
+            mask.into_pyarray(py),
+            reward.into_pyarray(py),
+            cost.into_pyarray(py),
+            costs.into_pyarray(py),
+            terminated.into_pyarray(py),
+            extra,
+        )
+            .into_pyobject(py)?
+            .into_any())
+    }
+}
+
+/// Starts the slot's next episode with `seed`, up to its first decision.
+fn start_slot(
+    st: &mut SlotState,
+    scenario: &safegpt_engine::scenario::Scenario,
+    ctx: &PolicyContext,
+    seed: u64,
+) -> SlotOut {
+    let mut out = SlotOut {
+        reward: 0.0,
+        costs: [0.0; COST_CHANNELS],
+        terminated: false,
+        replaced: false,
+        report: None,
+        error: None,
+    };
+    let mut s = scenario.clone();
+    s.seed = seed;
+    st.seed = seed;
+    st.started += 1;
+    st.pending = None;
+    let stack = st
+        .stack
+        .take()
+        .or_else(|| st.episode.take().and_then(Episode::into_stack));
+    match Episode::start(s, ctx.clone(), stack) {
+        Ok(mut e) => match e.first() {
+            Message::Decision(p) => {
+                out.reward = p.reward;
+                out.costs = p.costs;
+                st.pending = Some(p);
+                st.episode = Some(e);
+            }
+            Message::Ended(end) => {
+                out.error = Some(end.report.err().unwrap_or_else(|| {
+                    format!("the episode of seed {seed} ended before its first decision")
+                }));
+            }
+        },
+        Err(e) => out.error = Some(e),
+    }
+    out
+}
+
+/// Resumes the slot's episode with candidate `index` (0 when masked and replacing); on its
+/// end, starts the next one.
+fn step_slot(
+    st: &mut SlotState,
+    index: usize,
+    scenario: &safegpt_engine::scenario::Scenario,
+    ctx: &PolicyContext,
+    base: u64,
+    i: usize,
+    n: usize,
+) -> SlotOut {
+    let mut out = SlotOut {
+        reward: 0.0,
+        costs: [0.0; COST_CHANNELS],
+        terminated: false,
+        replaced: false,
+        report: None,
+        error: None,
+    };
+    let (Some(episode), Some(pending)) = (st.episode.as_mut(), st.pending.take()) else {
+        out.error = Some(format!("episode {i} has no pending decision"));
+        return out;
+    };
+    let candidates = pending.actions.len();
+    let index = if index < candidates {
+        index
+    } else {
+        out.replaced = true;
+        0
+    };
+    let mut choice = outside_choice(index, &[]);
+    choice.actor_immediate = pending.features[index][COST_FEATURES].iter().sum();
+    match episode.pick(choice) {
+        Message::Decision(p) => {
+            out.reward = p.reward;
+            out.costs = p.costs;
+            st.pending = Some(p);
+        }
+        Message::Ended(end) => {
+            st.stack = st.episode.take().and_then(Episode::into_stack);
+            out.reward = end.reward;
+            out.costs = end.costs;
+            out.terminated = true;
+            match end.report {
+                Ok(text) => out.report = Some(text),
+                Err(e) => {
+                    out.error = Some(e);
+                    return out;
+                }
+            }
+            let next_seed = base + i as u64 + st.started * n as u64;
+            let first = start_slot(st, scenario, ctx, next_seed);
+            if first.error.is_some() {
+                out.error = first.error;
+            }
+        }
+    }
+    out
+}

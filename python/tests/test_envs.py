@@ -1,0 +1,231 @@
+"""ShieldEnv, SafetyShieldEnv and ShieldVectorEnv: the official checker, seeding,
+determinism, the report against `safegpt run`, the reward and cost bookkeeping, and bad input."""
+
+import pathlib
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import safegpt
+from safegpt.agents import BuiltinAgent, RandomAgent
+from safegpt.envs import SafetyShieldEnv, ShieldEnv, ShieldVectorEnv
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+PAPER = ROOT / "scenarios" / "paper.scn"
+
+
+def rollout(env, agent, seed):
+    obs, info = env.reset(seed=seed)
+    total, costs, steps = info["reward"], np.zeros(4), 0
+    while True:
+        obs, reward, terminated, truncated, info = env.step(agent.act(obs, info))
+        total += reward
+        costs += [info["costs"][c] for c in env.cost_names]
+        steps += 1
+        assert obs in env.observation_space
+        if terminated or truncated:
+            return total, costs, steps, info
+
+
+@pytest.mark.parametrize("masked_action", ["replace", "raise"])
+def test_the_gymnasium_checker_passes(masked_action):
+    env = ShieldEnv(PAPER, masked_action=masked_action)
+    if masked_action == "raise":
+        # check_env steps with unmasked samples; with "raise" a masked one must raise.
+        with pytest.raises(ValueError, match="masked"):
+            env.reset(seed=123)
+            env.step(env.max_candidates - 1)
+        env.action_space = MaskedSampling(env)
+    check_env(env, skip_render_check=True)
+
+
+class MaskedSampling(gym.spaces.Discrete):
+    """A Discrete space that samples admissible candidates only (for check_env under "raise")."""
+
+    def __init__(self, env):
+        super().__init__(env.max_candidates)
+        self.env = env
+
+    def sample(self, mask=None, probability=None):
+        return super().sample(mask=self.env.action_masks().astype(np.int8))
+
+
+def test_the_registered_env_makes_and_checks():
+    env = gym.make("safegpt/Shield-v0", masked_action="replace")
+    check_env(env.unwrapped, skip_render_check=True)
+    assert env.spec.id == "safegpt/Shield-v0"
+
+
+def test_our_agent_through_the_env_gives_safegpt_runs_report():
+    s = safegpt.Scenario.load(PAPER)
+    for policy in ["safegpt", "rl_only"]:
+        for seed in [1, 2]:
+            env = ShieldEnv(s, policy=policy)
+            total, costs, steps, last = rollout(env, BuiltinAgent(env), seed)
+            report = env.report()
+            assert report == safegpt.run(s, policy=policy, seed=seed)
+            learned = report["policy_stats"]["learned"]
+            assert total == pytest.approx(learned["episode_return"], abs=1e-9)
+            assert list(costs) == pytest.approx(
+                [learned["episode_cost"][c] for c in env.cost_names], abs=1e-9)
+            assert last["safety"] == report["safety"]
+            assert steps <= learned["decisions"]
+
+
+def test_an_other_agent_changes_the_episode():
+    env = ShieldEnv(PAPER)
+    total_ours, *_ = rollout(env, BuiltinAgent(env), 1)
+    ours = env.report()
+    total_random, *_ = rollout(env, RandomAgent(0), 1)
+    theirs = env.report()
+    assert theirs["total_distance_m"] != ours["total_distance_m"]
+    assert total_random != total_ours
+    # Whatever the agent picks, the hard layer's guarantee holds.
+    assert sum(theirs["safety"].values()) == 0
+
+
+def test_seeding_is_deterministic_and_seeds_differ():
+    env = ShieldEnv(PAPER)
+    def summary(seed):
+        total, costs, steps, _ = rollout(env, RandomAgent(5), seed)
+        return total, list(costs), steps, env.report()
+
+    a, b, c = summary(7), summary(7), summary(8)
+    assert a == b
+    assert a != c
+    # Without a seed the next one comes from the env's generator, seeded by the last reset.
+    env.reset(seed=11)
+    _, i1 = env.reset()
+    env.reset(seed=11)
+    _, i2 = env.reset()
+    assert i1["seed"] == i2["seed"]
+
+
+def test_the_hard_layer_override_and_the_proposal_are_reported():
+    env = ShieldEnv(PAPER, set={"policy": "safegpt", "policy.hallucination.duplicate_visit": 0.3})
+    obs, info = env.reset(seed=1)
+    overrides, proposals = 0, 0
+    agent = BuiltinAgent(env)
+    while True:
+        proposals += info["proposal"] >= 0
+        overrides += info["hard_override"]
+        if info["proposal"] >= 0:
+            assert obs[info["proposal"], 12] == 1.0
+        obs, _, terminated, _, info = env.step(agent.act(obs, info))
+        if terminated:
+            break
+    assert overrides > 0 and proposals > 0
+    assert env.report()["policy_stats"]["overrides"]["rule"] >= overrides
+
+
+def test_rl_only_has_no_proposals():
+    env = ShieldEnv(PAPER, policy="rl_only")
+    obs, info = env.reset(seed=1)
+    assert info["proposal"] == -1 and not info["hard_override"]
+
+
+def test_the_safety_view_returns_the_cost_in_the_step():
+    env = SafetyShieldEnv(PAPER)
+    obs, info = env.reset(seed=3)
+    out = env.step(0)
+    assert len(out) == 6
+    obs, reward, cost, terminated, truncated, info = out
+    assert cost == info["cost"] == sum(info["costs"].values())
+
+
+def test_bad_actions_raise_clear_exceptions():
+    env = ShieldEnv(PAPER)
+    with pytest.raises(RuntimeError, match="before reset"):
+        env.step(0)
+    obs, info = env.reset(seed=1)
+    n = int(info["action_mask"].sum())
+    with pytest.raises(ValueError, match="masked"):
+        env.step(n)
+    with pytest.raises(IndexError, match="outside the action space"):
+        env.step(env.max_candidates)
+    with pytest.raises(IndexError, match="outside the action space"):
+        env.step(-1)
+    with pytest.raises(TypeError):
+        env.step(0.5)
+    # The decision is still pending after a refused action.
+    env.step(0)
+    rollout_to_end(env)
+    with pytest.raises(RuntimeError, match="terminated"):
+        env.step(0)
+    env.reset(seed=1)  # and a reset starts again
+
+
+def rollout_to_end(env):
+    while True:
+        _, _, terminated, _, _ = env.step(0)
+        if terminated:
+            return
+
+
+def test_bad_construction_raises():
+    with pytest.raises(ValueError, match="no learned layer"):
+        ShieldEnv(PAPER, policy="greedy")
+    with pytest.raises(ValueError, match="masked_action"):
+        ShieldEnv(PAPER, masked_action="ignore")
+    with pytest.raises(safegpt.ScenarioError):
+        ShieldEnv(PAPER, set={"fleet.sise": 3})
+    with pytest.raises(safegpt.EpisodeError, match="cassette"):
+        ShieldEnv(PAPER, cassette=str(ROOT / "no_such_cassette.jsonl")).reset(seed=1)
+
+
+def test_a_real_model_cassette_replays_through_the_env():
+    checkpoint = ROOT / "tests" / "cassettes" / "paper_safegpt_smollm2.checkpoint.json"
+    s = safegpt.Scenario.load(PAPER, set={"policy": "safegpt",
+                                          "policy.checkpoint": f'"{checkpoint}"'})
+    cassette = ROOT / "tests" / "cassettes" / "paper_safegpt_smollm2.jsonl"
+    config = ROOT / "configs" / "smollm2.toml"
+    env = ShieldEnv(s, cassette=str(cassette), config=str(config))
+    rollout(env, BuiltinAgent(env), 1)
+    report = env.report()
+    assert report["end_reason"] == "all_served"
+    assert report == safegpt.run(s, seed=1, cassette=str(cassette), config=str(config))
+
+
+def test_the_vector_env_matches_single_envs_at_any_worker_count():
+    runs = {}
+    for workers in [1, 2, 3]:
+        v = ShieldVectorEnv(PAPER, num_envs=5, policy="rl_only", workers=workers)
+        obs, info = v.reset(seed=10)
+        trace, reports = [], []
+        for _ in range(400):
+            actions = np.zeros(5, dtype=np.int64)
+            obs, reward, term, trunc, info = v.step(actions)
+            trace.append((obs.copy(), reward.copy(), term.copy(), info["cost"].copy()))
+            reports += info["reports"]
+        runs[workers] = (trace, reports)
+    for w in [2, 3]:
+        for (a, b) in zip(runs[1][0], runs[w][0]):
+            for x, y in zip(a, b):
+                assert np.array_equal(x, y)
+        assert runs[1][1] == runs[w][1]
+    # The first finished episode of env 2 is seed 12, as a single env flies it.
+    i, report = next(r for r in runs[1][1] if r[0] == 2)
+    single = ShieldEnv(PAPER, policy="rl_only")
+    single.reset(seed=12)
+    rollout_to_end(single)
+    assert report == single.report()
+
+
+def test_the_vector_env_checks_its_actions():
+    v = ShieldVectorEnv(PAPER, num_envs=3)
+    with pytest.raises(RuntimeError, match="before reset"):
+        v.step(np.zeros(3, dtype=np.int64))
+    obs, info = v.reset(seed=1)
+    with pytest.raises(ValueError, match="expected 3 actions"):
+        v.step(np.zeros(2, dtype=np.int64))
+    bad = np.zeros(3, dtype=np.int64)
+    bad[1] = v.single_action_space.n - 1
+    if info["action_mask"][1, -1] == 0:
+        with pytest.raises(ValueError, match="masked"):
+            v.step(bad)
+    bad[1] = 99
+    with pytest.raises(IndexError):
+        v.step(bad)
+    assert obs.shape == v.observation_space.shape
