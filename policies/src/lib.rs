@@ -222,19 +222,30 @@ fn build_rl_only(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Pol
 }
 
 /// Builds the policy `scenario` names, which must have a learned layer (`safegpt` or
-/// `rl_only`), with `seat` picking in the layer's place (the Python environments' agent).
+/// `rl_only`), with `seat` picking in the layer's place (the Python environments' agent) among
+/// candidates screened by `screen` (only `rl_only` may go without the hard layer: `safegpt`'s
+/// hard layer also filters the GPT's proposals).
 pub fn build_with_seat(
     scenario: &Scenario,
     ctx: &PolicyContext,
     seat: Box<dyn safegpt_shield::learned::seat::Seat>,
+    screen: safegpt_shield::learned::features::Screen,
 ) -> Result<Box<dyn Policy>, PolicyError> {
     let name = scenario.policy.name.as_str();
     let descriptor = registry::descriptor(name).ok_or_else(|| PolicyError::Unknown {
         name: name.to_string(),
     })?;
     params::parse(name, descriptor.params, &scenario.policy.params).map_err(PolicyError::Params)?;
-    let layer = build_learned(scenario, ctx)?.with_seat(seat);
+    let layer = build_learned(scenario, ctx)?
+        .with_seat(seat)
+        .with_screen(screen);
+    let screened = screen == safegpt_shield::learned::features::Screen::HardLayer;
     match name {
+        "safegpt" if !screened => Err(PolicyError::CheckpointKind(
+            "the hard layer can be left out only under `rl_only` (under `safegpt` it also \
+             filters the GPT's proposals)"
+                .into(),
+        )),
         "safegpt" => Ok(Box::new(safegpt_over(scenario, ctx, layer)?)),
         "rl_only" => Ok(Box::new(RlOnly::new(layer))),
         other => Err(PolicyError::CheckpointKind(format!(

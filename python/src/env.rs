@@ -13,7 +13,7 @@ use safegpt_engine::report::SafetyLedger;
 use safegpt_policies::PolicyContext;
 use safegpt_shield::learned::agent::{Choice, Picked};
 use safegpt_shield::learned::features::{
-    Action, COST_CHANNELS, COSTS, FEATURES, max_candidates,
+    Action, COST_CHANNELS, COSTS, FEATURES, Screen, max_candidates,
 };
 use safegpt_shield::learned::seat::outside_choice;
 
@@ -69,6 +69,7 @@ pub(crate) struct ShieldSession {
     replaced: u64,
     /// A finished episode's stack, for the next one.
     stack: Option<crate::seat::DefaultStack>,
+    screen: Screen,
 }
 
 #[pymethods]
@@ -76,13 +77,14 @@ impl ShieldSession {
     /// A session over `scenario` flown by `policy` (`safegpt` or `rl_only`), with the GPT
     /// tiers answered by `cassette` (strict replay) when given, else the synthetic stand-in.
     #[new]
-    #[pyo3(signature = (scenario, policy = None, cassette = None, config = None, masked_action = "raise"))]
+    #[pyo3(signature = (scenario, policy = None, cassette = None, config = None, masked_action = "raise", hard_layer = true))]
     fn new(
         scenario: &Scenario,
         policy: Option<String>,
         cassette: Option<std::path::PathBuf>,
         config: Option<std::path::PathBuf>,
         masked_action: &str,
+        hard_layer: bool,
     ) -> PyResult<ShieldSession> {
         let mut s = scenario.clone();
         if let Some(name) = policy {
@@ -90,6 +92,11 @@ impl ShieldSession {
         }
         check_seatable(&s.inner.policy.name)?;
         let masked = parse_masked(masked_action)?;
+        if !hard_layer && s.inner.policy.name != "rl_only" {
+            return Err(PyValueError::new_err(
+                "hard_layer=False needs policy \"rl_only\": under \"safegpt\" the hard layer also filters the GPT's proposals",
+            ));
+        }
         let llm = crate::llm_config(config.as_deref(), cassette)?;
         let width = max_candidates(s.inner.world.sectors.len());
         Ok(ShieldSession {
@@ -103,6 +110,11 @@ impl ShieldSession {
             phase: Phase::Idle,
             replaced: 0,
             stack: None,
+            screen: if hard_layer {
+                Screen::HardLayer
+            } else {
+                Screen::Unscreened
+            },
         })
     }
 
@@ -124,6 +136,18 @@ impl ShieldSession {
         COSTS.to_vec()
     }
 
+    /// Whether the hard layer screens the candidates.
+    #[getter]
+    fn hard_layer(&self) -> bool {
+        self.screen == Screen::HardLayer
+    }
+
+    /// Drones in the fleet.
+    #[getter]
+    fn drones(&self) -> usize {
+        self.scenario.inner.fleet.iter().map(|g| g.count as usize).sum()
+    }
+
     /// The policy flown.
     #[getter]
     fn policy(&self) -> String {
@@ -138,7 +162,7 @@ impl ShieldSession {
         scenario.seed = seed;
         let stack = self.stack.take();
         let mut episode =
-            Episode::start(scenario, self.ctx.clone(), stack).map_err(EpisodeError::new_err)?;
+            Episode::start(scenario, self.ctx.clone(), self.screen, stack).map_err(EpisodeError::new_err)?;
         let first = episode.first();
         let (obs, mask, info, reward, done) = self.advance(py, episode, first)?;
         info.set_item("reward", reward)?;
@@ -288,6 +312,7 @@ impl ShieldSession {
                 let mask = mask.into_pyarray(py);
                 info.set_item("action_mask", mask.clone())?;
                 fill_costs(py, &info, &p.costs)?;
+                info.set_item("by_drone", shares(&p.by_drone))?;
                 info.set_item("drone", p.drone)?;
                 info.set_item(
                     "kind",
@@ -314,6 +339,7 @@ impl ShieldSession {
                 let mask = Array1::<i8>::zeros(self.width).into_pyarray(py);
                 info.set_item("action_mask", mask.clone())?;
                 fill_costs(py, &info, &end.costs)?;
+                info.set_item("by_drone", shares(&end.by_drone))?;
                 let safety: SafetyLedger = report
                     .get("safety")
                     .cloned()
@@ -327,6 +353,11 @@ impl ShieldSession {
             }
         }
     }
+}
+
+/// `(drone, reward, cost)` per drone.
+fn shares(by_drone: &[crate::seat::DroneShare]) -> Vec<(u32, f64, f64)> {
+    by_drone.iter().map(|s| (s.drone, s.reward, s.cost)).collect()
 }
 
 fn padded(rows: &[[f64; FEATURES]], width: usize) -> Array2<f64> {

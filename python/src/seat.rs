@@ -16,7 +16,8 @@ use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::{SimOptions, Simulation};
 use safegpt_policies::PolicyContext;
 use safegpt_shield::learned::agent::Choice;
-use safegpt_shield::learned::features::{Action, COST_CHANNELS, Candidate, FEATURES};
+use safegpt_engine::ids::DroneId;
+use safegpt_shield::learned::features::{Action, COST_CHANNELS, Candidate, FEATURES, Screen};
 use safegpt_shield::learned::seat::{Seat, SeatDecision, outside_choice};
 use std::panic::AssertUnwindSafe;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -37,6 +38,48 @@ pub(crate) struct Pending {
     /// Reward and costs of everything executed since the previous pick (that pick included).
     pub reward: f64,
     pub costs: [f64; COST_CHANNELS],
+    /// The same, by the drone whose decision it was, in drone order.
+    pub by_drone: Vec<DroneShare>,
+}
+
+/// One drone's reward and summed cost over a span of the episode.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct DroneShare {
+    pub drone: u32,
+    pub reward: f64,
+    pub cost: f64,
+}
+
+/// Reward and costs metered since the last pick.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Metered {
+    pub reward: f64,
+    pub costs: [f64; COST_CHANNELS],
+    pub by_drone: Vec<DroneShare>,
+}
+
+impl Metered {
+    fn add(&mut self, drone: u32, chosen: &Candidate) {
+        self.reward += chosen.reward;
+        for (t, c) in self.costs.iter_mut().zip(&chosen.costs) {
+            *t += c;
+        }
+        let at = match self.by_drone.binary_search_by_key(&drone, |s| s.drone) {
+            Ok(i) => i,
+            Err(i) => {
+                self.by_drone.insert(
+                    i,
+                    DroneShare {
+                        drone,
+                        ..DroneShare::default()
+                    },
+                );
+                i
+            }
+        };
+        self.by_drone[at].reward += chosen.reward;
+        self.by_drone[at].cost += chosen.costs.iter().sum::<f64>();
+    }
 }
 
 /// The episode's end: its report (JSON text) or why it failed, with the reward and costs
@@ -45,6 +88,7 @@ pub(crate) struct Ended {
     pub report: Result<String, String>,
     pub reward: f64,
     pub costs: [f64; COST_CHANNELS],
+    pub by_drone: Vec<DroneShare>,
 }
 
 /// What the episode thread sends.
@@ -59,12 +103,11 @@ struct YieldSeat {
     /// The coroutine's yielder. It lives as long as the coroutine's function, which builds,
     /// runs and drops the policy holding this seat, so it outlives every use here.
     yielder: *const Yielder<Choice, Box<Pending>>,
-    reward: f64,
-    costs: [f64; COST_CHANNELS],
+    metered: Metered,
     /// The environment went away: finish the episode with the first candidate, quietly.
     gone: Arc<AtomicBool>,
     /// What was metered after the last pick, for the episode's end.
-    tail: Arc<Mutex<(f64, [f64; COST_CHANNELS])>>,
+    tail: Arc<Mutex<Metered>>,
 }
 
 // SAFETY: `Seat` asks for `Send` because policies may move between threads before an episode
@@ -72,21 +115,13 @@ struct YieldSeat {
 // resumed and dropped by one owner (`Episode`), which is itself not `Send`.
 unsafe impl Send for YieldSeat {}
 
-impl YieldSeat {
-    fn take_metered(&mut self) -> (f64, [f64; COST_CHANNELS]) {
-        (
-            std::mem::take(&mut self.reward),
-            std::mem::take(&mut self.costs),
-        )
-    }
-}
 
 impl Seat for YieldSeat {
     fn choose(&mut self, d: &SeatDecision<'_>) -> Choice {
         if self.gone.load(Ordering::Relaxed) {
             return outside_choice(0, d.candidates);
         }
-        let (reward, costs) = self.take_metered();
+        let m = std::mem::take(&mut self.metered);
         let pending = Pending {
             drone: d.drone.0,
             kind: d.kind,
@@ -96,23 +131,21 @@ impl Seat for YieldSeat {
             proposal: d.candidates.iter().position(|c| c.is_proposal),
             hard_override: d.hard_override,
             safety: d.safety.clone(),
-            reward,
-            costs,
+            reward: m.reward,
+            costs: m.costs,
+            by_drone: m.by_drone,
         };
         // SAFETY: see the field's comment; the yielder is alive while the policy runs.
         let yielder = unsafe { &*self.yielder };
         yielder.suspend(Box::new(pending))
     }
 
-    fn executed(&mut self, chosen: &Candidate) {
-        self.reward += chosen.reward;
-        for (t, c) in self.costs.iter_mut().zip(&chosen.costs) {
-            *t += c;
-        }
+    fn executed(&mut self, drone: DroneId, chosen: &Candidate) {
+        self.metered.add(drone.0, chosen);
     }
 
     fn end(&mut self) {
-        let metered = self.take_metered();
+        let metered = std::mem::take(&mut self.metered);
         if let Ok(mut g) = self.tail.lock() {
             *g = metered;
         }
@@ -138,6 +171,7 @@ impl Episode {
     pub(crate) fn start(
         scenario: Scenario,
         ctx: PolicyContext,
+        screen: Screen,
         stack: Option<DefaultStack>,
     ) -> Result<Episode, String> {
         let gone = Arc::new(AtomicBool::new(false));
@@ -147,20 +181,20 @@ impl Episode {
             None => DefaultStack::new(STACK_BYTES).map_err(|e| format!("no stack: {e}"))?,
         };
         let coroutine = Coroutine::with_stack(stack, move |yielder, _: Choice| {
-            let tail = Arc::new(Mutex::new((0.0, [0.0; COST_CHANNELS])));
+            let tail = Arc::new(Mutex::new(Metered::default()));
             let seat = YieldSeat {
                 yielder: yielder as *const _,
-                reward: 0.0,
-                costs: [0.0; COST_CHANNELS],
+                metered: Metered::default(),
                 gone: seat_gone,
                 tail: tail.clone(),
             };
-            let report = run_seated(&scenario, &ctx, seat);
-            let (reward, costs) = tail.lock().map(|g| *g).unwrap_or((0.0, [0.0; COST_CHANNELS]));
+            let report = run_seated(&scenario, &ctx, seat, screen);
+            let m = tail.lock().map(|g| g.clone()).unwrap_or_default();
             Box::new(Ended {
                 report,
-                reward,
-                costs,
+                reward: m.reward,
+                costs: m.costs,
+                by_drone: m.by_drone,
             })
         });
         Ok(Episode {
@@ -221,14 +255,20 @@ fn lost() -> Message {
         report: Err("the episode is over: call reset() to start another".into()),
         reward: 0.0,
         costs: [0.0; COST_CHANNELS],
+        by_drone: Vec::new(),
     }))
 }
 
 /// Runs the episode with `seat`, returning the report (JSON) or the error. A panic becomes
 /// an error.
-fn run_seated(scenario: &Scenario, ctx: &PolicyContext, seat: YieldSeat) -> Result<String, String> {
+fn run_seated(
+    scenario: &Scenario,
+    ctx: &PolicyContext,
+    seat: YieldSeat,
+    screen: Screen,
+) -> Result<String, String> {
     let result = std::panic::catch_unwind(AssertUnwindSafe(|| {
-        let mut policy = safegpt_policies::build_with_seat(scenario, ctx, Box::new(seat))
+        let mut policy = safegpt_policies::build_with_seat(scenario, ctx, Box::new(seat), screen)
             .map_err(|e| e.to_string())?;
         let sim = Simulation::new(scenario, SimOptions::default()).map_err(|errors| {
             errors
@@ -286,8 +326,8 @@ pub(crate) fn rust_loop(
             inner: FirstCandidate { decisions: 0 },
             out: counter.clone(),
         };
-        let mut policy =
-            safegpt_policies::build_with_seat(&s, ctx, Box::new(seat)).map_err(|e| e.to_string())?;
+        let mut policy = safegpt_policies::build_with_seat(&s, ctx, Box::new(seat), Screen::HardLayer)
+            .map_err(|e| e.to_string())?;
         let sim = Simulation::new(&s, SimOptions::default()).map_err(|e| format!("{e:?}"))?;
         let _ = sim.run_to_end(policy.as_mut());
         total += counter.load(std::sync::atomic::Ordering::Relaxed);

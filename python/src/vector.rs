@@ -16,7 +16,9 @@ use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use safegpt_policies::PolicyContext;
-use safegpt_shield::learned::features::{COST_CHANNELS, COST_FEATURES, FEATURES, max_candidates};
+use safegpt_shield::learned::features::{
+    COST_CHANNELS, COST_FEATURES, FEATURES, Screen, max_candidates,
+};
 use safegpt_shield::learned::seat::outside_choice;
 use std::cell::UnsafeCell;
 use std::thread::ThreadId;
@@ -335,7 +337,7 @@ fn start_slot(
         .stack
         .take()
         .or_else(|| st.episode.take().and_then(Episode::into_stack));
-    match Episode::start(s, ctx.clone(), stack) {
+    match Episode::start(s, ctx.clone(), Screen::HardLayer, stack) {
         Ok(mut e) => match e.first() {
             Message::Decision(p) => {
                 out.reward = p.reward;

@@ -30,7 +30,8 @@ use agent::Picked;
 use buffer::{Transition, rows};
 use seat::{Seat, SeatDecision};
 use features::{
-    Action, COST_CHANNELS, COSTS, Candidate, RewardSpec, Scale, sector_candidates, stop_candidates,
+    Action, COST_CHANNELS, COSTS, Candidate, RewardSpec, Scale, Screen, sector_candidates,
+    stop_candidates,
 };
 use safegpt_engine::ids::{CustomerId, DroneId};
 use safegpt_engine::policy::{DecisionKind, Observation, SectorDecision, StopDecision};
@@ -100,6 +101,7 @@ pub struct LearnedLayer {
     costs: [f64; COST_CHANNELS],
     seat: Option<Box<dyn Seat>>,
     hard_override: bool,
+    screen: Screen,
     /// Running totals.
     pub stats: LearnedStats,
 }
@@ -124,6 +126,7 @@ impl LearnedLayer {
             costs: [0.0; COST_CHANNELS],
             seat: None,
             hard_override: false,
+            screen: Screen::HardLayer,
             stats: LearnedStats::default(),
         }
     }
@@ -141,6 +144,13 @@ impl LearnedLayer {
         self
     }
 
+    /// This layer offering candidates as `screen` says (default: only what the hard layer
+    /// admits).
+    pub fn with_screen(mut self, screen: Screen) -> LearnedLayer {
+        self.screen = screen;
+        self
+    }
+
     /// Says whether the hard layer rejected the GPT's proposal at the next decision (shown
     /// to a [`Seat`]; the layer's own agent does not read it).
     pub fn set_hard_override(&mut self, overridden: bool) {
@@ -154,7 +164,7 @@ impl LearnedLayer {
         drone: DroneId,
         proposal: Option<SectorDecision>,
     ) -> Decided {
-        let cands = sector_candidates(obs, drone, proposal, &self.reward, &self.scale);
+        let cands = sector_candidates(obs, drone, proposal, &self.reward, &self.scale, self.screen);
         let d = self.decide(obs, drone, DecisionKind::Sector, &cands);
         if let Action::Sector(a) = d.action {
             let unsafe_action = check_sector(obs, drone, a)
@@ -184,7 +194,15 @@ impl LearnedLayer {
         proposal: Option<StopDecision>,
         trip: Option<&[CustomerId]>,
     ) -> Decided {
-        let cands = stop_candidates(obs, drone, proposal, trip, &self.reward, &self.scale);
+        let cands = stop_candidates(
+            obs,
+            drone,
+            proposal,
+            trip,
+            &self.reward,
+            &self.scale,
+            self.screen,
+        );
         let d = self.decide(obs, drone, DecisionKind::Stop, &cands);
         if let Action::Stop(a) = d.action {
             let unsafe_action = match a {
@@ -219,7 +237,7 @@ impl LearnedLayer {
         self.hard_override = false;
         let chosen = &cands[choice.index.min(cands.len() - 1)];
         if let Some(seat) = self.seat.as_mut() {
-            seat.executed(chosen);
+            seat.executed(drone, chosen);
         }
         let has_proposal = cands.iter().any(|c| c.is_proposal);
         self.stats.decisions += 1;

@@ -88,6 +88,19 @@ impl Default for RewardSpec {
     }
 }
 
+/// Which candidates a decision offers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Screen {
+    /// Only what the hard layer admits (battery, capacity, duplicate visit, validity): the
+    /// layer's guarantee. Every shipped policy.
+    #[default]
+    HardLayer,
+    /// Also what the hard layer would refuse (customers the battery cannot reach and come back
+    /// from, sectors the drone cannot serve, hovering on a low battery), for agents trained or
+    /// measured without the hard layer. The engine's safety ledger counts what follows.
+    Unscreened,
+}
+
 /// An action the learned layer may choose.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Action {
@@ -374,7 +387,9 @@ pub fn stop_candidates(
     trip: Option<&[CustomerId]>,
     spec: &RewardSpec,
     scale: &Scale,
+    screen: Screen,
 ) -> Vec<Candidate> {
+    let offered = |d| screen == Screen::Unscreened || admissible_stop(obs, drone, d);
     let Some(mut ctx) = context(obs, drone, scale) else {
         return vec![plain(Action::Stop(StopDecision::ReturnToBase))];
     };
@@ -390,7 +405,7 @@ pub fn stop_candidates(
                 StopDecision::MoveToCustomer(c.id),
             )
         })
-        .filter(|&(_, d)| admissible_stop(obs, drone, d))
+        .filter(|&(_, d)| offered(d))
         .collect();
     customers.sort_by(|a, b| a.0.total_cmp(&b.0).then(key(a.1).cmp(&key(b.1))));
     ctx.nearest_m = customers.first().map(|c| c.0);
@@ -405,7 +420,7 @@ pub fn stop_candidates(
         .map(|(rank, &(_, d))| (Some(rank), d))
         .collect();
     if let Some(p @ StopDecision::MoveToCustomer(_)) = proposal {
-        if !actions.iter().any(|x| x.1 == p) && admissible_stop(obs, drone, p) {
+        if !actions.iter().any(|x| x.1 == p) && offered(p) {
             actions.push((None, p));
         }
     }
@@ -415,12 +430,12 @@ pub fn stop_candidates(
     });
     if let Some(c) = planned {
         let d = StopDecision::MoveToCustomer(c);
-        if !actions.iter().any(|x| x.1 == d) && admissible_stop(obs, drone, d) {
+        if !actions.iter().any(|x| x.1 == d) && offered(d) {
             actions.push((None, d));
         }
     }
     actions.push((None, StopDecision::ReturnToBase));
-    if can_hover(obs, drone) {
+    if screen == Screen::Unscreened || can_hover(obs, drone) {
         actions.push((None, StopDecision::Idle));
     }
     actions
@@ -441,6 +456,7 @@ pub fn sector_candidates(
     proposal: Option<SectorDecision>,
     spec: &RewardSpec,
     scale: &Scale,
+    screen: Screen,
 ) -> Vec<Candidate> {
     let survey = SectorSurvey::of(obs);
     let sectors: Vec<SectorDecision> = (0..obs.sector_count())
@@ -448,7 +464,9 @@ pub fn sector_candidates(
         .filter(|&s| {
             let wanted =
                 survey.demands[s.index()] > 0 || proposal == Some(SectorDecision::Sector(s));
-            wanted && obs.unclaimed_count(s) > 0 && survey.can_serve(obs, drone, s)
+            wanted
+                && obs.unclaimed_count(s) > 0
+                && (screen == Screen::Unscreened || survey.can_serve(obs, drone, s))
         })
         .map(SectorDecision::Sector)
         .collect();

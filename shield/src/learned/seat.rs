@@ -36,9 +36,9 @@ pub trait Seat: Send {
     /// The pick for `decision`. An index out of range is clamped to the last candidate.
     fn choose(&mut self, decision: &SeatDecision<'_>) -> Choice;
 
-    /// Told of every executed candidate, in order, right after it is picked (forced moves,
-    /// with a single candidate, included).
-    fn executed(&mut self, _chosen: &Candidate) {}
+    /// Told of every executed candidate and whose it is, in order, right after it is picked
+    /// (forced moves, with a single candidate, included).
+    fn executed(&mut self, _drone: DroneId, _chosen: &Candidate) {}
 
     /// Told once when the episode ends.
     fn end(&mut self) {}
