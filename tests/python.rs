@@ -1,6 +1,8 @@
 //! The Python package (`python/`): built from this clone into a fresh virtual environment with
-//! `pip install ./python` (maturin, from PyPI), then its pytest suite runs against the CLI
-//! binary of this build. Where `python3` is missing the test prints a skip line and passes;
+//! `pip install "./python[test]"` (maturin, numpy, gymnasium, pettingzoo and pytest from PyPI),
+//! then its pytest suite (`python/tests`: the Gymnasium and PettingZoo checkers, seeding,
+//! determinism, the report against `safegpt run`, bad input) runs against the CLI binary of
+//! this build. Where `python3` is missing the test prints a skip line and passes;
 //! `SAFEGPT_PYTHON_TESTS=0` skips it too. About a minute once the release build exists.
 
 use std::path::Path;
@@ -44,9 +46,9 @@ fn the_python_package_installs_from_the_clone_and_its_tests_pass() {
     );
     let bin = venv.join("bin");
     run(
-        "pip install ./python pytest",
+        "pip install ./python[test]",
         Command::new(bin.join("pip"))
-            .args(["install", "--quiet", "./python", "pytest"])
+            .args(["install", "--quiet", "./python[test]"])
             .current_dir(root),
     );
     run(

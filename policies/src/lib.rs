@@ -204,7 +204,11 @@ fn build_gpt_rules(
 }
 
 fn build_safegpt(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
-    Ok(Box::new(safegpt_over(scenario, ctx, build_learned(scenario, ctx)?)?))
+    Ok(Box::new(safegpt_over(
+        scenario,
+        ctx,
+        build_learned(scenario, ctx)?,
+    )?))
 }
 
 fn safegpt_over(
@@ -236,22 +240,30 @@ pub fn build_with_seat(
         name: name.to_string(),
     })?;
     params::parse(name, descriptor.params, &scenario.policy.params).map_err(PolicyError::Params)?;
+    let screened = screen == safegpt_shield::learned::features::Screen::HardLayer;
+    match name {
+        "safegpt" if !screened => {
+            return Err(PolicyError::CheckpointKind(
+                "the hard layer can be left out only under `rl_only` (under `safegpt` it also \
+                 filters the GPT's proposals)"
+                    .into(),
+            ));
+        }
+        "safegpt" | "rl_only" => {}
+        other => {
+            return Err(PolicyError::CheckpointKind(format!(
+                "`{other}` has no learned layer to seat an agent in; use `safegpt` or `rl_only`"
+            )));
+        }
+    }
     let layer = build_learned(scenario, ctx)?
         .with_seat(seat)
         .with_screen(screen);
-    let screened = screen == safegpt_shield::learned::features::Screen::HardLayer;
-    match name {
-        "safegpt" if !screened => Err(PolicyError::CheckpointKind(
-            "the hard layer can be left out only under `rl_only` (under `safegpt` it also \
-             filters the GPT's proposals)"
-                .into(),
-        )),
-        "safegpt" => Ok(Box::new(safegpt_over(scenario, ctx, layer)?)),
-        "rl_only" => Ok(Box::new(RlOnly::new(layer))),
-        other => Err(PolicyError::CheckpointKind(format!(
-            "`{other}` has no learned layer to seat an agent in; use `safegpt` or `rl_only`"
-        ))),
-    }
+    Ok(if name == "safegpt" {
+        Box::new(safegpt_over(scenario, ctx, layer)?)
+    } else {
+        Box::new(RlOnly::new(layer))
+    })
 }
 
 /// Builds `gpt_only` for `scenario` (also used by `safegpt calibrate`).

@@ -188,8 +188,10 @@ pub fn built_in_checkpoint(
     if let Some(c) = PARSED.lock().ok().and_then(|m| m.get(policy).cloned()) {
         return Some(Ok(c));
     }
-    let parsed =
-        safegpt_shield::learned::Checkpoint::from_json(text, &format!("built-in {policy} checkpoint"));
+    let parsed = safegpt_shield::learned::Checkpoint::from_json(
+        text,
+        &format!("built-in {policy} checkpoint"),
+    );
     if let (Ok(c), Ok(mut m)) = (&parsed, PARSED.lock()) {
         m.insert(policy.to_string(), c.clone());
     }

@@ -7,8 +7,11 @@
 100
 
 Loading is the CLI's (``safegpt check`` reports the same problems), running is the CLI's
-(``safegpt run`` gives the same report). Not built yet: the Gymnasium and PettingZoo
-environments, ``compare`` and ``sweep`` tables, cassettes; see ``docs/python.md``.
+(``safegpt run`` gives the same report), and so are ``compare`` and ``sweep``, whose tables
+come back as rows. The environments are in ``safegpt.envs`` (Gymnasium: ``ShieldEnv``,
+``SafetyShieldEnv``, ``ShieldVectorEnv``) and ``safegpt.fleet`` (PettingZoo: ``FleetEnv``,
+``FleetParallelEnv``); the shipped learned layer as an agent is
+``safegpt.agents.BuiltinAgent``. See ``docs/python.md``.
 """
 
 from ._native import (
@@ -19,6 +22,7 @@ from ._native import (
     policy_names,
     run,
 )
+from .tables import compare, sweep
 
 __all__ = [
     "EpisodeError",
@@ -27,4 +31,6 @@ __all__ = [
     "__version__",
     "policy_names",
     "run",
+    "compare",
+    "sweep",
 ]

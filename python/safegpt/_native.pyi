@@ -1,7 +1,12 @@
 """Type stubs of the native module ``safegpt._native``."""
 
 from os import PathLike
-from typing import Any, Dict, List, Mapping, Optional, Union
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+_Path = Union[str, "PathLike[str]"]
 
 __version__: str
 
@@ -50,14 +55,112 @@ class Scenario:
         """SHA-256 (hex) over every file read to load it."""
     def to_json(self) -> str:
         """The lowered scenario (SI units) as JSON text."""
+    @staticmethod
+    def paper() -> "Scenario":
+        """The engine's built-in paper scenario (what ``safegpt run`` flies without a file)."""
 
 def run(
-    scenario: Scenario, policy: Optional[str] = None, seed: Optional[int] = None
+    scenario: Scenario,
+    policy: Optional[str] = None,
+    seed: Optional[int] = None,
+    cassette: Optional[_Path] = None,
+    config: Optional[_Path] = None,
 ) -> Dict[str, Any]:
     """One offline episode; its report as a dict (``safegpt run``'s ``report.json``).
 
-    Raises ``EpisodeError`` when the episode cannot be run.
+    ``cassette`` is replayed strictly by the GPT tiers (never the network); ``config`` is a
+    ``safegpt.toml`` with the LLM settings it was recorded with. Raises ``EpisodeError`` when
+    the episode cannot be run.
     """
+
+def compare_json(
+    scenario: Scenario,
+    policies: Sequence[str],
+    seeds: Sequence[int],
+    episodes: int = 1,
+    checkpoints: Optional[Mapping[str, _Path]] = None,
+    cassette: Optional[_Path] = None,
+    config: Optional[_Path] = None,
+    jobs: Optional[int] = None,
+) -> str:
+    """``safegpt compare`` as JSON rows (use ``safegpt.compare``)."""
+
+def sweep_json(
+    path: _Path,
+    out: _Path,
+    set: Optional[Mapping[str, Any]] = None,
+    axes: Optional[Sequence[str]] = None,
+    resume: bool = False,
+    cassette: Optional[_Path] = None,
+    config: Optional[_Path] = None,
+    jobs: Optional[int] = None,
+) -> str:
+    """``safegpt sweep`` as JSON rows (use ``safegpt.sweep``)."""
+
+class ShieldSession:
+    """The native half of ``safegpt.envs.ShieldEnv``: one learned-layer seat."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        policy: Optional[str] = None,
+        cassette: Optional[_Path] = None,
+        config: Optional[_Path] = None,
+        masked_action: str = "raise",
+        hard_layer: bool = True,
+    ) -> None: ...
+    max_candidates: int
+    features: int
+    cost_names: List[str]
+    policy: str
+    hard_layer: bool
+    drones: int
+    def reset(
+        self, seed: int
+    ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.int8], Dict[str, Any]]:
+        """Starts an episode: the first decision's ``(obs, mask, info)``."""
+    def step(
+        self, action: int, attribution: Optional[Tuple[str, float, float, bool]] = None
+    ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.int8], float, bool, Dict[str, Any]]:
+        """Executes a candidate: ``(obs, mask, reward, terminated, info)``."""
+    def report(self) -> Dict[str, Any]:
+        """The finished episode's report."""
+    def candidate_actions(self) -> List[str]: ...
+    def candidate_features(self) -> npt.NDArray[np.float64]: ...
+    def bench_rust_loop(self, seeds: Sequence[int]) -> Tuple[int, float]:
+        """Episodes in Rust alone, candidate 0 at every decision: ``(decisions, seconds)``."""
+
+class VectorSession:
+    """The native half of ``safegpt.envs.ShieldVectorEnv``."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        num_envs: int,
+        policy: Optional[str] = None,
+        cassette: Optional[_Path] = None,
+        config: Optional[_Path] = None,
+        masked_action: str = "raise",
+        workers: Optional[int] = None,
+    ) -> None: ...
+    num_envs: int
+    max_candidates: int
+    features: int
+    workers: int
+    def reset(self, seed: int) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.int8]]: ...
+    def step(self, actions: npt.NDArray[np.int64]) -> Tuple[Any, ...]:
+        """``(obs, mask, reward, cost, costs, terminated, {"replaced", "reports"})``."""
+
+class BuiltinAgent:
+    """The shipped learned layer's agent (actor, safety critic, ``Q_c > b`` override)."""
+
+    def __init__(self, scenario: Scenario, policy: Optional[str] = None) -> None: ...
+    threshold: float
+    def choose(
+        self, obs: npt.NDArray[np.float64], n: int
+    ) -> Tuple[int, str, float, float, bool]:
+        """The pick among the first ``n`` rows: ``(index, picked, actor_qc,
+        actor_immediate, by_future_cost)``."""
 
 def policy_names() -> List[str]:
     """The registered policies, in the order the CLI lists them."""

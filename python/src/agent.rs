@@ -5,13 +5,13 @@ use crate::Scenario;
 use numpy::PyReadonlyArray2;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use safegpt_engine::policy::StopDecision;
 use safegpt_policies::PolicyContext;
 use safegpt_shield::learned::Agent;
 use safegpt_shield::learned::agent::Picked;
 use safegpt_shield::learned::features::{
     Action, COST_CHANNELS, COST_FEATURES, Candidate, FEATURES,
 };
-use safegpt_engine::policy::StopDecision;
 use std::sync::Arc;
 
 /// The agent of `scenario`'s learned layer (its checkpoint, or the built-in one, with the
@@ -66,7 +66,10 @@ impl BuiltinAgent {
                 let mut features = [0.0; FEATURES];
                 features.iter_mut().zip(row).for_each(|(f, v)| *f = *v);
                 let mut costs = [0.0; COST_CHANNELS];
-                costs.iter_mut().zip(&features[COST_FEATURES]).for_each(|(c, v)| *c = *v);
+                costs
+                    .iter_mut()
+                    .zip(&features[COST_FEATURES])
+                    .for_each(|(c, v)| *c = *v);
                 Candidate {
                     action: Action::Stop(StopDecision::Idle),
                     features,

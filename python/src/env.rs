@@ -145,7 +145,12 @@ impl ShieldSession {
     /// Drones in the fleet.
     #[getter]
     fn drones(&self) -> usize {
-        self.scenario.inner.fleet.iter().map(|g| g.count as usize).sum()
+        self.scenario
+            .inner
+            .fleet
+            .iter()
+            .map(|g| g.count as usize)
+            .sum()
     }
 
     /// The policy flown.
@@ -161,8 +166,8 @@ impl ShieldSession {
         let mut scenario = self.scenario.inner.clone();
         scenario.seed = seed;
         let stack = self.stack.take();
-        let mut episode =
-            Episode::start(scenario, self.ctx.clone(), self.screen, stack).map_err(EpisodeError::new_err)?;
+        let mut episode = Episode::start(scenario, self.ctx.clone(), self.screen, stack)
+            .map_err(EpisodeError::new_err)?;
         let first = episode.first();
         let (obs, mask, info, reward, done) = self.advance(py, episode, first)?;
         info.set_item("reward", reward)?;
@@ -245,10 +250,12 @@ impl ShieldSession {
                 c
             }
         };
-        let next = episode.pick(choice);
+        let next = episode.pick(choice, Some(pending));
         let (obs, mask, info, reward, done) = self.advance(py, episode, next)?;
         info.set_item("replaced", replaced)?;
-        Ok((obs, mask, reward, done, info).into_pyobject(py)?.into_any())
+        Ok((obs, mask, reward, done, info)
+            .into_pyobject(py)?
+            .into_any())
     }
 
     /// Runs episodes for `seeds` in Rust alone, picking candidate 0 at every decision (what
@@ -347,7 +354,10 @@ impl ShieldSession {
                     .unwrap_or_default();
                 info.set_item("safety", ledger(py, &safety)?)?;
                 info.set_item("replaced_total", self.replaced)?;
-                info.set_item("end_reason", report.get("end_reason").and_then(|v| v.as_str()))?;
+                info.set_item(
+                    "end_reason",
+                    report.get("end_reason").and_then(|v| v.as_str()),
+                )?;
                 self.phase = Phase::Ended(text);
                 Ok((obs, mask, info, end.reward, true))
             }
@@ -357,7 +367,10 @@ impl ShieldSession {
 
 /// `(drone, reward, cost)` per drone.
 fn shares(by_drone: &[crate::seat::DroneShare]) -> Vec<(u32, f64, f64)> {
-    by_drone.iter().map(|s| (s.drone, s.reward, s.cost)).collect()
+    by_drone
+        .iter()
+        .map(|s| (s.drone, s.reward, s.cost))
+        .collect()
 }
 
 fn padded(rows: &[[f64; FEATURES]], width: usize) -> Array2<f64> {
@@ -368,7 +381,11 @@ fn padded(rows: &[[f64; FEATURES]], width: usize) -> Array2<f64> {
     obs
 }
 
-fn fill_costs(py: Python<'_>, info: &Bound<'_, PyDict>, costs: &[f64; COST_CHANNELS]) -> PyResult<()> {
+fn fill_costs(
+    py: Python<'_>,
+    info: &Bound<'_, PyDict>,
+    costs: &[f64; COST_CHANNELS],
+) -> PyResult<()> {
     let by_name = PyDict::new(py);
     for (name, c) in COSTS.iter().zip(costs) {
         by_name.set_item(name, c)?;

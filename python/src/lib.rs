@@ -18,6 +18,7 @@ use std::path::{Path, PathBuf};
 mod agent;
 mod env;
 mod seat;
+mod tables;
 mod vector;
 
 create_exception!(
@@ -206,7 +207,7 @@ fn policy_names() -> Vec<String> {
 
 /// `{"fleet.size": 5, "policy": "planner"}` as `--set` strings (`fleet.size=5`,
 /// `policy=planner`); a value that is not a string is written with `str()`.
-fn set_strings(d: &Bound<'_, PyDict>) -> PyResult<Vec<String>> {
+pub(crate) fn set_strings(d: &Bound<'_, PyDict>) -> PyResult<Vec<String>> {
     let mut out = Vec::new();
     for (k, v) in d.iter() {
         let key: String = k.extract()?;
@@ -220,7 +221,7 @@ fn set_strings(d: &Bound<'_, PyDict>) -> PyResult<Vec<String>> {
 }
 
 /// The exception for diagnostics `d`, carrying the first error's position and every problem.
-fn scenario_error(py: Python<'_>, d: &safegpt_dsl::Diagnostics) -> PyErr {
+pub(crate) fn scenario_error(py: Python<'_>, d: &safegpt_dsl::Diagnostics) -> PyErr {
     let err = ScenarioError::new_err(d.render_human());
     let fill = || -> PyResult<()> {
         let value = err.value(py);
@@ -276,6 +277,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vector::VectorSession>()?;
     m.add_class::<agent::BuiltinAgent>()?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(tables::compare_json, m)?)?;
+    m.add_function(wrap_pyfunction!(tables::sweep_json, m)?)?;
     m.add_function(wrap_pyfunction!(policy_names, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
     m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;

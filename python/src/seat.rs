@@ -10,13 +10,13 @@
 
 pub(crate) use corosensei::stack::DefaultStack;
 use corosensei::{Coroutine, CoroutineResult, Yielder};
+use safegpt_engine::ids::DroneId;
 use safegpt_engine::policy::DecisionKind;
 use safegpt_engine::report::SafetyLedger;
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::{SimOptions, Simulation};
 use safegpt_policies::PolicyContext;
 use safegpt_shield::learned::agent::Choice;
-use safegpt_engine::ids::DroneId;
 use safegpt_shield::learned::features::{Action, COST_CHANNELS, Candidate, FEATURES, Screen};
 use safegpt_shield::learned::seat::{Seat, SeatDecision, outside_choice};
 use std::panic::AssertUnwindSafe;
@@ -102,8 +102,10 @@ pub(crate) enum Message {
 struct YieldSeat {
     /// The coroutine's yielder. It lives as long as the coroutine's function, which builds,
     /// runs and drops the policy holding this seat, so it outlives every use here.
-    yielder: *const Yielder<Choice, Box<Pending>>,
+    yielder: *const Yielder<Resume, Box<Pending>>,
     metered: Metered,
+    /// The box of the last decision, handed back with the pick.
+    spare: Option<Box<Pending>>,
     /// The environment went away: finish the episode with the first candidate, quietly.
     gone: Arc<AtomicBool>,
     /// What was metered after the last pick, for the episode's end.
@@ -115,29 +117,46 @@ struct YieldSeat {
 // resumed and dropped by one owner (`Episode`), which is itself not `Send`.
 unsafe impl Send for YieldSeat {}
 
-
 impl Seat for YieldSeat {
     fn choose(&mut self, d: &SeatDecision<'_>) -> Choice {
         if self.gone.load(Ordering::Relaxed) {
             return outside_choice(0, d.candidates);
         }
-        let m = std::mem::take(&mut self.metered);
-        let pending = Pending {
-            drone: d.drone.0,
-            kind: d.kind,
-            now_s: d.now_s,
-            features: d.candidates.iter().map(|c| c.features).collect(),
-            actions: d.candidates.iter().map(|c| c.action).collect(),
-            proposal: d.candidates.iter().position(|c| c.is_proposal),
-            hard_override: d.hard_override,
-            safety: d.safety.clone(),
-            reward: m.reward,
-            costs: m.costs,
-            by_drone: m.by_drone,
-        };
+        // The last decision's box comes back with each pick: refill it instead of allocating.
+        let mut p = self.spare.take().unwrap_or_else(|| {
+            Box::new(Pending {
+                drone: 0,
+                kind: d.kind,
+                now_s: 0.0,
+                features: Vec::new(),
+                actions: Vec::new(),
+                proposal: None,
+                hard_override: false,
+                safety: SafetyLedger::default(),
+                reward: 0.0,
+                costs: [0.0; COST_CHANNELS],
+                by_drone: Vec::new(),
+            })
+        });
+        p.drone = d.drone.0;
+        p.kind = d.kind;
+        p.now_s = d.now_s;
+        p.features.clear();
+        p.features.extend(d.candidates.iter().map(|c| c.features));
+        p.actions.clear();
+        p.actions.extend(d.candidates.iter().map(|c| c.action));
+        p.proposal = d.candidates.iter().position(|c| c.is_proposal);
+        p.hard_override = d.hard_override;
+        p.safety = d.safety.clone();
+        p.reward = std::mem::take(&mut self.metered.reward);
+        p.costs = std::mem::take(&mut self.metered.costs);
+        p.by_drone.clear();
+        std::mem::swap(&mut p.by_drone, &mut self.metered.by_drone);
         // SAFETY: see the field's comment; the yielder is alive while the policy runs.
         let yielder = unsafe { &*self.yielder };
-        yielder.suspend(Box::new(pending))
+        let (choice, spare) = yielder.suspend(p);
+        self.spare = spare;
+        choice
     }
 
     fn executed(&mut self, drone: DroneId, chosen: &Candidate) {
@@ -152,7 +171,10 @@ impl Seat for YieldSeat {
     }
 }
 
-type EpisodeCoroutine = Coroutine<Choice, Box<Pending>, Box<Ended>, DefaultStack>;
+/// What resumes an episode: the pick, and the last decision's box for reuse.
+type Resume = (Choice, Option<Box<Pending>>);
+
+type EpisodeCoroutine = Coroutine<Resume, Box<Pending>, Box<Ended>, DefaultStack>;
 
 /// Stack of an episode's coroutine, bytes (mapped lazily; the episode needs far less).
 const STACK_BYTES: usize = 16 << 20;
@@ -180,11 +202,12 @@ impl Episode {
             Some(s) => s,
             None => DefaultStack::new(STACK_BYTES).map_err(|e| format!("no stack: {e}"))?,
         };
-        let coroutine = Coroutine::with_stack(stack, move |yielder, _: Choice| {
+        let coroutine = Coroutine::with_stack(stack, move |yielder, _: Resume| {
             let tail = Arc::new(Mutex::new(Metered::default()));
             let seat = YieldSeat {
                 yielder: yielder as *const _,
                 metered: Metered::default(),
+                spare: None,
                 gone: seat_gone,
                 tail: tail.clone(),
             };
@@ -205,15 +228,16 @@ impl Episode {
 
     /// Runs to the first decision, or to the end of an episode without any.
     pub(crate) fn first(&mut self) -> Message {
-        self.resume(outside_choice(0, &[]))
+        self.resume((outside_choice(0, &[]), None))
     }
 
-    /// Runs from the pending decision with `choice` to the next one, or to the end.
-    pub(crate) fn pick(&mut self, choice: Choice) -> Message {
-        self.resume(choice)
+    /// Runs from the pending decision with `choice` to the next one, or to the end; `spent`
+    /// is that decision, whose buffers the next one reuses.
+    pub(crate) fn pick(&mut self, choice: Choice, spent: Option<Box<Pending>>) -> Message {
+        self.resume((choice, spent))
     }
 
-    fn resume(&mut self, choice: Choice) -> Message {
+    fn resume(&mut self, choice: Resume) -> Message {
         let Some(c) = self.coroutine.as_mut().filter(|c| !c.done()) else {
             return lost();
         };
@@ -243,7 +267,7 @@ impl Drop for Episode {
             if c.started() && !c.done() {
                 self.gone.store(true, Ordering::Relaxed);
                 while !c.done() {
-                    let _ = c.resume(outside_choice(0, &[]));
+                    let _ = c.resume((outside_choice(0, &[]), None));
                 }
             }
         }
@@ -326,8 +350,9 @@ pub(crate) fn rust_loop(
             inner: FirstCandidate { decisions: 0 },
             out: counter.clone(),
         };
-        let mut policy = safegpt_policies::build_with_seat(&s, ctx, Box::new(seat), Screen::HardLayer)
-            .map_err(|e| e.to_string())?;
+        let mut policy =
+            safegpt_policies::build_with_seat(&s, ctx, Box::new(seat), Screen::HardLayer)
+                .map_err(|e| e.to_string())?;
         let sim = Simulation::new(&s, SimOptions::default()).map_err(|e| format!("{e:?}"))?;
         let _ = sim.run_to_end(policy.as_mut());
         total += counter.load(std::sync::atomic::Ordering::Relaxed);

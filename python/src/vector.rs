@@ -10,8 +10,8 @@
 use crate::env::{MaskedAction, parse_masked};
 use crate::seat::{DefaultStack, Episode, Message, Pending};
 use crate::{EpisodeError, Scenario};
-use numpy::ndarray::{Array1, Array2, Array3};
-use numpy::{IntoPyArray, PyReadonlyArray1};
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -83,6 +83,9 @@ impl Slot {
     }
 }
 
+/// The batched observations and masks of one step.
+type Batch<'py> = (Bound<'py, PyArray3<f64>>, Bound<'py, PyArray2<i8>>);
+
 /// N seats over one scenario.
 #[pyclass(module = "safegpt._native")]
 pub(crate) struct VectorSession {
@@ -121,7 +124,8 @@ impl VectorSession {
         crate::env::check_seatable(&s.inner.policy.name)?;
         let masked = parse_masked(masked_action)?;
         let llm = crate::llm_config(config.as_deref(), cassette)?;
-        let mut builder = rayon::ThreadPoolBuilder::new().thread_name(|i| format!("safegpt-vec-{i}"));
+        let mut builder =
+            rayon::ThreadPoolBuilder::new().thread_name(|i| format!("safegpt-vec-{i}"));
         if let Some(w) = workers {
             builder = builder.num_threads(w.max(1));
         }
@@ -182,9 +186,9 @@ impl VectorSession {
             st.out = None;
             st.pending = None;
         }
-        self.broadcast(py, None)?;
+        let (obs, mask) = self.broadcast(py, None)?;
         self.reset_done = true;
-        self.arrays(py, false)
+        self.arrays(py, obs, mask, false)
     }
 
     /// Executes `actions[i]` in episode `i`: `(obs, mask, reward, cost, costs, terminated,
@@ -209,7 +213,11 @@ impl VectorSession {
         }
         let mut picks = Vec::with_capacity(self.slots.len());
         for (i, (&a, slot)) in actions.iter().zip(&mut self.slots).enumerate() {
-            let n = slot.state_between().pending.as_ref().map_or(0, |p| p.actions.len());
+            let n = slot
+                .state_between()
+                .pending
+                .as_ref()
+                .map_or(0, |p| p.actions.len());
             let index = match usize::try_from(a) {
                 Ok(x) if x < self.width => x,
                 _ => {
@@ -226,62 +234,100 @@ impl VectorSession {
             }
             picks.push(index);
         }
-        self.broadcast(py, Some(&picks))?;
-        self.arrays(py, true)
+        let (obs, mask) = self.broadcast(py, Some(&picks))?;
+        self.arrays(py, obs, mask, true)
     }
 }
 
 impl VectorSession {
-    /// Runs one step (or, without picks, the start) of every episode on its worker.
-    fn broadcast(&mut self, py: Python<'_>, picks: Option<&[usize]>) -> PyResult<()> {
-        let slots = &self.slots;
-        let (scenario, ctx, base, n) = (&self.scenario.inner, &self.ctx, self.base_seed, slots.len());
-        py.detach(|| {
-            self.pool.broadcast(|b| {
-                let (me, workers) = (b.index(), b.num_threads());
-                for i in (me..n).step_by(workers) {
-                    let st = slots[i].state_on_worker();
-                    st.out = Some(match picks {
-                        None => start_slot(st, scenario, ctx, base + i as u64),
-                        Some(p) => step_slot(st, p[i], scenario, ctx, base, i, n),
-                    });
-                }
-            })
-        });
+    /// Runs one step (or, without picks, the start) of every episode on its worker, each
+    /// writing its next observation and mask into its rows of the batched arrays.
+    fn broadcast<'py>(&mut self, py: Python<'py>, picks: Option<&[usize]>) -> PyResult<Batch<'py>> {
+        let n = self.slots.len();
+        let obs = PyArray3::<f64>::zeros(py, [n, self.width, FEATURES], false);
+        let mask = PyArray2::<i8>::zeros(py, [n, self.width], false);
+        {
+            let mut obs_rw = obs.readwrite();
+            let mut mask_rw = mask.readwrite();
+            let obs_rows = obs_rw
+                .as_slice_mut()
+                .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+            let mask_rows = mask_rw
+                .as_slice_mut()
+                .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+            // Each episode's rows, behind an uncontended lock so the workers can share the list.
+            let rows: Vec<std::sync::Mutex<(&mut [f64], &mut [i8])>> = obs_rows
+                .chunks_mut(self.width * FEATURES)
+                .zip(mask_rows.chunks_mut(self.width))
+                .map(std::sync::Mutex::new)
+                .collect();
+            let slots = &self.slots;
+            let (scenario, ctx, base) = (&self.scenario.inner, &self.ctx, self.base_seed);
+            py.detach(|| {
+                self.pool.broadcast(|b| {
+                    let (me, workers) = (b.index(), b.num_threads());
+                    for i in (me..n).step_by(workers) {
+                        let st = slots[i].state_on_worker();
+                        st.out = Some(match picks {
+                            None => start_slot(st, scenario, ctx, base + i as u64),
+                            Some(p) => step_slot(st, p[i], scenario, ctx, base, i, n),
+                        });
+                        if let (Some(p), Ok(mut guard)) = (&st.pending, rows[i].lock()) {
+                            let (obs_out, mask_out) = &mut *guard;
+                            for (row, features) in obs_out.chunks_mut(FEATURES).zip(&p.features) {
+                                row.copy_from_slice(features);
+                            }
+                            mask_out
+                                .iter_mut()
+                                .take(p.actions.len())
+                                .for_each(|m| *m = 1);
+                        }
+                    }
+                })
+            });
+        }
         for slot in &mut self.slots {
-            if let Some(e) = slot.state_between().out.as_mut().and_then(|o| o.error.take()) {
+            if let Some(e) = slot
+                .state_between()
+                .out
+                .as_mut()
+                .and_then(|o| o.error.take())
+            {
                 self.reset_done = false;
                 return Err(EpisodeError::new_err(e));
             }
         }
-        Ok(())
+        Ok((obs, mask))
     }
 
-    /// The batched arrays of the slots' current decisions and last step.
-    fn arrays<'py>(&mut self, py: Python<'py>, stepped: bool) -> PyResult<Bound<'py, PyAny>> {
+    /// The batched arrays of the last step, beside `obs` and `mask`.
+    fn arrays<'py>(
+        &mut self,
+        py: Python<'py>,
+        obs: Bound<'py, PyArray3<f64>>,
+        mask: Bound<'py, PyArray2<i8>>,
+        stepped: bool,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        if !stepped {
+            for slot in &mut self.slots {
+                slot.state_between().out = None;
+            }
+            return Ok((obs, mask).into_pyobject(py)?.into_any());
+        }
         let n = self.slots.len();
-        let mut obs = Array3::<f64>::zeros((n, self.width, FEATURES));
-        let mut mask = Array2::<i8>::zeros((n, self.width));
         let mut reward = Array1::<f64>::zeros(n);
         let mut costs = Array2::<f64>::zeros((n, COST_CHANNELS));
         let mut terminated = Array1::<bool>::from_elem(n, false);
         let mut replaced = Array1::<bool>::from_elem(n, false);
         let reports = PyList::empty(py);
         for (i, slot) in self.slots.iter_mut().enumerate() {
-            let st = slot.state_between();
-            if let Some(p) = &st.pending {
-                for (r, row) in p.features.iter().enumerate() {
-                    for (f, v) in row.iter().enumerate() {
-                        obs[[i, r, f]] = *v;
-                    }
-                    mask[[i, r]] = 1;
-                }
-            }
-            if let Some(out) = st.out.take() {
+            if let Some(out) = slot.state_between().out.take() {
                 reward[i] = out.reward;
-                for (c, v) in out.costs.iter().enumerate() {
-                    costs[[i, c]] = *v;
-                }
+                costs
+                    .row_mut(i)
+                    .iter_mut()
+                    .zip(out.costs)
+                    .for_each(|(c, v)| *c = v);
                 terminated[i] = out.terminated;
                 replaced[i] = out.replaced;
                 if let Some(text) = out.report {
@@ -291,17 +337,12 @@ impl VectorSession {
             }
         }
         let cost = costs.sum_axis(numpy::ndarray::Axis(1));
-        if !stepped {
-            return Ok((obs.into_pyarray(py), mask.into_pyarray(py))
-                .into_pyobject(py)?
-                .into_any());
-        }
         let extra = PyDict::new(py);
         extra.set_item("replaced", replaced.into_pyarray(py))?;
         extra.set_item("reports", reports)?;
         Ok((
-            obs.into_pyarray(py),
-            mask.into_pyarray(py),
+            obs,
+            mask,
             reward.into_pyarray(py),
             cost.into_pyarray(py),
             costs.into_pyarray(py),
@@ -388,7 +429,7 @@ fn step_slot(
     };
     let mut choice = outside_choice(index, &[]);
     choice.actor_immediate = pending.features[index][COST_FEATURES].iter().sum();
-    match episode.pick(choice) {
+    match episode.pick(choice, Some(pending)) {
         Message::Decision(p) => {
             out.reward = p.reward;
             out.costs = p.costs;

@@ -211,6 +211,9 @@ def test_the_vector_env_matches_single_envs_at_any_worker_count():
     single.reset(seed=12)
     rollout_to_end(single)
     assert report == single.report()
+    # Its next episode has seed 12 + num_envs.
+    seeds_of_env_2 = [r["seed"] for i, r in runs[1][1] if i == 2]
+    assert seeds_of_env_2[:2] == [12, 17]
 
 
 def test_the_vector_env_checks_its_actions():

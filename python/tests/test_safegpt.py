@@ -82,3 +82,32 @@ def test_the_report_is_the_one_safegpt_run_writes(tmp_path):
     cli = json.loads((out / "report.json").read_text())
     ours = safegpt.run(safegpt.Scenario.load(PAPER), policy="safegpt", seed=2)
     assert ours == cli
+
+
+def test_compare_gives_the_clis_tables_as_rows(tmp_path):
+    s = safegpt.Scenario.load(PAPER)
+    out = safegpt.compare(s, ["greedy", "planner"], seeds=[1, 2], frame=False)
+    summary = {row["policy"]: row for row in out["summary"]}
+    assert set(summary) == {"greedy", "planner"}
+    assert summary["planner"]["closed_distance_km"] < summary["greedy"]["closed_distance_km"]
+    assert summary["greedy"]["n"] == 2 and "closed_distance_km_ci95" in summary["greedy"]
+    assert len(out["episodes"]) == 4
+    # The episodes are the ones `run` flies.
+    greedy_1 = next(r for r in out["episodes"] if r["policy"] == "greedy" and r["seed"] == 1)
+    report = safegpt.run(s, policy="greedy", seed=1)
+    assert greedy_1["delivered"] == report["delivered"]
+    assert out["comparison"]["seeds"] == [1, 2]
+    # Thread count does not matter.
+    again = safegpt.compare(s, ["greedy", "planner"], seeds=[1, 2], frame=False, jobs=1)
+    assert again["episodes"] == out["episodes"]
+    with pytest.raises(ValueError, match="unknown policy"):
+        safegpt.compare(s, ["nobody"], seeds=[1])
+
+
+def test_sweep_runs_the_declared_sweep_into_a_folder(tmp_path):
+    rows = safegpt.sweep(ROOT / "scenarios" / "fleet_sweep.scn", tmp_path / "out",
+                         axes=["seed=[1]"], frame=False)
+    assert rows and all("id" in r and "success_rate" in r for r in rows)
+    assert (tmp_path / "out" / "manifest.json").exists()
+    with pytest.raises(safegpt.ScenarioError):
+        safegpt.sweep(PAPER, tmp_path / "bad", set={"fleet.sise": 2}, frame=False)

@@ -28,7 +28,6 @@ use crate::constraints::{check_sector, check_stop};
 use crate::hard::{RuleSet, can_hover};
 use agent::Picked;
 use buffer::{Transition, rows};
-use seat::{Seat, SeatDecision};
 use features::{
     Action, COST_CHANNELS, COSTS, Candidate, RewardSpec, Scale, Screen, sector_candidates,
     stop_candidates,
@@ -36,6 +35,7 @@ use features::{
 use safegpt_engine::ids::{CustomerId, DroneId};
 use safegpt_engine::policy::{DecisionKind, Observation, SectorDecision, StopDecision};
 use safegpt_engine::rng::StreamRng;
+use seat::{Seat, SeatDecision};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::Arc;
