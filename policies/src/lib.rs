@@ -228,13 +228,14 @@ fn build_rl_only(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Pol
 /// Builds the policy `scenario` names, which must have a learned layer (`safegpt` or
 /// `rl_only`), with `seat` picking in the layer's place (the Python environments' agent) among
 /// candidates screened by `screen` (only `rl_only` may go without the hard layer: `safegpt`'s
-/// hard layer also filters the GPT's proposals).
+/// hard layer also filters the GPT's proposals). The policy is `Send`: the Python
+/// environments rely on it.
 pub fn build_with_seat(
     scenario: &Scenario,
     ctx: &PolicyContext,
     seat: Box<dyn safegpt_shield::learned::seat::Seat>,
     screen: safegpt_shield::learned::features::Screen,
-) -> Result<Box<dyn Policy>, PolicyError> {
+) -> Result<Box<dyn Policy + Send>, PolicyError> {
     let name = scenario.policy.name.as_str();
     let descriptor = registry::descriptor(name).ok_or_else(|| PolicyError::Unknown {
         name: name.to_string(),

@@ -166,7 +166,9 @@ class ShieldVectorEnv(gym.vector.VectorEnv):
     ``reset(seed=s)`` starts episode ``i`` with seed ``s + i``; an episode that terminates
     starts its next one in the same step (``AutoresetMode.SAME_STEP``), with seed
     ``s + i + k * num_envs`` for its k-th episode, so ``obs[i]`` is the new episode's first
-    decision and ``info["reports"]`` lists ``(i, report)`` of the finished ones. Actions are
+    decision, ``info["reports"]`` lists ``(i, report)`` of the finished ones and
+    ``info["reset_reward"]`` holds the new episode's reward before its first decision (as
+    ``ShieldEnv.reset``'s ``info["reward"]``; 0 on the shipped scenarios). Actions are
     candidate indices, checked against ``info["action_mask"]`` as ``ShieldEnv`` checks them.
     Results do not depend on ``workers``.
     """
@@ -191,8 +193,14 @@ class ShieldVectorEnv(gym.vector.VectorEnv):
         self._mask = np.zeros((num_envs, n), dtype=np.int8)
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
-        self._np_random_seed = seed
-        base = seed if seed is not None else int(np.random.default_rng().integers(0, 2**62))
+        """Starts episode ``i`` with seed ``seed + i``; without a seed the base is drawn from
+        a generator seeded by the last seeded reset."""
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        elif not hasattr(self, "_rng"):
+            self._rng = np.random.default_rng()
+        base = seed if seed is not None else int(self._rng.integers(0, 2**62))
+        self._np_random_seed = base
         obs, mask = self._session.reset(base)
         self._mask = mask
         return obs, {"action_mask": mask, "seed": base}
@@ -202,7 +210,8 @@ class ShieldVectorEnv(gym.vector.VectorEnv):
         obs, mask, reward, cost, costs, terminated, extra = self._session.step(a)
         self._mask = mask
         info = {"action_mask": mask, "cost": cost, "costs": costs,
-                "replaced": extra["replaced"], "reports": extra["reports"]}
+                "replaced": extra["replaced"], "reset_reward": extra["reset_reward"],
+                "reports": extra["reports"]}
         return obs, reward, terminated, np.zeros(self.num_envs, dtype=bool), info
 
     def action_masks(self) -> np.ndarray:

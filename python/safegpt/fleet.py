@@ -125,8 +125,9 @@ class FleetEnv(AECEnv):
         if self.terminations[agent] or self.truncations[agent]:
             self._was_dead_step(action)
             return
-        self._cumulative_rewards[agent] = 0.0
+        # A refused action raises here and leaves the decision, and the reward owed, pending.
         obs, mask, reward, terminated, info = self._core.session.step(int(action), None)
+        self._cumulative_rewards[agent] = 0.0
         shares = self._core.shares(info)
         self.rewards = {a: shares.get(a, (0.0, 0.0))[0] for a in self.agents}
         if terminated:

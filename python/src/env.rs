@@ -55,6 +55,8 @@ enum Phase {
     Deciding(Episode, Box<Pending>),
     /// The episode ended; its report (JSON text).
     Ended(String),
+    /// The episode failed with this error (raised when it happened).
+    Failed(String),
 }
 
 /// One learned-layer seat over episodes of a scenario.
@@ -203,6 +205,11 @@ impl ShieldSession {
                     "step() after the episode terminated: call reset() to start another",
                 ));
             }
+            Phase::Failed(why) => {
+                let message = format!("step() after the episode failed ({why}): call reset()");
+                self.phase = Phase::Failed(why);
+                return Err(PyRuntimeError::new_err(message));
+            }
         };
         let n = pending.actions.len();
         let index = match usize::try_from(action) {
@@ -339,7 +346,13 @@ impl ShieldSession {
             }
             Message::Ended(end) => {
                 self.stack = episode.into_stack();
-                let text = end.report.map_err(EpisodeError::new_err)?;
+                let text = match end.report {
+                    Ok(text) => text,
+                    Err(why) => {
+                        self.phase = Phase::Failed(why.clone());
+                        return Err(EpisodeError::new_err(why));
+                    }
+                };
                 let report: serde_json::Value = serde_json::from_str(&text)
                     .map_err(|e| EpisodeError::new_err(e.to_string()))?;
                 let obs = Array2::<f64>::zeros((self.width, FEATURES)).into_pyarray(py);

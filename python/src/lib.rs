@@ -176,7 +176,8 @@ fn run<'py>(
 }
 
 /// The LLM settings of `config` (a `safegpt.toml`; default settings without one), with
-/// `cassette` replayed strictly when given (never the network).
+/// `cassette` replayed strictly when given. Python runs are offline: whatever mode the config
+/// names, a cassette is only replayed, and a config whose backend is a server needs one.
 pub(crate) fn llm_config(
     config: Option<&Path>,
     cassette: Option<PathBuf>,
@@ -189,9 +190,13 @@ pub(crate) fn llm_config(
         }
         None => safegpt_llm::LlmConfig::default(),
     };
-    if let Some(path) = cassette {
-        llm.cassette = Some(path);
-        llm.mode = safegpt_llm::RecordMode::Replay;
+    llm.mode = safegpt_llm::RecordMode::Replay;
+    llm.cassette = cassette;
+    if llm.cassette.is_none() && llm.backend == safegpt_llm::BackendKind::Openai {
+        return Err(PyValueError::new_err(
+            "this config's LLM backend is a server, and Python runs offline: give the \
+             cassette to replay (cassette=...), or record one with `safegpt run --record-mode`",
+        ));
     }
     Ok(llm)
 }

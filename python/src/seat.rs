@@ -91,7 +91,7 @@ pub(crate) struct Ended {
     pub by_drone: Vec<DroneShare>,
 }
 
-/// What the episode thread sends.
+/// What an episode hands out when it suspends or ends.
 pub(crate) enum Message {
     Decision(Box<Pending>),
     Ended(Box<Ended>),
@@ -112,9 +112,11 @@ struct YieldSeat {
     tail: Arc<Mutex<Metered>>,
 }
 
-// SAFETY: `Seat` asks for `Send` because policies may move between threads before an episode
-// starts. This seat never leaves the thread that runs its coroutine: the coroutine is created,
-// resumed and dropped by one owner (`Episode`), which is itself not `Send`.
+// SAFETY: `Seat` asks for `Send`; the only field that is not is the yielder pointer, which is
+// read only inside `choose`, that is on the coroutine's own stack, whatever thread is running
+// it. A single-env episode is owned by an `unsendable` Python object; a vector episode stays on
+// its worker (`vector.rs`). Were a suspended coroutine moved, everything on its stack would be
+// `Send` (`build_with_seat` returns a `dyn Policy + Send`).
 unsafe impl Send for YieldSeat {}
 
 impl Seat for YieldSeat {

@@ -43,22 +43,29 @@ struct SlotState {
 }
 
 /// What one slot's step produced.
+#[derive(Default)]
 struct SlotOut {
     reward: f64,
     costs: [f64; COST_CHANNELS],
     terminated: bool,
     replaced: bool,
+    /// Reward of forced moves before the first decision of an episode started in this step.
+    reset_reward: f64,
     /// The finished episode's report (JSON), when it terminated.
     report: Option<String>,
     error: Option<String>,
 }
 
-// SAFETY: a slot's state is only read or written by the worker thread recorded in `owner`
-// (checked on every access, which panics on a mismatch instead of racing), inside a
-// `broadcast` that the caller joins before it reads `out`; outside a broadcast only the
-// caller, holding `&mut VectorSession`, touches `out` and `pending`'s plain data.
+// SAFETY: during a `broadcast` slot `i` is touched only by worker `i % workers` (the split
+// is fixed for the session's life, so no two threads ever reach one slot in the same
+// broadcast), and the caller joins the broadcast before it reads `out`; between broadcasts
+// only the caller, holding `&mut VectorSession`, touches `out` and `pending`. The owner
+// check in `state_on_worker` guards the split itself (a changed mapping panics), not races.
+// Episodes are resumed and dropped only on their workers (see `Drop for VectorSession`).
 unsafe impl Sync for Slot {}
-// SAFETY: as above; the slots move with the session, their episodes never run elsewhere.
+// SAFETY: a slot moves between threads only with the session, while no broadcast runs; its
+// suspended episode is not resumed there, and everything on an episode's stack is `Send`
+// anyway (`build_with_seat` returns a `dyn Policy + Send`).
 unsafe impl Send for Slot {}
 
 impl Slot {
@@ -77,7 +84,8 @@ impl Slot {
         }
     }
 
-    /// The state, for the caller between broadcasts (no worker runs).
+    /// The state, for the caller between broadcasts (no worker runs). Never resumes or drops
+    /// the episode.
     fn state_between(&mut self) -> &mut SlotState {
         self.state.get_mut()
     }
@@ -239,6 +247,21 @@ impl VectorSession {
     }
 }
 
+impl Drop for VectorSession {
+    fn drop(&mut self) {
+        // Finish and drop every suspended episode on its own worker, before the pool goes.
+        let slots = &self.slots;
+        let n = slots.len();
+        self.pool.broadcast(|b| {
+            for i in (b.index()..n).step_by(b.num_threads()) {
+                let st = slots[i].state_on_worker();
+                st.episode = None;
+                st.pending = None;
+            }
+        });
+    }
+}
+
 impl VectorSession {
     /// Runs one step (or, without picks, the start) of every episode on its worker, each
     /// writing its next observation and mask into its rows of the batched arrays.
@@ -269,7 +292,7 @@ impl VectorSession {
                     for i in (me..n).step_by(workers) {
                         let st = slots[i].state_on_worker();
                         st.out = Some(match picks {
-                            None => start_slot(st, scenario, ctx, base + i as u64),
+                            None => start_slot(st, scenario, ctx, base.wrapping_add(i as u64)),
                             Some(p) => step_slot(st, p[i], scenario, ctx, base, i, n),
                         });
                         if let (Some(p), Ok(mut guard)) = (&st.pending, rows[i].lock()) {
@@ -319,6 +342,7 @@ impl VectorSession {
         let mut costs = Array2::<f64>::zeros((n, COST_CHANNELS));
         let mut terminated = Array1::<bool>::from_elem(n, false);
         let mut replaced = Array1::<bool>::from_elem(n, false);
+        let mut reset_reward = Array1::<f64>::zeros(n);
         let reports = PyList::empty(py);
         for (i, slot) in self.slots.iter_mut().enumerate() {
             if let Some(out) = slot.state_between().out.take() {
@@ -330,6 +354,7 @@ impl VectorSession {
                     .for_each(|(c, v)| *c = v);
                 terminated[i] = out.terminated;
                 replaced[i] = out.replaced;
+                reset_reward[i] = out.reset_reward;
                 if let Some(text) = out.report {
                     let report = py.import("json")?.call_method1("loads", (text,))?;
                     reports.append((i, report))?;
@@ -339,6 +364,7 @@ impl VectorSession {
         let cost = costs.sum_axis(numpy::ndarray::Axis(1));
         let extra = PyDict::new(py);
         extra.set_item("replaced", replaced.into_pyarray(py))?;
+        extra.set_item("reset_reward", reset_reward.into_pyarray(py))?;
         extra.set_item("reports", reports)?;
         Ok((
             obs,
@@ -361,14 +387,7 @@ fn start_slot(
     ctx: &PolicyContext,
     seed: u64,
 ) -> SlotOut {
-    let mut out = SlotOut {
-        reward: 0.0,
-        costs: [0.0; COST_CHANNELS],
-        terminated: false,
-        replaced: false,
-        report: None,
-        error: None,
-    };
+    let mut out = SlotOut::default();
     let mut s = scenario.clone();
     s.seed = seed;
     st.seed = seed;
@@ -408,14 +427,7 @@ fn step_slot(
     i: usize,
     n: usize,
 ) -> SlotOut {
-    let mut out = SlotOut {
-        reward: 0.0,
-        costs: [0.0; COST_CHANNELS],
-        terminated: false,
-        replaced: false,
-        report: None,
-        error: None,
-    };
+    let mut out = SlotOut::default();
     let (Some(episode), Some(pending)) = (st.episode.as_mut(), st.pending.take()) else {
         out.error = Some(format!("episode {i} has no pending decision"));
         return out;
@@ -447,8 +459,11 @@ fn step_slot(
                     return out;
                 }
             }
-            let next_seed = base + i as u64 + st.started * n as u64;
+            let next_seed = base
+                .wrapping_add(i as u64)
+                .wrapping_add(st.started.wrapping_mul(n as u64));
             let first = start_slot(st, scenario, ctx, next_seed);
+            out.reset_reward = first.reward;
             if first.error.is_some() {
                 out.error = first.error;
             }

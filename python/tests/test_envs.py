@@ -173,6 +173,9 @@ def test_bad_construction_raises():
         ShieldEnv(PAPER, set={"fleet.sise": 3})
     with pytest.raises(safegpt.EpisodeError, match="cassette"):
         ShieldEnv(PAPER, cassette=str(ROOT / "no_such_cassette.jsonl")).reset(seed=1)
+    # Python runs offline: a server config without a cassette is refused up front.
+    with pytest.raises(ValueError, match="offline"):
+        ShieldEnv(PAPER, config=str(ROOT / "configs" / "smollm2.toml"))
 
 
 def test_a_real_model_cassette_replays_through_the_env():
@@ -216,6 +219,34 @@ def test_the_vector_env_matches_single_envs_at_any_worker_count():
     assert seeds_of_env_2[:2] == [12, 17]
 
 
+def test_the_vector_env_meters_each_episode_as_its_report():
+    n = 4
+    v = ShieldVectorEnv(PAPER, num_envs=n, policy="safegpt", masked_action="replace")
+    obs, info = v.reset(seed=30)
+    ret, cost = np.zeros(n), np.zeros((n, 4))
+    checked, replaced = 0, 0
+    rng = np.random.default_rng(0)
+    while checked < 6:
+        # Some out-of-mask picks, which "replace" runs as candidate 0.
+        actions = rng.integers(0, v.single_action_space.n, size=n)
+        obs, reward, term, trunc, info = v.step(actions)
+        replaced += int(info["replaced"].sum())
+        ret += reward
+        cost += info["costs"]
+        for i, report in info["reports"]:
+            learned = report["policy_stats"]["learned"]
+            assert ret[i] == pytest.approx(learned["episode_return"], abs=1e-9)
+            assert list(cost[i]) == pytest.approx(
+                [learned["episode_cost"][c] for c in
+                 ["battery_margin", "sector_imbalance", "inefficient_route", "no_progress"]],
+                abs=1e-9)
+            assert sum(report["safety"].values()) == 0
+            checked += 1
+        ret[term] = info["reset_reward"][term]
+        cost[term] = 0.0
+    assert replaced > 0
+
+
 def test_the_vector_env_checks_its_actions():
     v = ShieldVectorEnv(PAPER, num_envs=3)
     with pytest.raises(RuntimeError, match="before reset"):
@@ -224,10 +255,10 @@ def test_the_vector_env_checks_its_actions():
     with pytest.raises(ValueError, match="expected 3 actions"):
         v.step(np.zeros(2, dtype=np.int64))
     bad = np.zeros(3, dtype=np.int64)
-    bad[1] = v.single_action_space.n - 1
-    if info["action_mask"][1, -1] == 0:
-        with pytest.raises(ValueError, match="masked"):
-            v.step(bad)
+    bad[1] = int(info["action_mask"][1].sum())  # the first masked index
+    assert bad[1] < v.single_action_space.n
+    with pytest.raises(ValueError, match="masked"):
+        v.step(bad)
     bad[1] = 99
     with pytest.raises(IndexError):
         v.step(bad)

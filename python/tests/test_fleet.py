@@ -45,11 +45,29 @@ def test_each_drone_gets_what_its_decisions_earned():
     report = env.report()
     assert sum(totals.values()) == pytest.approx(
         report["policy_stats"]["learned"]["episode_return"], abs=1e-9)
-    # Drones that delivered more earned more.
-    by_drone = {f"drone_{d['drone']}": d["deliveries"] for d in report["drones"]}
-    best = max(by_drone, key=by_drone.get)
-    worst = min(by_drone, key=by_drone.get)
-    assert totals[best] > totals[worst]
+    # Each drone earned +1 per package it delivered, less its kilometres and battery (and
+    # 0.02 per hover step): a reward credited to the wrong drone would be off by whole units.
+    for d in report["drones"]:
+        mine = (d["deliveries"] - 0.05 * d["distance_m"] / 1000
+                - d["energy_used_kwh"] / d["start_kwh"])
+        assert -0.25 < totals[f"drone_{d['drone']}"] - mine <= 1e-9, d
+
+
+def test_a_refused_action_keeps_the_decision_and_the_reward_owed():
+    env = FleetEnv(PAPER)
+    env.reset(seed=4)
+    for _ in range(30):  # until the selected drone has reward waiting
+        obs, reward, *_ , info = env.last()
+        if reward != 0.0:
+            break
+        env.step(0)
+    agent, (obs, reward, _, _, info) = env.agent_selection, env.last()
+    assert reward != 0.0
+    n = int(info["action_mask"].sum())
+    with pytest.raises(ValueError, match="masked"):
+        env.step(n)
+    assert env.agent_selection == agent and env.last()[1] == reward
+    env.step(0)
 
 
 def test_without_the_hard_layer_unsafe_picks_are_flown_and_counted():
@@ -62,7 +80,7 @@ def test_without_the_hard_layer_unsafe_picks_are_flown_and_counted():
             ledgers.append(sum(env.report()["safety"].values()))
         flown[hard_layer] = ledgers
     assert flown[True] == [0, 0, 0]
-    assert sum(flown[False]) > 0
+    assert all(n > 0 for n in flown[False]), flown
 
 
 def test_the_parallel_view_acts_for_one_drone_per_step():
