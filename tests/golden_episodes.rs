@@ -227,3 +227,68 @@ fn paper_safegpt_replayed_from_real_smollm2() {
         insta::assert_snapshot!("paper_safegpt_smollm2", snapshot_text(&outcome));
     });
 }
+
+/// A full `paper.scn` episode replayed from a real-model cassette recorded with the prompts
+/// laid out for prefix caching (`configs/smollm2_cached.toml`, issue 21).
+fn replay_smollm2_cached(policy: &str) -> safegpt_engine::sim::EpisodeOutcome {
+    let mut sets = vec![format!("policy={policy}")];
+    if policy == "safegpt" {
+        sets.push(format!(
+            "policy.checkpoint=\"{}\"",
+            root()
+                .join("tests/cassettes/paper_safegpt_smollm2_cached.checkpoint.json")
+                .display()
+        ));
+    }
+    let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+    let s = scn("paper.scn", &sets);
+    let mut llm = safegpt_llm::RunConfig::load(&root().join("configs/smollm2_cached.toml"))
+        .unwrap()
+        .llm;
+    llm.cassette = Some(root().join(format!(
+        "tests/cassettes/paper_{policy}_smollm2_cached.jsonl"
+    )));
+    llm.mode = RecordMode::Replay;
+    let ctx = PolicyContext {
+        llm,
+        scenario_dir: root().join("scenarios"),
+    };
+    run_episode_until(&s, SimOptions { trace: true }, &ctx, None)
+        .unwrap_or_else(|e| panic!("paper_{policy}_smollm2_cached: {e}"))
+}
+
+#[test]
+fn paper_safegpt_full_episode_from_real_smollm2_cached() {
+    let outcome = replay_smollm2_cached("safegpt");
+    assert_eq!(outcome.report.end_reason, "all_served");
+    assert_eq!(
+        outcome.report.safety.total(),
+        0,
+        "{:?}",
+        outcome.report.safety
+    );
+    golden("paper_safegpt_smollm2_cached", &outcome);
+}
+
+#[test]
+fn paper_gpt_rules_full_episode_from_real_smollm2_cached() {
+    let outcome = replay_smollm2_cached("gpt_rules");
+    assert_eq!(
+        outcome.report.safety.total(),
+        0,
+        "{:?}",
+        outcome.report.safety
+    );
+    golden("paper_gpt_rules_smollm2_cached", &outcome);
+}
+
+/// Compares `outcome` with `golden/episodes/<name>.snap`.
+fn golden(name: &str, outcome: &safegpt_engine::sim::EpisodeOutcome) {
+    insta::with_settings!({
+        snapshot_path => root().join("golden/episodes"),
+        prepend_module_to_snapshot => false,
+        omit_expression => true,
+    }, {
+        insta::assert_snapshot!(name, snapshot_text(outcome));
+    });
+}

@@ -22,6 +22,10 @@ pub struct TierSettings {
     pub seed: u64,
     /// How the reply is constrained.
     pub output: OutputFormat,
+    /// This tier's own server (`[llm.server] base_url` otherwise): one server per tier keeps
+    /// each tier's prompt prefix cached on a local server (see `route`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub base_url: Option<String>,
 }
 
 impl Default for TierSettings {
@@ -32,6 +36,7 @@ impl Default for TierSettings {
             max_tokens: 48,
             seed: 42,
             output: OutputFormat::Text,
+            base_url: None,
         }
     }
 }
@@ -57,6 +62,7 @@ impl TierState {
 
 /// One question to a backend. Text backends render the prompt with [`Call::request`]; the
 /// synthetic model reads the structured state directly and never renders.
+#[derive(Clone, Copy)]
 pub struct Call<'a> {
     /// The state shown.
     pub state: &'a TierState,

@@ -103,6 +103,7 @@ impl Default for LlmConfig {
             max_tokens: 48,
             seed: 42,
             output: OutputFormat::Text,
+            base_url: None,
         };
         LlmConfig {
             backend: BackendKind::Synthetic,

@@ -13,6 +13,7 @@ pub mod params;
 pub mod parse;
 pub mod prompt;
 pub mod request;
+pub mod route;
 pub mod state;
 pub mod synthetic;
 

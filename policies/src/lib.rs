@@ -103,13 +103,27 @@ pub fn make_backend(
                 scenario.seed,
                 &cfg.adversary,
             )),
-            BackendKind::Openai => Box::new(OpenAiClient::new(cfg.server.clone())?.with_gate(
-                safegpt_llm::gate::Gate::shared(
-                    &cfg.server.base_url,
-                    cfg.concurrency,
-                    cfg.requests_per_minute,
-                ),
-            )),
+            BackendKind::Openai => {
+                let client = |base_url: &str| -> Result<Box<dyn Backend>, LlmError> {
+                    let mut server = cfg.server.clone();
+                    server.base_url = base_url.to_string();
+                    Ok(Box::new(OpenAiClient::new(server)?.with_gate(
+                        safegpt_llm::gate::Gate::shared(
+                            base_url,
+                            cfg.concurrency,
+                            cfg.requests_per_minute,
+                        ),
+                    )))
+                };
+                let default = cfg.server.base_url.as_str();
+                match (&cfg.global.base_url, &cfg.on_device.base_url) {
+                    (None, None) => client(default)?,
+                    (g, d) => Box::new(safegpt_llm::route::TierRouter::new(
+                        client(g.as_deref().unwrap_or(default))?,
+                        client(d.as_deref().unwrap_or(default))?,
+                    )),
+                }
+            }
         };
         // Below the cassette, so failed calls are recorded and replay the same way.
         Ok(match cfg.on_error {
