@@ -1,7 +1,7 @@
 """Steps per second of the Python environments, beside a pure-Rust loop over the same
 decisions, in one process (docs/python.md, "Speed").
 
-    pip install "./python[envs]"
+    pip install ./python
     OPENBLAS_NUM_THREADS=1 python benches/python_env.py [--repeats 5] [--json out.json]
 
 Every loop picks candidate 0 at every decision, so the three measure the same episodes:

@@ -8,7 +8,7 @@ objective, GAE for the reward and for the cost, and a Lagrange multiplier on the
 The policy scores each candidate row with one shared MLP and takes a softmax over the masked
 rows (the same shape as the learned layer's actor), so it works for any number of candidates.
 
-    pip install "./python[envs]" torch matplotlib
+    pip install ./python torch matplotlib
     OPENBLAS_NUM_THREADS=1 python examples/python/ppo_lagrangian.py --updates 150 --out runs/ppo_lag
 
 Writes `progress.csv` (one row per update) and `eval.json` (the trained and the built-in

@@ -1,6 +1,6 @@
 """A random agent in the learned layer's seat, beside the shipped agent, on the same seeds.
 
-    pip install "./python[envs]"
+    pip install ./python
     python examples/python/random_rollout.py
 """
 
