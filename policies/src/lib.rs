@@ -155,12 +155,17 @@ pub fn make_backend(
 
 /// Builds the policy a scenario names (see [`registry::POLICIES`]).
 pub fn build(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
+    (checked_descriptor(scenario)?.build)(scenario, ctx)
+}
+
+/// The registry entry of the policy `scenario` names, after its parameters are checked.
+fn checked_descriptor(scenario: &Scenario) -> Result<&'static PolicyDescriptor, PolicyError> {
     let name = scenario.policy.name.as_str();
     let descriptor = registry::descriptor(name).ok_or_else(|| PolicyError::Unknown {
         name: name.to_string(),
     })?;
     params::parse(name, descriptor.params, &scenario.policy.params).map_err(PolicyError::Params)?;
-    (descriptor.build)(scenario, ctx)
+    Ok(descriptor)
 }
 
 fn build_greedy(_: &Scenario, _: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
@@ -250,11 +255,7 @@ pub fn build_with_seat(
     seat: Box<dyn safegpt_shield::learned::seat::Seat>,
     screen: safegpt_shield::learned::features::Screen,
 ) -> Result<Box<dyn Policy + Send>, PolicyError> {
-    let name = scenario.policy.name.as_str();
-    let descriptor = registry::descriptor(name).ok_or_else(|| PolicyError::Unknown {
-        name: name.to_string(),
-    })?;
-    params::parse(name, descriptor.params, &scenario.policy.params).map_err(PolicyError::Params)?;
+    let name = checked_descriptor(scenario)?.name;
     let screened = screen == safegpt_shield::learned::features::Screen::HardLayer;
     match name {
         "safegpt" if !screened => {

@@ -15,7 +15,6 @@ use safegpt_shield::learned::agent::{Choice, Picked};
 use safegpt_shield::learned::features::{
     Action, COST_CHANNELS, COSTS, FEATURES, Screen, max_candidates,
 };
-use safegpt_shield::learned::seat::outside_choice;
 
 /// What `step` does with an action the mask forbids.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -248,14 +247,7 @@ impl ShieldSession {
                 actor_immediate,
                 by_future_cost,
             },
-            _ => {
-                let mut c = outside_choice(index, &[]);
-                c.actor_immediate = pending.features[index]
-                    [safegpt_shield::learned::features::COST_FEATURES]
-                    .iter()
-                    .sum();
-                c
-            }
+            _ => pending.own_choice(index),
         };
         let next = episode.pick(choice, Some(pending));
         let (obs, mask, info, reward, done) = self.advance(py, episode, next)?;

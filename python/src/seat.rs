@@ -17,7 +17,9 @@ use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::{SimOptions, Simulation};
 use safegpt_policies::PolicyContext;
 use safegpt_shield::learned::agent::Choice;
-use safegpt_shield::learned::features::{Action, COST_CHANNELS, Candidate, FEATURES, Screen};
+use safegpt_shield::learned::features::{
+    Action, COST_CHANNELS, COST_FEATURES, Candidate, FEATURES, Screen,
+};
 use safegpt_shield::learned::seat::{Seat, SeatDecision, outside_choice};
 use std::panic::AssertUnwindSafe;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -40,6 +42,19 @@ pub(crate) struct Pending {
     pub costs: [f64; COST_CHANNELS],
     /// The same, by the drone whose decision it was, in drone order.
     pub by_drone: Vec<DroneShare>,
+}
+
+impl Pending {
+    /// Candidate `index` picked by the agent itself (not the built-in agent), with its
+    /// immediate cost read from the feature row, as the layer records an actor's choice.
+    pub(crate) fn own_choice(&self, index: usize) -> Choice {
+        let mut c = outside_choice(index, &[]);
+        c.actor_immediate = self
+            .features
+            .get(index)
+            .map_or(0.0, |row| row[COST_FEATURES].iter().sum());
+        c
+    }
 }
 
 /// One drone's reward and summed cost over a span of the episode.

@@ -16,10 +16,7 @@ use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use safegpt_policies::PolicyContext;
-use safegpt_shield::learned::features::{
-    COST_CHANNELS, COST_FEATURES, FEATURES, Screen, max_candidates,
-};
-use safegpt_shield::learned::seat::outside_choice;
+use safegpt_shield::learned::features::{COST_CHANNELS, FEATURES, Screen, max_candidates};
 use std::cell::UnsafeCell;
 use std::thread::ThreadId;
 
@@ -439,8 +436,7 @@ fn step_slot(
         out.replaced = true;
         0
     };
-    let mut choice = outside_choice(index, &[]);
-    choice.actor_immediate = pending.features[index][COST_FEATURES].iter().sum();
+    let choice = pending.own_choice(index);
     match episode.pick(choice, Some(pending)) {
         Message::Decision(p) => {
             out.reward = p.reward;

@@ -223,18 +223,19 @@ impl LearnedLayer {
         kind: DecisionKind,
         cands: &[Candidate],
     ) -> Decided {
+        // The hard layer's verdict holds for this decision only.
+        let hard_override = std::mem::take(&mut self.hard_override);
         let choice = match self.seat.as_mut() {
             Some(seat) if cands.len() > 1 => seat.choose(&SeatDecision {
                 drone,
                 kind,
                 now_s: obs.now().as_secs_f64(),
                 candidates: cands,
-                hard_override: std::mem::take(&mut self.hard_override),
+                hard_override,
                 safety: obs.safety_so_far(),
             }),
             _ => self.agent.choose(cands, self.explore.as_mut()),
         };
-        self.hard_override = false;
         let chosen = &cands[choice.index.min(cands.len() - 1)];
         if let Some(seat) = self.seat.as_mut() {
             seat.executed(drone, chosen);
