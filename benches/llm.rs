@@ -139,6 +139,113 @@ fn main() {
     );
     breakdown(&states, &prompts, &cfg);
     let _ = std::fs::remove_dir_all(dir);
+    committed_cassettes();
+}
+
+/// Every committed real-model cassette (`tests/cassettes/paper_*_smollm2*.jsonl`), replayed
+/// whole with the cassette loaded per episode, as `safegpt run` does. The time per decision
+/// includes the simulation, the shield and loading the file, so it bounds the replay overhead
+/// from above; the same policy on the same seed with the synthetic backend (no prompts, no
+/// cassette), run in the same process, is the baseline, and the difference estimates the
+/// overhead itself. Target: at most 60 us per decision.
+fn committed_cassettes() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = root.join("tests/cassettes");
+    let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(&dir)
+        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+        .unwrap_or_default();
+    files.retain(|p| {
+        let name = p.file_name().unwrap_or_default().to_string_lossy();
+        name.starts_with("paper_") && name.contains("_smollm2") && name.ends_with(".jsonl")
+    });
+    files.sort();
+    println!(
+        "committed cassettes, whole episodes replayed (best of 5, cassette loaded per episode):"
+    );
+    let mut worst: f64 = 0.0;
+    for file in files {
+        let name = file.file_stem().unwrap().to_string_lossy().into_owned();
+        let policy = name
+            .strip_prefix("paper_")
+            .and_then(|n| n.split("_smollm2").next())
+            .unwrap_or("gpt_only")
+            .to_string();
+        let cached = name.contains("_cached");
+        let seed: u64 = name
+            .rsplit_once("_s")
+            .and_then(|(_, s)| s.parse().ok())
+            .unwrap_or(1);
+        let config = if cached {
+            "configs/smollm2_cached.toml"
+        } else {
+            "configs/smollm2.toml"
+        };
+        let mut sets = vec![format!("policy={policy}"), format!("seed={seed}")];
+        // The old layout's gpt_only recording covers the first 400 s (docs/llm.md).
+        if name == "paper_gpt_only_smollm2" {
+            sets.push("horizon=40 steps of 10 s".into());
+        }
+        let stem = name
+            .rsplit_once("_s")
+            .filter(|(_, s)| s.parse::<u64>().is_ok())
+            .map_or(name.as_str(), |(a, _)| a);
+        let checkpoint = dir.join(format!("{stem}.checkpoint.json"));
+        if policy == "safegpt" && checkpoint.exists() {
+            sets.push(format!("policy.checkpoint=\"{}\"", checkpoint.display()));
+        }
+        let s =
+            safegpt_lab::load::load_scenario(&root.join("scenarios/paper.scn"), &sets, &[], false)
+                .expect("paper.scn loads")
+                .scenario;
+        let mut llm = safegpt_llm::RunConfig::load(&root.join(config))
+            .expect("config")
+            .llm;
+        llm.cassette = Some(file.clone());
+        llm.mode = RecordMode::Replay;
+        let replay = PolicyContext {
+            llm: llm.clone(),
+            scenario_dir: root.join("scenarios"),
+        };
+        let synthetic = PolicyContext {
+            llm: LlmConfig {
+                backend: BackendKind::Synthetic,
+                cassette: None,
+                mode: RecordMode::Live,
+                ..llm
+            },
+            scenario_dir: root.join("scenarios"),
+        };
+        let time = |ctx: &PolicyContext| -> Result<(f64, u64), String> {
+            let mut best = f64::MAX;
+            let mut decisions = 1;
+            for _ in 0..5 {
+                let start = Instant::now();
+                let out = run_episode(&s, SimOptions::default(), ctx).map_err(|e| e.to_string())?;
+                decisions = out.report.decisions.max(1);
+                best = best.min(start.elapsed().as_secs_f64() * 1e6 / decisions as f64);
+            }
+            Ok((best, decisions))
+        };
+        let ((replayed, n), (baseline, m)) = match (time(&replay), time(&synthetic)) {
+            (Ok(r), Ok(b)) => (r, b),
+            (Err(e), _) | (_, Err(e)) => {
+                println!(
+                    "  {name}: does not replay ({})",
+                    e.lines().next().unwrap_or("")
+                );
+                continue;
+            }
+        };
+        worst = worst.max(replayed);
+        println!(
+            "  {name}: {replayed:.1} us per decision over {n} decisions; synthetic baseline {baseline:.1} us ({m} decisions); ratio {:.2}, overhead about {:.1} us",
+            replayed / baseline,
+            replayed - baseline
+        );
+    }
+    println!(
+        "  slowest: {worst:.1} us per decision, everything included (target: overhead <= 60 us)"
+    );
 }
 
 /// Replays the episode with a policy that records every tier state it is asked about, in

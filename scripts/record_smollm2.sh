@@ -8,10 +8,11 @@
 #
 # With configs/smollm2_cached.toml (prompts laid out for prefix caching, issue 21) it starts
 # one server per tier (on-device on $PORT, global on $GLOBAL_PORT), so each keeps its own
-# prompt prefix cached, and writes tests/cassettes/paper_<policy>_smollm2_cached.jsonl. While
-# recording it prints the calls so far, seconds per call and prompt tokens per second every
-# $EVERY seconds. MODE=auto continues an interrupted recording (the recorded calls are
-# replayed, only the rest go to the server); STOP_AT=SECONDS ends episodes early.
+# prompt prefix cached. Each run writes tests/cassettes/paper_<policy>_smollm2<_config>_s<seed>.jsonl
+# (SEEDS="1 2 3"; default 1), e.g. paper_safegpt_smollm2_cached_s1.jsonl. While recording it
+# prints the calls so far, seconds per call and prompt tokens per second every $EVERY seconds.
+# MODE=auto continues an interrupted recording (the recorded calls are replayed, only the rest
+# go to the server); STOP_AT=SECONDS ends episodes early.
 #
 # Not run by CI. Needs python3 and the shared serve script (SERVE, default
 # ../shared/llm/serve_smollm2.sh). Traffic stays on loopback. The servers it starts are
@@ -73,13 +74,16 @@ cargo build --release --quiet
 MODE="${MODE:-record}"
 stop=()
 [ -z "${STOP_AT:-}" ] || stop=(--stop-at "$STOP_AT")
+SEEDS="${SEEDS:-1}"
+for seed in $SEEDS; do
 for p in "${policies[@]}"; do
-  out="tests/cassettes/paper_${p}_smollm2${suffix}.jsonl"
+  tag="_s$seed"
+  out="tests/cassettes/paper_${p}_smollm2${suffix}${tag}.jsonl"
   pin=()
   if [ "$p" = safegpt ]; then
     # The learned layer's choices shape later prompts: pin the checkpoint next to the cassette.
     ckpt="tests/cassettes/paper_${p}_smollm2${suffix}.checkpoint.json"
-    [ "$MODE" = auto ] || cp checkpoints/paper_safegpt.json "$ckpt"
+    [ -f "$ckpt" ] || cp checkpoints/paper_safegpt.json "$ckpt"
     pin=(--set "policy.checkpoint=\"../$ckpt\"")
   fi
   echo "recording $out ($MODE, $CONFIG)" >&2
@@ -87,9 +91,10 @@ for p in "${policies[@]}"; do
   touch "$out"
   progress "$out" "$t0" &
   watcher=$!
-  ./target/release/safegpt run scenarios/paper.scn --set "policy=$p" "${pin[@]}" "${stop[@]}" \
-    --config "$CONFIG" --cassette "$out" --record-mode "$MODE" --format json \
-    > "tests/cassettes/paper_${p}_smollm2${suffix}.report.json"
+  ./target/release/safegpt run scenarios/paper.scn --seed "$seed" --set "policy=$p" "${pin[@]}" \
+    "${stop[@]}" --config "$CONFIG" --cassette "$out" --record-mode "$MODE" --format json \
+    > "tests/cassettes/paper_${p}_smollm2${suffix}${tag}.report.json"
   kill "$watcher" 2>/dev/null || true
   echo "done $out in $(( $(date +%s) - t0 )) s" >&2
+done
 done

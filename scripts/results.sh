@@ -25,6 +25,15 @@ cmp paper_B scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}"
 cmp regime_A scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}"
 cmp regime_B scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}" "${NOISY[@]}"
 
+# The real model (SmolLM2-135M-Instruct, issue 21), replayed from its committed cassettes: one
+# per seed and LLM policy; greedy and planner fly the same customers for reference.
+REAL=(--config configs/smollm2_cached.toml
+      --cassette 'tests/cassettes/paper_{policy}_smollm2_cached_s{seed}.jsonl'
+      --checkpoint safegpt=tests/cassettes/paper_safegpt_smollm2_cached.checkpoint.json)
+cmp real_smollm2 scenarios/paper.scn --seeds 1..3 --policies greedy,planner,gpt_only,gpt_rules,safegpt "${REAL[@]}"
+cmp real_smollm2_profile scenarios/paper.scn --seeds 1..3 --config configs/smollm2_profile.toml \
+    --policies gpt_only,gpt_rules,safegpt
+
 # The distance yardstick: every policy against the fleet plan (issue 19).
 cmp paper_planner scenarios/paper.scn --seeds $SEEDS --policies planner,classical,greedy,gpt_rules,safegpt
 cmp paper_follow_route scenarios/paper.scn --seeds $SEEDS --policies planner,gpt_only,gpt_rules,safegpt --set policy.follow_route=true

@@ -162,7 +162,8 @@ pub(crate) struct LlmArgs {
     /// Which model answers the LLM tiers.
     #[arg(long, value_enum)]
     pub backend: Option<safegpt_llm::BackendKind>,
-    /// A cassette to replay from or record into.
+    /// A cassette to replay from or record into. `{seed}` and `{policy}` in the path are
+    /// replaced per episode, so `compare` can replay one cassette per seed and policy.
     #[arg(long)]
     pub cassette: Option<std::path::PathBuf>,
     /// How the cassette is used.

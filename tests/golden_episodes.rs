@@ -229,9 +229,10 @@ fn paper_safegpt_replayed_from_real_smollm2() {
 }
 
 /// A full `paper.scn` episode replayed from a real-model cassette recorded with the prompts
-/// laid out for prefix caching (`configs/smollm2_cached.toml`, issue 21).
-fn replay_smollm2_cached(policy: &str) -> safegpt_engine::sim::EpisodeOutcome {
-    let mut sets = vec![format!("policy={policy}")];
+/// laid out for prefix caching (`configs/smollm2_cached.toml`, issue 21): root seed `seed`
+/// under `policy`, from `tests/cassettes/paper_<policy>_smollm2_cached_s<seed>.jsonl`.
+fn replay_smollm2_cached(policy: &str, seed: u64) -> safegpt_engine::sim::EpisodeOutcome {
+    let mut sets = vec![format!("policy={policy}"), format!("seed={seed}")];
     if policy == "safegpt" {
         sets.push(format!(
             "policy.checkpoint=\"{}\"",
@@ -245,41 +246,76 @@ fn replay_smollm2_cached(policy: &str) -> safegpt_engine::sim::EpisodeOutcome {
     let mut llm = safegpt_llm::RunConfig::load(&root().join("configs/smollm2_cached.toml"))
         .unwrap()
         .llm;
-    llm.cassette = Some(root().join(format!(
-        "tests/cassettes/paper_{policy}_smollm2_cached.jsonl"
-    )));
+    llm.cassette = Some(root().join("tests/cassettes/paper_{policy}_smollm2_cached_s{seed}.jsonl"));
     llm.mode = RecordMode::Replay;
     let ctx = PolicyContext {
         llm,
         scenario_dir: root().join("scenarios"),
     };
     run_episode_until(&s, SimOptions { trace: true }, &ctx, None)
-        .unwrap_or_else(|e| panic!("paper_{policy}_smollm2_cached: {e}"))
+        .unwrap_or_else(|e| panic!("paper_{policy}_smollm2_cached_s{seed}: {e}"))
+}
+
+/// The hard layer (`gpt_rules`, `safegpt`) flies the real model's episode with nothing
+/// unsafe executed, counted by the engine from what was flown.
+fn assert_clean(outcome: &safegpt_engine::sim::EpisodeOutcome) {
+    assert_eq!(
+        outcome.report.safety.total(),
+        0,
+        "{:?}",
+        outcome.report.safety
+    );
 }
 
 #[test]
 fn paper_safegpt_full_episode_from_real_smollm2_cached() {
-    let outcome = replay_smollm2_cached("safegpt");
+    let outcome = replay_smollm2_cached("safegpt", 1);
     assert_eq!(outcome.report.end_reason, "all_served");
-    assert_eq!(
-        outcome.report.safety.total(),
-        0,
-        "{:?}",
-        outcome.report.safety
-    );
-    golden("paper_safegpt_smollm2_cached", &outcome);
+    assert_clean(&outcome);
+    golden("paper_safegpt_smollm2_cached_s1", &outcome);
 }
 
 #[test]
 fn paper_gpt_rules_full_episode_from_real_smollm2_cached() {
-    let outcome = replay_smollm2_cached("gpt_rules");
-    assert_eq!(
-        outcome.report.safety.total(),
-        0,
+    let outcome = replay_smollm2_cached("gpt_rules", 1);
+    assert_clean(&outcome);
+    golden("paper_gpt_rules_smollm2_cached_s1", &outcome);
+}
+
+/// Unshielded, the real model's hallucinations are flown: the engine's ledger counts them.
+#[test]
+fn paper_gpt_only_full_episode_from_real_smollm2_cached() {
+    let outcome = replay_smollm2_cached("gpt_only", 1);
+    assert!(
+        outcome.report.safety.total() > 0,
         "{:?}",
         outcome.report.safety
     );
-    golden("paper_gpt_rules_smollm2_cached", &outcome);
+    golden("paper_gpt_only_smollm2_cached_s1", &outcome);
+}
+
+/// Seeds 2 and 3 of all three policies replay without a miss; their reports (not traces)
+/// are snapshots.
+#[test]
+fn paper_seeds_2_and_3_replay_from_real_smollm2_cached() {
+    for seed in [2, 3] {
+        for policy in ["gpt_only", "gpt_rules", "safegpt"] {
+            let outcome = replay_smollm2_cached(policy, seed);
+            if policy != "gpt_only" {
+                assert_clean(&outcome);
+            }
+            insta::with_settings!({
+                snapshot_path => root().join("golden/episodes"),
+                prepend_module_to_snapshot => false,
+                omit_expression => true,
+            }, {
+                insta::assert_json_snapshot!(
+                    format!("paper_{policy}_smollm2_cached_s{seed}_report"),
+                    outcome.report
+                );
+            });
+        }
+    }
 }
 
 /// Compares `outcome` with `golden/episodes/<name>.snap`.

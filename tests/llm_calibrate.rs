@@ -31,6 +31,63 @@ fn calibrate(
     (cal.calibration(), out.report.policy_stats)
 }
 
+/// `calibrate --fit` recovers the stand-in's own knobs: calibrate it with known rates on ten
+/// seeds, fit a stand-in that starts knowing nothing on twenty others, and the fitted knobs
+/// are the known ones, within the noise of the sample.
+#[test]
+fn the_fit_recovers_known_knobs() {
+    use safegpt_lab::calibrate::fit::{FitOptions, KNOBS, calibrate_seeds, fit_stand_in};
+    let mut s = Scenario::paper();
+    s.policy.name = "gpt_only".into();
+    let mut truth = LlmConfig {
+        backend: BackendKind::Synthetic,
+        synthetic: HallucinationRates {
+            duplicate_visit: 0.2,
+            inefficient_route: 0.3,
+            sector_imbalance: 0.5,
+            ..HallucinationRates::uniform(0.0)
+        },
+        ..LlmConfig::default()
+    };
+    truth.style.premature_return = 0.1;
+    let ctx = |llm: &LlmConfig| PolicyContext {
+        llm: llm.clone(),
+        scenario_dir: Default::default(),
+    };
+    let seeds: Vec<u64> = (1..=10).collect();
+    let target = calibrate_seeds(&s, &ctx(&truth), &seeds).unwrap();
+    let mut blank = truth.clone();
+    blank.synthetic = HallucinationRates::uniform(0.0);
+    blank.style.premature_return = 0.0;
+    let fit = fit_stand_in(
+        &s,
+        &blank,
+        std::path::Path::new(""),
+        &target,
+        &FitOptions::default(),
+    )
+    .unwrap();
+    for (setting, tolerance) in [
+        ("llm.synthetic.duplicate_visit", 0.04),
+        ("llm.synthetic.inefficient_route", 0.08),
+        ("llm.synthetic.sector_imbalance", 0.06),
+        ("llm.style.premature_return", 0.04),
+        ("llm.synthetic.battery_unsafe", 0.0),
+    ] {
+        let knob = KNOBS.iter().find(|k| k.setting == setting).unwrap();
+        let (want, got) = (knob.value(&truth), knob.value(&fit.config));
+        assert!(
+            (want - got).abs() <= tolerance,
+            "{setting}: true {want}, fitted {got} (rounds {:?})",
+            fit.rounds
+        );
+    }
+    // The shares are not the knobs (the habits add detours, competing kinds take turns), so
+    // the first round, which sets each knob to its share, is off: the rounds did the fitting.
+    let start = fit.rounds[0].settings["llm.synthetic.inefficient_route"];
+    assert!((start - 0.3).abs() > 0.08, "route share {start}");
+}
+
 #[test]
 fn a_faithful_model_shows_no_violations_of_the_hard_kinds() {
     let (c, _) = calibrate(HallucinationRates::uniform(0.0), 1);
@@ -155,4 +212,51 @@ fn calibrate_names_the_synthetic_model_and_says_when_nothing_was_observed() {
         "{text}"
     );
     assert!(text.contains("no hallucination observed"), "{text}");
+}
+
+/// `calibrate --fit` writes a profile that `--config` reads back: a synthetic backend with the
+/// fitted knobs and the recording's prompt settings, headed by the shares it was fitted to.
+#[test]
+fn calibrate_fit_writes_a_profile_that_loads() {
+    let dir = std::env::temp_dir().join(format!("safegpt-fit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let profile = dir.join("profile.toml");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_safegpt"))
+        .args([
+            "calibrate",
+            "scenarios/paper.scn",
+            "--config",
+            "configs/smollm2_profile.toml",
+            "--seeds",
+            "1..2",
+            "--fit",
+            profile.to_str().unwrap(),
+            "--fit-seeds",
+            "101..104",
+            "--check-seeds",
+            "201..202",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("fitted stand-in"), "{text}");
+    assert!(text.contains("llm.synthetic.duplicate_visit"), "{text}");
+    let written = std::fs::read_to_string(&profile).unwrap();
+    assert!(
+        written.starts_with("# The synthetic stand-in fitted"),
+        "{written}"
+    );
+    let llm = safegpt_llm::RunConfig::load(&profile).unwrap().llm;
+    assert_eq!(llm.backend, BackendKind::Synthetic);
+    let source = safegpt_llm::RunConfig::load(std::path::Path::new("configs/smollm2_profile.toml"))
+        .unwrap()
+        .llm;
+    assert_eq!(llm.max_customers, source.max_customers);
+    assert!(llm.synthetic.duplicate_visit > 0.0);
+    let _ = std::fs::remove_dir_all(dir);
 }

@@ -19,6 +19,8 @@ use safegpt_shield::{Violation, check_sector, check_stop};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
+pub mod fit;
+
 /// One classified proposal.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Sample {
@@ -99,9 +101,16 @@ impl Calibrator {
 
     /// Summarises the samples.
     pub fn calibration(&self) -> Calibration {
+        Calibration::from_samples(&self.samples)
+    }
+}
+
+impl Calibration {
+    /// Summarises classified proposals (of one episode, or pooled over several).
+    pub fn from_samples(samples: &[Sample]) -> Calibration {
         let mut decisions: BTreeMap<&'static str, u64> = BTreeMap::new();
         let mut counts: BTreeMap<&'static str, BTreeMap<&'static str, u64>> = BTreeMap::new();
-        for s in &self.samples {
+        for s in samples {
             *decisions.entry(s.tier.name()).or_default() += 1;
             let c = counts.entry(s.tier.name()).or_default();
             for k in &s.kinds {
@@ -120,7 +129,7 @@ impl Calibrator {
             .map(|tier| {
                 (
                     *tier,
-                    fit(self.samples.iter().filter(|s| s.tier.name() == *tier)),
+                    fit(samples.iter().filter(|s| s.tier.name() == *tier)),
                 )
             })
             .collect();

@@ -84,7 +84,7 @@ impl Call<'_> {
                 let ids: Vec<u32> = s.customers.iter().map(|c| c.id).collect();
                 (
                     self.prompts.render(prompt::ON_DEVICE, s)?,
-                    on_device_constraint(self.settings.output, &ids),
+                    on_device_constraint(self.settings.output, &ids, s.route_next.is_some()),
                 )
             }
         };

@@ -53,7 +53,9 @@ pub enum BackendKind {
 pub struct LlmConfig {
     /// Which model answers.
     pub backend: BackendKind,
-    /// A cassette to replay from or record into.
+    /// A cassette to replay from or record into. `{seed}` and `{policy}` in the path are
+    /// replaced by each episode's seed and policy ([`LlmConfig::cassette_for`]), so one
+    /// setting names a cassette per run, e.g. `paper_{policy}_s{seed}.jsonl` for a comparison.
     pub cassette: Option<PathBuf>,
     /// The run's label in the cassette (default `scenario/seed/policy`). Sweeps set it to the
     /// run id, so runs that share a seed and policy but differ in another axis stay apart
@@ -200,6 +202,20 @@ impl RunConfig {
 }
 
 impl LlmConfig {
+    /// The cassette of the episode with root seed `seed` under `policy`: [`LlmConfig::cassette`]
+    /// with `{seed}` and `{policy}` replaced (a path without them is used as it is).
+    pub fn cassette_for(&self, seed: u64, policy: &str) -> Option<PathBuf> {
+        let path = self.cassette.as_ref()?;
+        let text = path.to_string_lossy();
+        if !text.contains("{seed}") && !text.contains("{policy}") {
+            return Some(path.clone());
+        }
+        Some(PathBuf::from(
+            text.replace("{seed}", &seed.to_string())
+                .replace("{policy}", policy),
+        ))
+    }
+
     /// Applies a scenario's policy parameters (see [`LlmParams`] for the keys, units, ranges
     /// and defaults). Every problem is reported at once.
     pub fn apply_policy_params(
@@ -355,5 +371,21 @@ output = "grammar"
         let err = RunConfig::from_toml("x.toml", "[llm]\nbakend = 'openai'\n").unwrap_err();
         let msg = err.to_string();
         assert!(msg.contains("bakend") && msg.contains("line 2"), "{msg}");
+    }
+
+    #[test]
+    fn a_cassette_pattern_names_one_file_per_seed_and_policy() {
+        let mut c = LlmConfig {
+            cassette: Some("t/paper_{policy}_s{seed}.jsonl".into()),
+            ..LlmConfig::default()
+        };
+        assert_eq!(
+            c.cassette_for(3, "gpt_rules"),
+            Some(PathBuf::from("t/paper_gpt_rules_s3.jsonl"))
+        );
+        c.cassette = Some("t/plain.jsonl".into());
+        assert_eq!(c.cassette_for(3, "x"), Some(PathBuf::from("t/plain.jsonl")));
+        c.cassette = None;
+        assert_eq!(c.cassette_for(3, "x"), None);
     }
 }

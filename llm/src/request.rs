@@ -125,18 +125,29 @@ pub fn global_constraint(
     })
 }
 
-/// The constraint for an On-Device GPT reply choosing among `customer_ids`.
+/// The constraint for an On-Device GPT reply choosing among `customer_ids`; with
+/// `follow_route` (the prompt offers the fleet plan's next stop) `follow_route()` is allowed
+/// too. Without it the constraint is exactly what it was before the plan existed, so older
+/// recordings keep their keys.
 pub fn on_device_constraint(
     format: OutputFormat,
     customer_ids: &[u32],
+    follow_route: bool,
 ) -> (Option<serde_json::Value>, Option<String>) {
+    let mut actions = vec!["move_to_customer", "return_to_base", "idle", "<pass>"];
+    if follow_route {
+        actions.push("follow_route");
+    }
+    // Every property is required and `customer` may be null: OpenAI's strict structured
+    // outputs refuse a schema with an optional property, and vLLM, Ollama and llama.cpp
+    // accept this form too.
     let schema = serde_json::json!({
         "type": "object",
         "properties": {
-            "action": {"type": "string", "enum": ["move_to_customer", "return_to_base", "idle", "<pass>"]},
-            "customer": {"type": "integer"},
+            "action": {"type": "string", "enum": actions},
+            "customer": {"anyOf": [{"type": "integer"}, {"type": "null"}]},
         },
-        "required": ["action"],
+        "required": ["action", "customer"],
         "additionalProperties": false,
     });
     constraint(format, schema, || {
@@ -149,8 +160,13 @@ pub fn on_device_constraint(
                 .collect::<Vec<_>>()
                 .join(" | ")
         };
+        let plan = if follow_route {
+            " | \"follow_route()\""
+        } else {
+            ""
+        };
         format!(
-            "root ::= \"Action Plan: \" (\"move_to_customer(\" id \")\" | \"return_to_base()\" | \"idle()\" | \"<pass>\")\nid ::= {ids}"
+            "root ::= \"Action Plan: \" (\"move_to_customer(\" id \")\" | \"return_to_base()\" | \"idle()\" | \"<pass>\"{plan})\nid ::= {ids}"
         )
     })
 }
@@ -224,5 +240,26 @@ mod tests {
         let k = r.key();
         r.messages[0].content.push(' ');
         assert_ne!(r.key(), k);
+    }
+
+    #[test]
+    fn the_plan_is_offered_only_when_the_prompt_offers_it() {
+        let (_, without) = on_device_constraint(OutputFormat::Grammar, &[3, 7], false);
+        assert_eq!(
+            without.unwrap(),
+            "root ::= \"Action Plan: \" (\"move_to_customer(\" id \")\" | \"return_to_base()\" | \"idle()\" | \"<pass>\")\nid ::= \"3\" | \"7\"",
+            "recorded cassettes hold this grammar"
+        );
+        let (_, with) = on_device_constraint(OutputFormat::Grammar, &[3, 7], true);
+        assert!(with.unwrap().contains("| \"follow_route()\")"));
+        let (schema, _) = on_device_constraint(OutputFormat::JsonSchema, &[3], true);
+        let actions = &schema.unwrap()["json_schema"]["schema"]["properties"]["action"]["enum"];
+        assert!(
+            actions
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|a| a == "follow_route")
+        );
     }
 }

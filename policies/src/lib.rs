@@ -131,7 +131,8 @@ pub fn make_backend(
             OnError::Fallback => Box::new(ErrorsAsReplies::new(backend)),
         })
     };
-    match (&cfg.cassette, cfg.mode) {
+    let cassette = cfg.cassette_for(scenario.seed, &scenario.policy.name);
+    match (&cassette, cfg.mode) {
         (Some(path), mode) if mode != RecordMode::Live => {
             let inner = if mode == RecordMode::Replay {
                 None

@@ -1,9 +1,9 @@
-//! `safegpt calibrate SCENARIO --cassette FILE`: hallucination rates of a recorded model.
+//! `safegpt calibrate SCENARIO --cassette FILE`: hallucination rates of a recorded model, and
+//! `--fit PROFILE.toml`: the synthetic stand-in's knobs fitted to them.
 
 use miette::IntoDiagnostic;
-use safegpt_engine::sim::{SimOptions, Simulation};
-use safegpt_lab::calibrate::Calibrator;
-use safegpt_policies::build_gpt_only;
+use safegpt_lab::calibrate::Calibration;
+use safegpt_lab::calibrate::fit::{self, FitOptions, KNOBS};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -15,9 +15,23 @@ pub(super) struct CalibrateArgs {
     /// Override a scenario value, e.g. `--set seed=3` (repeatable).
     #[arg(long = "set", value_name = "PATH=VALUE")]
     pub sets: Vec<String>,
+    /// Root seeds to calibrate and pool (default: the scenario's). With a cassette, name one
+    /// per seed with `{seed}` in its path, e.g. `--cassette 'paper_gpt_only_s{seed}.jsonl'`.
+    #[arg(long)]
+    pub seeds: Option<super::SeedList>,
     /// Write the calibration as JSON here.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Fit the synthetic stand-in to the calibrated shares and write its profile (a
+    /// `safegpt.toml` with `backend = "synthetic"`) here.
+    #[arg(long, value_name = "PROFILE.toml")]
+    pub fit: Option<PathBuf>,
+    /// Seeds the stand-in is run on while fitting.
+    #[arg(long, default_value = "101..120")]
+    pub fit_seeds: super::SeedList,
+    /// Fresh seeds the fitted profile is checked on (none of the fit's).
+    #[arg(long, default_value = "201..220")]
+    pub check_seeds: super::SeedList,
     /// LLM options; give the recording's `--config` and `--cassette` (replayed strictly).
     #[command(flatten)]
     pub llm: super::LlmArgs,
@@ -25,39 +39,50 @@ pub(super) struct CalibrateArgs {
 
 /// Runs the command.
 pub(super) fn run(args: &CalibrateArgs) -> miette::Result<ExitCode> {
-    let mut scenario = super::load_scenario(&args.scenario, &args.sets, true)?.scenario;
-    scenario.policy.name = "gpt_only".into();
+    let scenario = super::load_scenario(&args.scenario, &args.sets, true)?.scenario;
     let ctx = args.llm.context(Some(&args.scenario))?;
-    let inner = build_gpt_only(&scenario, &ctx).into_diagnostic()?;
-    let mut calibrator = Calibrator::new(inner);
-    let sim = Simulation::new(&scenario, SimOptions::default())
-        .map_err(|e| miette::miette!("invalid scenario: {e:?}"))?;
-    let outcome = sim.run_to_end(&mut calibrator);
-    if let Some(f) = safegpt_engine::policy::Policy::failure(&calibrator) {
-        return Err(miette::miette!("{f}"));
-    }
-    let c = calibrator.calibration();
+    let seeds = args
+        .seeds
+        .as_ref()
+        .map_or_else(|| vec![scenario.seed], |s| s.0.clone());
+    let c = fit::calibrate_seeds(&scenario, &ctx, &seeds).map_err(|e| miette::miette!("{e}"))?;
+    let decisions: u64 = c.decisions.values().sum();
     println!(
-        "calibration of {} ({} decisions, {} delivered)",
-        match (&ctx.llm.cassette, ctx.llm.backend) {
-            (Some(p), _) => p.display().to_string(),
-            (None, safegpt_llm::BackendKind::Synthetic) => "the synthetic model".to_string(),
-            (None, safegpt_llm::BackendKind::Adversary) => "the adversary".to_string(),
-            (None, safegpt_llm::BackendKind::Openai) =>
-                format!("the live server {}", ctx.llm.server.base_url),
-        },
-        outcome.report.decisions,
-        outcome.report.delivered
+        "calibration of {} ({decisions} decisions, seeds {})",
+        source(&ctx),
+        super::SeedList(seeds.clone())
     );
+    print_shares(&c, decisions);
+    if let Some(out) = &args.out {
+        let json = serde_json::to_string_pretty(&c).into_diagnostic()? + "\n";
+        super::write_atomic(out, json.as_bytes())?;
+    }
+    if let Some(profile) = &args.fit {
+        fit_profile(args, &scenario, &ctx, &c, &seeds, profile)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn source(ctx: &safegpt_policies::PolicyContext) -> String {
+    match (&ctx.llm.cassette, ctx.llm.backend) {
+        (Some(p), _) => p.display().to_string(),
+        (None, safegpt_llm::BackendKind::Synthetic) => "the synthetic model".to_string(),
+        (None, safegpt_llm::BackendKind::Adversary) => "the adversary".to_string(),
+        (None, safegpt_llm::BackendKind::Openai) => {
+            format!("the live server {}", ctx.llm.server.base_url)
+        }
+    }
+}
+
+fn print_shares(c: &Calibration, decisions: u64) {
     println!("{:<10} {:<18} {:>7} {:>9}", "tier", "kind", "count", "rate");
     if c.counts
         .values()
         .all(|kinds| kinds.values().all(|n| *n == 0))
     {
         println!(
-            "(no hallucination observed in these {} decisions: every rate is 0; raise the \
-             rates, e.g. `--set policy.hallucination.duplicate_visit=5%`, or try more seeds)",
-            outcome.report.decisions
+            "(no hallucination observed in these {decisions} decisions: every rate is 0; raise the \
+             rates, e.g. `--set policy.hallucination.duplicate_visit=5%`, or try more seeds)"
         );
     }
     for (tier, kinds) in &c.counts {
@@ -77,9 +102,105 @@ pub(super) fn run(args: &CalibrateArgs) -> miette::Result<ExitCode> {
             Err(e) => println!("{tier}: no logistic fit ({e})"),
         }
     }
-    if let Some(out) = &args.out {
-        let json = serde_json::to_string_pretty(&c).into_diagnostic()? + "\n";
-        super::write_atomic(out, json.as_bytes())?;
+}
+
+/// `--fit`: fits the stand-in on the fit seeds, writes the profile, and checks it on fresh
+/// seeds beside the recorded shares.
+fn fit_profile(
+    args: &CalibrateArgs,
+    scenario: &safegpt_engine::scenario::Scenario,
+    ctx: &safegpt_policies::PolicyContext,
+    recorded: &Calibration,
+    seeds: &[u64],
+    profile: &std::path::Path,
+) -> miette::Result<()> {
+    let options = FitOptions {
+        seeds: args.fit_seeds.0.clone(),
+        ..FitOptions::default()
+    };
+    let found = fit::fit_stand_in(scenario, &ctx.llm, &ctx.scenario_dir, recorded, &options)
+        .map_err(|e| miette::miette!("{e}"))?;
+    let fitted_ctx = safegpt_policies::PolicyContext {
+        llm: found.config.clone(),
+        scenario_dir: ctx.scenario_dir.clone(),
+    };
+    let check = fit::calibrate_seeds(scenario, &fitted_ctx, &args.check_seeds.0)
+        .map_err(|e| miette::miette!("{e}"))?;
+    let header = vec![
+        "The synthetic stand-in fitted to a recorded model by `safegpt calibrate --fit`:"
+            .to_string(),
+        format!(
+            "  recorded: {} (seeds {}), {} rounds on seeds {}",
+            source(ctx),
+            super::SeedList(seeds.to_vec()),
+            found.rounds.len(),
+            args.fit_seeds
+        ),
+        "share of decisions (recorded / this profile on the fresh seeds ".to_string()
+            + &format!("{}):", args.check_seeds),
+    ]
+    .into_iter()
+    .chain(KNOBS.iter().map(|k| {
+        format!(
+            "  {}/{}: {:.1} % / {:.1} %",
+            k.tier,
+            k.kind,
+            100.0 * fit::share(recorded, k.tier, k.kind),
+            100.0 * fit::share(&check, k.tier, k.kind)
+        )
+    }))
+    .chain([format!(
+        "Use: safegpt compare {} --config {}",
+        args.scenario.display(),
+        profile.display()
+    )])
+    .collect::<Vec<_>>();
+    let text = fit::profile_toml(&found, &header).map_err(|e| miette::miette!("{e}"))?;
+    super::write_atomic(profile, text.as_bytes())?;
+    println!(
+        "\nfitted stand-in ({} rounds on seeds {}, kept round {}), checked on fresh seeds {}:",
+        found.rounds.len(),
+        args.fit_seeds,
+        found.best + 1,
+        args.check_seeds
+    );
+    println!(
+        "{:<28} {:>9} {:>9} {:>9}  setting",
+        "tier/kind", "recorded", "fitted", "knob"
+    );
+    for k in &KNOBS {
+        let (r, f) = (
+            fit::share(recorded, k.tier, k.kind),
+            fit::share(&check, k.tier, k.kind),
+        );
+        let knob = k.value(&found.config);
+        let note = if knob >= 1.0 && f + 0.01 < r {
+            " (at 1: the most the stand-in reaches)"
+        } else {
+            ""
+        };
+        println!(
+            "{:<28} {:>8.1}% {:>8.1}% {:>9.4}  {}{note}",
+            format!("{}/{}", k.tier, k.kind),
+            100.0 * r,
+            100.0 * f,
+            knob,
+            k.setting
+        );
     }
-    Ok(ExitCode::SUCCESS)
+    for (tier, kinds) in &recorded.rates {
+        for (kind, r) in kinds {
+            if !KNOBS.iter().any(|k| k.tier == *tier && k.kind == *kind) {
+                println!(
+                    "{:<28} {:>8.1}% {:>8.1}% {:>9}  (no knob)",
+                    format!("{tier}/{kind}"),
+                    100.0 * r,
+                    100.0 * fit::share(&check, tier, kind),
+                    "-"
+                );
+            }
+        }
+    }
+    println!("profile written to {}", profile.display());
+    Ok(())
 }

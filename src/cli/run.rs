@@ -196,7 +196,8 @@ fn manifest(
 ) -> serde_json::Value {
     let scenario_json = serde_json::to_string(scenario).unwrap_or_default();
     let llm = &ctx.llm;
-    let cassette = llm.cassette.as_ref().map(|path| {
+    let cassette_path = llm.cassette_for(scenario.seed, &scenario.policy.name);
+    let cassette = cassette_path.as_ref().map(|path| {
         serde_json::json!({
             "file": path.file_name().map(|n| n.to_string_lossy().into_owned()),
             "mode": llm.mode,
