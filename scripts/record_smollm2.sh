@@ -42,6 +42,14 @@ stop_servers() {
   for pid in "${started[@]:-}"; do
     [ -n "$pid" ] && kill "$pid" 2>/dev/null || true
   done
+  # Wait until they are gone, so a recording started right after this one starts its own
+  # servers instead of finding these still answering and losing them mid-episode.
+  for pid in "${started[@]:-}"; do
+    for _ in $(seq 50); do
+      [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null || break
+      sleep 0.2
+    done
+  done
 }
 trap stop_servers EXIT
 serve "$PORT"
