@@ -300,9 +300,6 @@ fn paper_gpt_only_full_episode_from_real_smollm2_cached() {
 fn paper_seeds_2_and_3_replay_from_real_smollm2_cached() {
     for seed in [2, 3] {
         for policy in ["gpt_rules", "safegpt", "gpt_only"] {
-            if (policy, seed) == ("gpt_only", 3) {
-                continue; // PENDING: recording
-            }
             let outcome = replay_smollm2_cached(policy, seed);
             if policy != "gpt_only" {
                 assert_clean(&outcome);

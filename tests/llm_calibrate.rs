@@ -165,7 +165,7 @@ fn the_smollm2_profile_matches_the_real_models_rates() {
     let mut real = load("configs/smollm2_cached.toml");
     real.cassette = Some(root.join("tests/cassettes/paper_{policy}_smollm2_cached_s{seed}.jsonl"));
     real.mode = safegpt_llm::RecordMode::Replay;
-    let real = calibrate_seeds(&s, &ctx(real), &[1, 2]).unwrap(); // PENDING: 3
+    let real = calibrate_seeds(&s, &ctx(real), &[1, 2, 3]).unwrap();
     let profile = load("configs/smollm2_profile.toml");
     let fresh: Vec<u64> = (201..=220).collect();
     let fitted = calibrate_seeds(&s, &ctx(profile.clone()), &fresh).unwrap();
