@@ -36,6 +36,25 @@ fn assert_strict(schema: &serde_json::Value, config: &str) {
     }
 }
 
+/// Six steps of `paper.scn` under `gpt_only` with `llm`.
+fn six_steps(llm: safegpt_llm::LlmConfig) -> Result<safegpt_engine::report::EpisodeReport, String> {
+    let ctx = PolicyContext {
+        llm,
+        scenario_dir: Path::new(ROOT).join("scenarios"),
+    };
+    let s = safegpt_lab::load::load_scenario(
+        &Path::new(ROOT).join("scenarios/paper.scn"),
+        &["policy=gpt_only".into(), "horizon=6 steps of 10 s".into()],
+        &[],
+        false,
+    )
+    .unwrap()
+    .scenario;
+    run_episode(&s, SimOptions::default(), &ctx)
+        .map(|o| o.report)
+        .map_err(|e| e.to_string())
+}
+
 /// Flies six steps of `paper.scn` under `gpt_only` with `config`, each tier answered by its
 /// own fake server in the format the config constrains to; returns the report and the
 /// request bodies (global, on-device).
@@ -69,21 +88,7 @@ fn fly(
         }
         None => llm.mode = RecordMode::Live,
     }
-    let ctx = PolicyContext {
-        llm,
-        scenario_dir: Path::new(ROOT).join("scenarios"),
-    };
-    let s = safegpt_lab::load::load_scenario(
-        &Path::new(ROOT).join("scenarios/paper.scn"),
-        &["policy=gpt_only".into(), "horizon=6 steps of 10 s".into()],
-        &[],
-        false,
-    )
-    .unwrap()
-    .scenario;
-    let report = run_episode(&s, SimOptions::default(), &ctx)
-        .unwrap_or_else(|e| panic!("{config}: {e}"))
-        .report;
+    let report = six_steps(llm).unwrap_or_else(|e| panic!("{config}: {e}"));
     let bodies = |server: &FakeLlm| -> Vec<String> {
         server
             .received
@@ -176,19 +181,7 @@ fn a_larger_models_cassette_replays_offline() {
     llm.mode = RecordMode::Replay;
     // No server at all: the base URLs point nowhere.
     llm.server.base_url = "http://127.0.0.1:9/v1".into();
-    let ctx = PolicyContext {
-        llm,
-        scenario_dir: Path::new(ROOT).join("scenarios"),
-    };
-    let s = safegpt_lab::load::load_scenario(
-        &Path::new(ROOT).join("scenarios/paper.scn"),
-        &["policy=gpt_only".into(), "horizon=6 steps of 10 s".into()],
-        &[],
-        false,
-    )
-    .unwrap()
-    .scenario;
-    let replayed = run_episode(&s, SimOptions::default(), &ctx).unwrap().report;
+    let replayed = six_steps(llm).unwrap();
     let replayed = serde_json::to_value(&replayed).unwrap();
     for key in ["delivered", "decisions", "total_distance_m", "safety"] {
         assert_eq!(recorded[key], replayed[key], "{key}");
