@@ -160,15 +160,29 @@ pub(crate) struct LlmArgs {
     #[arg(long)]
     pub config: Option<std::path::PathBuf>,
     /// Which model answers the LLM tiers.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = named(&safegpt_llm::BackendKind::ALL, safegpt_llm::BackendKind::name))]
     pub backend: Option<safegpt_llm::BackendKind>,
     /// A cassette to replay from or record into. `{seed}` and `{policy}` in the path are
     /// replaced per episode, so `compare` can replay one cassette per seed and policy.
     #[arg(long)]
     pub cassette: Option<std::path::PathBuf>,
     /// How the cassette is used.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = named(&safegpt_llm::RecordMode::ALL, safegpt_llm::RecordMode::name))]
     pub record_mode: Option<safegpt_llm::RecordMode>,
+}
+
+/// A command-line value parser for a library's enum given its variants and their names (the
+/// libraries below the CLI know no clap).
+fn named<T: Copy + Send + Sync + 'static>(
+    all: &'static [T],
+    name: fn(T) -> &'static str,
+) -> impl clap::builder::TypedValueParser<Value = T> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(all.iter().map(|&v| name(v))).map(move |s| {
+        *all.iter()
+            .find(|&&v| name(v) == s)
+            .expect("clap accepted one of the listed names")
+    })
 }
 
 impl LlmArgs {

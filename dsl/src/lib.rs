@@ -112,7 +112,7 @@ pub use load::{
     Loaded, load_file, load_file_checked, load_file_in, load_file_in_checked, load_file_sweeping,
     load_str, load_str_checked,
 };
-pub use lower::{KNOWN_POLICIES, OutputFormat, OutputSpec};
+pub use lower::{OutputFormat, OutputSpec};
 pub use require::CHECKS;
 pub use sweep::{MAX_RUNS, Sweep, SweepAxis, SweepRun};
 

@@ -11,7 +11,7 @@ use crate::require::Checker;
 use crate::resolve::{Override, Resolved, resolve};
 use crate::source::Span;
 use crate::sweep::{Sweep, build_sweep};
-use safegpt_engine::scenario::{ParamCheck, ParamProblem, Scenario};
+use safegpt_engine::scenario::{ParamProblem, PolicyCatalog, Scenario};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -36,9 +36,11 @@ pub(crate) struct Ctx {
     pub ws: Workspace,
     pub overrides: Vec<Override>,
     pub default_name: String,
-    /// Checks the policy parameters of every built scenario (the sweep's runs too).
-    pub policy_check: Option<ParamCheck>,
-    /// Whether the policy parameters serve several policies (see [`ParamCheck`]); a sweep axis
+    /// The policy names and the check of the policy parameters of every built scenario (the
+    /// sweep's runs too).
+    pub policy_check: Option<PolicyCatalog>,
+    /// Whether the policy parameters serve several policies (see
+    /// [`safegpt_engine::scenario::ParamCheck`]); a sweep axis
     /// over the policy makes them shared too.
     pub shared_policies: bool,
 }
@@ -66,15 +68,16 @@ pub fn load_file_sweeping(
     load_file_checked(path, sets, axes, None, false)
 }
 
-/// [`load_file_sweeping`] that also checks the policy parameters of the scenario and of every
-/// sweep run with `policy_check` (the layer that owns the policies supplies it), reporting
+/// [`load_file_sweeping`] that also checks the policy names and parameters of the scenario and
+/// of every sweep run against `policy_check` (the layer that owns the policies supplies it:
+/// without it any policy name is taken, and nothing checks the parameters), reporting
 /// each problem at the key or value it concerns. `shared_policies` says the parameters will
 /// serve several policies (a comparison), as a sweep axis over the policy also does.
 pub fn load_file_checked(
     path: &Path,
     sets: &[String],
     axes: &[String],
-    policy_check: Option<ParamCheck>,
+    policy_check: Option<PolicyCatalog>,
     shared_policies: bool,
 ) -> Result<Loaded, Diagnostics> {
     let display = match std::env::current_dir() {
@@ -99,7 +102,7 @@ pub fn load_file_in_checked(
     root: &Path,
     path: &Path,
     sets: &[String],
-    policy_check: ParamCheck,
+    policy_check: PolicyCatalog,
     shared_policies: bool,
 ) -> Result<Loaded, Diagnostics> {
     load_disk(
@@ -116,7 +119,7 @@ fn load_disk(
     display: &str,
     sets: &[String],
     axes: &[String],
-    policy_check: Option<(ParamCheck, bool)>,
+    policy_check: Option<(PolicyCatalog, bool)>,
 ) -> Result<Loaded, Diagnostics> {
     let shown = if display.is_empty() { "." } else { display };
     if disk.is_dir() {
@@ -171,7 +174,7 @@ pub fn load_str_checked(
     name: &str,
     source: &str,
     sets: &[String],
-    policy_check: ParamCheck,
+    policy_check: PolicyCatalog,
 ) -> Result<Loaded, Diagnostics> {
     load_text(
         name,
@@ -204,7 +207,7 @@ fn load_text(
     disk: &Path,
     sets: &[String],
     axis_specs: &[String],
-    policy_check: Option<(ParamCheck, bool)>,
+    policy_check: Option<(PolicyCatalog, bool)>,
 ) -> Result<Loaded, Diagnostics> {
     let mut ws = Workspace::load(display, text, disk);
     let file_errors = has_errors(&ws.diags);
@@ -334,9 +337,10 @@ pub(crate) fn build(
     let mut diags = Vec::new();
     let mut all = ctx.overrides.clone();
     all.extend_from_slice(extra);
-    let resolved = resolve(&ctx.ws, &all, &mut diags);
+    let names = ctx.policy_check.map(|c| c.names);
+    let resolved = resolve(&ctx.ws, &all, names.unwrap_or_default(), &mut diags);
     let anchor = anchor(ctx);
-    let mut cx = Cx::new();
+    let mut cx = Cx::new(names);
     let lowered = lower::lower(&mut cx, &resolved.tree, &ctx.default_name, anchor);
     diags.append(&mut cx.diags);
     let param_units = std::mem::take(&mut cx.param_units);
@@ -357,7 +361,7 @@ pub(crate) fn build(
         }
     }
     diags.append(&mut checker.diags);
-    if let Some(check) = ctx.policy_check {
+    if let Some(PolicyCatalog { check, .. }) = ctx.policy_check {
         let shared = ctx.shared_policies
             || resolved
                 .axes

@@ -19,7 +19,7 @@ use safegpt_engine::scenario::{Cadence, ChargerSpec, EpisodeEnd, Horizon, Scenar
 use std::collections::BTreeMap;
 use values::Cx;
 
-pub use policy::{KNOWN_POLICIES, OutputFormat, OutputSpec};
+pub use policy::{OutputFormat, OutputSpec};
 
 /// The result of lowering: the scenario and where its parts were written.
 pub(crate) struct Lowered {

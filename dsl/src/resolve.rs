@@ -18,7 +18,6 @@
 use crate::ast::*;
 use crate::diagnostics::Diag;
 use crate::imports::Workspace;
-use crate::lower::KNOWN_POLICIES;
 use crate::source::{FileId, Span};
 use crate::units;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
@@ -33,8 +32,8 @@ pub(crate) struct Override {
 /// Blocks that repeat instead of merging when they have no label.
 const REPEATABLE: &[&str] = &["generate", "group"];
 
-/// Names a parameter may not take: symbols that values use.
-fn reserved() -> BTreeSet<&'static str> {
+/// Names a parameter may not take: symbols that values use (`policy_names` among them).
+fn reserved(policy_names: &[&'static str]) -> BTreeSet<&'static str> {
     let mut r: BTreeSet<&str> = [
         "true",
         "false",
@@ -51,7 +50,7 @@ fn reserved() -> BTreeSet<&'static str> {
     ]
     .into_iter()
     .collect();
-    r.extend(KNOWN_POLICIES);
+    r.extend(policy_names);
     r.extend(safegpt_engine::scenario::AircraftSpec::PRESETS);
     r.extend(crate::lower::OutputFormat::NAMES);
     r
@@ -66,12 +65,17 @@ pub(crate) struct Resolved {
 }
 
 /// Resolves `ws` with `overrides` applied. Diagnostics go to `diags`.
-pub(crate) fn resolve(ws: &Workspace, overrides: &[Override], diags: &mut Vec<Diag>) -> Resolved {
+pub(crate) fn resolve(
+    ws: &Workspace,
+    overrides: &[Override],
+    policy_names: &[&'static str],
+    diags: &mut Vec<Diag>,
+) -> Resolved {
     let main = ws.units.first().map(|u| u.id).unwrap_or_default();
     let order = ws.post_order();
     let importers: HashMap<FileId, BTreeSet<FileId>> =
         order.iter().map(|&f| (f, ws.imported_by(f))).collect();
-    let reserved = reserved();
+    let reserved = reserved(policy_names);
     let labels = all_labels(ws);
     let mut tree: Vec<Stmt> = Vec::new();
     let mut axes = Vec::new();
@@ -482,14 +486,16 @@ pub(crate) fn apply_override(tree: &mut Vec<Stmt>, o: &Override) {
         let pos = match pos {
             Some(p) => p,
             None => {
-                // A file without a `policy` block flies `greedy`; an override inside the
+                // A file without a `policy` block flies the default policy; an override inside the
                 // absent block edits that default rather than asking for a name.
                 let body = if i == 0 && kind == "policy" && segs[1] != "name" {
                     vec![Stmt {
                         kind: StmtKind::Assignment {
                             key: ident("name"),
                             value: Value {
-                                kind: ValueKind::Ident("greedy".into()),
+                                kind: ValueKind::Ident(
+                                    safegpt_engine::scenario::PolicySpec::DEFAULT_NAME.into(),
+                                ),
                                 span,
                             },
                         },

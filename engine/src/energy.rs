@@ -155,11 +155,6 @@ impl RotorParams {
         self.power_terms(speed_m_s).total_w()
     }
 
-    /// Advance ratio `μ = v / (Ω R)`; the model is usually trusted up to about 0.5.
-    pub fn advance_ratio(&self, speed_m_s: f64) -> f64 {
-        speed_m_s / (self.blade_angular_velocity_rad_s * self.rotor_radius_m)
-    }
-
     /// Energy per metre of cruise at `speed_m_s` (> 0), J/m.
     pub fn energy_per_metre_j(&self, speed_m_s: f64) -> f64 {
         self.power_w(speed_m_s) / speed_m_s

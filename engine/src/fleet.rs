@@ -233,11 +233,6 @@ impl Drone {
         &self.stats
     }
 
-    /// Where the current phase ends, metres.
-    pub fn destination(&self) -> Point {
-        self.phase.way.end()
-    }
-
     /// The way of the current phase from its last settled point to its end, metres.
     pub fn way(&self) -> &Polyline {
         &self.phase.way

@@ -60,18 +60,22 @@
 //! - **Integer time.** [`time::SimTime`] counts microseconds in a `u64`. Float physics
 //!   (flight, hover and charging durations) is converted once, when an event is scheduled, by
 //!   [`time::SimDuration::from_secs_f64`]: round to the nearest microsecond, at least one tick
-//!   for any positive duration.
+//!   for any positive duration. The instant a phase runs out of battery part-way is
+//!   [`time::SimDuration::fraction_floor`], rounded down. Both rules live in [`time`].
 //! - **Total event order.** Events are taken in order of `(time, class, insertion sequence)`
 //!   ([`queue::EventQueue`]). Classes at one instant: battery depletion first, then order
 //!   arrivals, then drone events, then the horizon. Within a class, first scheduled runs first,
 //!   and scheduling order follows drone and customer id order wherever several are scheduled
 //!   together. Cancelled events are skipped by generation check and never reordered.
-//! - **Named RNG streams.** Every random draw comes from [`rng::stream`]`(seed, name, index)`:
-//!   `("demand", g)` places the customers of generated group `g` and draws their arrival times;
-//!   `("drone", i)` is reserved for per-drone noise; `("policy", k)` for policy noise (the
-//!   synthetic LLM) and `("learning", k)` for training. Customers therefore never depend on
-//!   the policy (common random numbers), and adding a drone or a customer group leaves the
-//!   other streams' draws unchanged.
+//! - **Named RNG streams.** Every random draw comes from [`rng::stream`]`(seed, name, index)`.
+//!   The engine draws only `("demand", g)`: the customers of generated group `g` and their
+//!   arrival times. Above it: `("gpt_global", i << 32 | k)` and `("gpt_on_device", …)` for
+//!   drone `i`'s `k`-th call to the synthetic GPT (paired across policies), `("gpt", 0)` its
+//!   state before the first call, `("adversary", 0)` the adversarial backend,
+//!   `("rl_init", 0)`, `("rl_explore", e)` and `("rl_minibatch", k)` for training, and
+//!   [`rng::stream_seed`]`(s, "compare_episode", j)` / `"train_episode"` for the seeds of
+//!   episodes. Customers therefore never depend on the policy (common random numbers), and
+//!   adding a drone or a customer group leaves the other streams' draws unchanged.
 //! - **No hash-map order.** Entities live in `Vec`s indexed by id newtypes ([`ids`]); maps that
 //!   reach output are `BTreeMap`s.
 //! - **No wall clock in results.** [`report::EpisodeReport`] and the trace hold simulated

@@ -1,8 +1,9 @@
 //! Named random-number streams.
 //!
 //! Every random draw of an episode comes from a stream named by a string and an index
-//! (`("demand", group)`, `("drone", id)`, `("policy", 0)`, `("learning", 0)`, ...). A stream's
-//! seed is a fixed function of the scenario seed, the name and the index, so
+//! (`("demand", group)`, `("gpt_on_device", drone << 32 | call)`, `("rl_explore", episode)`,
+//! ...; the crate docs list them all). A stream's seed is a fixed function of the scenario
+//! seed, the name and the index, so
 //!
 //! - two policies run on the same seed see the same customers (common random numbers), and
 //! - adding a drone or a customer group does not change the draws of the others.
@@ -11,7 +12,6 @@
 //! mixed with SplitMix64 into a 128-bit state for `Pcg64Mcg`. This is part of the determinism
 //! contract: changing it changes every result.
 
-use rand_core::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
 /// The generator behind every stream.
@@ -58,11 +58,6 @@ pub fn unit_f64(rng: &mut StreamRng) -> f64 {
 #[inline]
 pub fn exponential(rng: &mut StreamRng, mean: f64) -> f64 {
     -mean * (1.0 - unit_f64(rng)).ln()
-}
-
-/// Seeds a generator from a plain 64-bit seed (for tools that need one stream only).
-pub fn from_u64(seed: u64) -> StreamRng {
-    StreamRng::seed_from_u64(seed)
 }
 
 #[cfg(test)]

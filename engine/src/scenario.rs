@@ -9,7 +9,7 @@ mod param_problem;
 mod validate;
 
 pub use fingerprint::Fingerprint;
-pub use param_problem::{ParamCheck, ParamProblem};
+pub use param_problem::{ParamCheck, ParamProblem, PolicyCatalog};
 pub use validate::{MAX_CUSTOMERS, MAX_DECISION_STEPS, MAX_DRONES, ScenarioError};
 
 use crate::energy::{JOULES_PER_KWH, RotorParams};
@@ -300,6 +300,21 @@ pub struct PolicySpec {
     pub params: BTreeMap<String, serde_json::Value>,
 }
 
+impl PolicySpec {
+    /// The policy of a scenario that names none: the nearest-customer baseline, which needs
+    /// no LLM and no checkpoint. The one place below the policy registry that names a policy
+    /// (the registry's tests check that it is a baseline there).
+    pub const DEFAULT_NAME: &'static str = "greedy";
+
+    /// [`PolicySpec::DEFAULT_NAME`] without parameters.
+    pub fn default_policy() -> PolicySpec {
+        PolicySpec {
+            name: PolicySpec::DEFAULT_NAME.to_string(),
+            params: BTreeMap::new(),
+        }
+    }
+}
+
 impl AircraftSpec {
     /// The paper's aircraft with a rotor parameter set: 73.762 m/s, 4 packages, 150 kWh,
     /// 30 kWh per visit, reserve 20 %, hover 15 s for take-off and landing and 30 s per drop.
@@ -421,10 +436,7 @@ impl Scenario {
             },
             horizon: Horizon::steps(300, 10.0),
             seed: 1,
-            policy: PolicySpec {
-                name: "greedy".to_string(),
-                params: BTreeMap::new(),
-            },
+            policy: PolicySpec::default_policy(),
         }
     }
 

@@ -262,16 +262,6 @@ impl Simulation {
         self.now
     }
 
-    /// When the horizon closes the episode.
-    pub fn horizon_end(&self) -> SimTime {
-        self.end
-    }
-
-    /// Whether the episode is over.
-    pub fn is_finished(&self) -> bool {
-        self.finished.is_some()
-    }
-
     /// The view a policy would get now.
     pub fn observation(&self) -> Observation<'_> {
         Observation {

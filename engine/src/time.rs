@@ -67,6 +67,18 @@ impl SimDuration {
         }
     }
 
+    /// The part of this span that `fraction` (clamped to [0, 1]) of it covers, rounded down
+    /// to whole ticks: the engine's second rounding rule, for the instant a phase runs out of
+    /// battery part-way, so that instant never falls after the true exhaustion.
+    pub fn fraction_floor(self, fraction: f64) -> SimDuration {
+        let fraction = if fraction.is_nan() {
+            0.0
+        } else {
+            fraction.clamp(0.0, 1.0)
+        };
+        SimDuration((self.0 as f64 * fraction).floor() as u64)
+    }
+
     /// This span in seconds.
     pub fn as_secs_f64(self) -> f64 {
         self.0 as f64 / TICKS_PER_SECOND as f64

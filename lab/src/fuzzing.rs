@@ -1,5 +1,5 @@
 //! Entry points of the fuzz targets in `fuzz/` (cargo-fuzz, nightly) and of their corpus
-//! replay on stable (`tests/fuzz_corpus.rs`). Each takes arbitrary bytes and must return
+//! replay on stable (`lab/tests/it/fuzz_corpus.rs`). Each takes arbitrary bytes and must return
 //! without panicking, whatever they are; the few `assert!`s state properties that hold for
 //! every input, so a violation is reported as a crash like a panic would be.
 //!

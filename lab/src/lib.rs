@@ -19,6 +19,7 @@
 //! Invariant: this crate writes result files (run folders, sweeps, checkpoints, figures) only
 //! through [`io::write_atomic`], so an interrupted job never leaves half a file.
 
+#[cfg(feature = "calibrate")]
 pub mod calibrate;
 pub mod compare;
 #[doc(hidden)]

@@ -6,7 +6,8 @@ use safegpt_dsl::{Diagnostics, Loaded};
 use std::path::Path;
 
 /// Reads `path` with `--set` overrides and `--sweep` axes, checking every policy block the
-/// load builds (the sweep's runs included) against [`safegpt_policies::params::check`].
+/// load builds (the sweep's runs included) against the registry
+/// ([`safegpt_policies::CATALOG`]: the policy names and [`safegpt_policies::params::check`]).
 /// `shared_policies`: the parameters will serve several policies (`compare`, or `sweep
 /// --policies`), so a key is accepted when any policy takes it.
 pub fn load_scenario(
@@ -19,12 +20,7 @@ pub fn load_scenario(
         path,
         sets,
         axes,
-        Some(safegpt_policies::params::check),
+        Some(safegpt_policies::CATALOG),
         shared_policies,
     )
-}
-
-/// [`load_scenario`] for text held in memory, called `name` in diagnostics.
-pub fn load_scenario_str(name: &str, text: &str, sets: &[String]) -> Result<Loaded, Diagnostics> {
-    safegpt_dsl::load_str_checked(name, text, sets, safegpt_policies::params::check)
 }

@@ -10,8 +10,9 @@
 //!   per policy; one figure per combination of the other point axes' values.
 //!
 //! Everything here works on values: [`results`] parses the folder's files from strings,
-//! [`figures`] turns them into [`Figure`]s (plain data), and [`Figure::svg`] /
-//! [`Figure::png`] draw them. The same input gives the same bytes.
+//! [`figures`] turns them into [`Figure`]s (plain data), and `Figure::svg` / `Figure::png`
+//! draw them (with the crate's `plot` feature, which the CLI turns on). The same input gives
+//! the same bytes.
 //!
 //! ```
 //! use safegpt_lab::plot::results::{Results, Sweep};
@@ -26,17 +27,20 @@
 //! let sweep = Results::Sweep(Sweep::parse(manifest, summary).unwrap());
 //! let figs = figures(&sweep, &PlotOptions::default()).unwrap();
 //! assert_eq!(figs[0].name, "success_pct");
+//! # #[cfg(feature = "plot")]
 //! assert!(figs[0].svg().unwrap().contains("fleet size [drones]"));
 //! ```
 
 pub mod chart;
 mod comparison;
+#[cfg(feature = "plot")]
 mod render;
 pub mod results;
 mod sweep;
 mod training;
 
 pub use chart::{Chart, Figure};
+#[cfg(feature = "plot")]
 pub use render::{HEIGHT, Look, WIDTH};
 pub use results::{Kind, Results};
 
@@ -108,6 +112,7 @@ pub fn figures(results: &Results, opts: &PlotOptions) -> Result<Vec<Figure>, Plo
     }
 }
 
+#[cfg(feature = "plot")]
 impl Figure {
     /// The figure as an SVG document.
     pub fn svg(&self) -> Result<String, PlotError> {

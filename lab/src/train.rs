@@ -10,7 +10,7 @@
 use rayon::prelude::*;
 use safegpt_engine::policy::Policy;
 use safegpt_engine::rng::{self, stream_seed};
-use safegpt_engine::scenario::Scenario;
+use safegpt_engine::scenario::{Scenario, ScenarioError};
 use safegpt_engine::sim::{SimOptions, Simulation};
 use safegpt_policies::{PolicyContext, PolicyError, RlOnly, SafeGpt, build_planner};
 use safegpt_shield::learned::LearnedLayer;
@@ -46,9 +46,9 @@ pub enum TrainError {
     /// The policy cannot be trained.
     #[error("cannot train `{0}`; trainable policies: {names}", names = safegpt_policies::registry::trainable_names().join(", "))]
     NotTrainable(String),
-    /// The scenario is invalid.
-    #[error("invalid scenario: {0}")]
-    Scenario(String),
+    /// The scenario is invalid (each problem keeps its kind and where it is).
+    #[error("invalid scenario: {}", .0.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("; "))]
+    Scenario(Vec<ScenarioError>),
     /// The GPT tiers could not be built.
     #[error(transparent)]
     Policy(#[from] PolicyError),
@@ -114,6 +114,17 @@ struct EpisodeResult {
     battery_pct: f64,
 }
 
+/// Whether the learned layer of `policy` overrides the GPT tiers (`safegpt`) rather than
+/// deciding alone (`rl_only`).
+fn over_llm(policy: &str) -> bool {
+    safegpt_policies::descriptor(policy).is_some_and(|d| {
+        matches!(
+            d.family,
+            safegpt_policies::registry::Family::Learned { over_llm: true, .. }
+        )
+    })
+}
+
 fn run_one(
     base: &Scenario,
     ctx: &PolicyContext,
@@ -128,19 +139,10 @@ fn run_one(
     scenario.policy.name = policy.to_string();
     let layer = LearnedLayer::new(agent.clone(), reward.clone(), Scale::of(&scenario))
         .training(rng::stream(root, "rl_explore", episode));
-    let sim = Simulation::new(&scenario, SimOptions::default()).map_err(|e| {
-        TrainError::Scenario(
-            e.iter()
-                .map(|x| x.to_string())
-                .collect::<Vec<_>>()
-                .join("; "),
-        )
-    })?;
+    let sim = Simulation::new(&scenario, SimOptions::default()).map_err(TrainError::Scenario)?;
     let fail = |message: String| TrainError::Episode { episode, message };
-    let (outcome, layer_stats, transitions, extra) = if policy == "safegpt" {
-        let mut params_scenario = scenario.clone();
-        params_scenario.policy.params = safegpt_policies::llm_params(&scenario.policy.params);
-        let planner = build_planner(&params_scenario, ctx)?;
+    let (outcome, layer_stats, transitions, extra) = if over_llm(policy) {
+        let planner = build_planner(&scenario, ctx)?;
         let mut p = SafeGpt::new(planner, layer);
         let outcome = sim.run_to_end(&mut p);
         if let Some(m) = p.failure() {
@@ -192,7 +194,7 @@ pub fn train(
     opts: &TrainOptions,
     mut progress: impl FnMut(&IterationLog),
 ) -> Result<(Checkpoint, Vec<IterationLog>), TrainError> {
-    if !safegpt_policies::descriptor(&opts.policy).is_some_and(|d| d.trainable) {
+    if !safegpt_policies::descriptor(&opts.policy).is_some_and(|d| d.trainable()) {
         return Err(TrainError::NotTrainable(opts.policy.clone()));
     }
     let root = opts.seed.unwrap_or(scenario.seed);
@@ -270,10 +272,10 @@ pub fn train(
         }
         let share = |a: u64, b: u64| if b == 0 { 0.0 } else { a as f64 / b as f64 };
         log.learned_override_rate = share(
-            if opts.policy == "rl_only" {
-                critic
-            } else {
+            if over_llm(&opts.policy) {
                 deviations
+            } else {
+                critic
             },
             decisions,
         );

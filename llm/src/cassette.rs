@@ -31,7 +31,6 @@ use std::path::{Path, PathBuf};
 
 /// How the cassette is used.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum RecordMode {
     /// Only recorded interactions; a miss is an error. Never touches the network.
@@ -42,6 +41,26 @@ pub enum RecordMode {
     Auto,
     /// No cassette: call the backend directly.
     Live,
+}
+
+impl RecordMode {
+    /// Every mode, in the order the command line lists them.
+    pub const ALL: [RecordMode; 4] = [
+        RecordMode::Replay,
+        RecordMode::Record,
+        RecordMode::Auto,
+        RecordMode::Live,
+    ];
+
+    /// The mode's name in `safegpt.toml` and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            RecordMode::Replay => "replay",
+            RecordMode::Record => "record",
+            RecordMode::Auto => "auto",
+            RecordMode::Live => "live",
+        }
+    }
 }
 
 /// One recorded call.

@@ -143,7 +143,16 @@ impl OpenAiClient {
         if key.is_none() && config.require_key {
             return Err(LlmError::MissingKey(config.api_key_env.clone()));
         }
+        // ring's provider has no post-quantum key exchange (rustls 0.23.48 deprecates it for
+        // that); aws-lc-rs has one but needs cmake and minutes of C compilation on 2 cores.
+        // Classical X25519/ECDHE is what the OpenAI-compatible servers here accept anyway.
+        #[allow(deprecated, reason = "ring lacks post-quantum key exchange; see above")]
+        let provider = rustls::crypto::ring::default_provider();
+        let tls = ureq::tls::TlsConfig::builder()
+            .unversioned_rustls_crypto_provider(std::sync::Arc::new(provider))
+            .build();
         let agent: ureq::Agent = ureq::Agent::config_builder()
+            .tls_config(tls)
             .timeout_global(Some(Duration::from_secs_f64(config.timeout_s.max(0.001))))
             .http_status_as_error(false)
             .build()

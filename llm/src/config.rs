@@ -35,7 +35,6 @@ use thiserror::Error;
 
 /// Which model answers.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum BackendKind {
     /// The deterministic synthetic model (offline).
@@ -45,6 +44,24 @@ pub enum BackendKind {
     Openai,
     /// The adversary: the worst answer it can find for each attack (`[llm.adversary]`).
     Adversary,
+}
+
+impl BackendKind {
+    /// Every backend, in the order the command line lists them.
+    pub const ALL: [BackendKind; 3] = [
+        BackendKind::Synthetic,
+        BackendKind::Openai,
+        BackendKind::Adversary,
+    ];
+
+    /// The backend's name in `safegpt.toml` and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            BackendKind::Synthetic => "synthetic",
+            BackendKind::Openai => "openai",
+            BackendKind::Adversary => "adversary",
+        }
+    }
 }
 
 /// The `[llm]` table.

@@ -75,6 +75,7 @@ mod ordering;
 mod replan;
 mod takeoff;
 
+use crate::registry::{Family, PolicyDescriptor};
 use energy::fits;
 use ordering::{leg_matrix, path_length};
 use replan::select_by_insertion;
@@ -140,6 +141,15 @@ struct Stats {
     /// Customers dropped from a selection to fit the battery.
     shortened: u64,
 }
+
+/// `classical`'s registry entry.
+pub(crate) const DESCRIPTOR: PolicyDescriptor = PolicyDescriptor {
+    name: "classical",
+    summary: "per-sector exact or 2-opt tours; no LLM",
+    family: Family::Baseline { dispatch: false },
+    colour: (86, 180, 233),
+    build: |_| Ok(Box::new(Classical::new())),
+};
 
 /// The classical routing baseline (see the module docs).
 #[derive(Clone, Debug, Default)]
@@ -315,7 +325,7 @@ impl Classical {
 
 impl Policy for Classical {
     fn name(&self) -> &str {
-        "classical"
+        DESCRIPTOR.name
     }
 
     fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {

@@ -21,6 +21,7 @@
 //! malformed. The wrappers ask [`GptPlanner::route_next`] for the same stop, for the learned
 //! layer's candidates and the hard layer's fallback.
 
+use crate::registry::{Family, PolicyDescriptor};
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::policy::{
     DecisionKind, Observation, PendingDecision, SectorDecision, StopDecision,
@@ -470,6 +471,15 @@ pub enum LastProposal {
     Stop(Proposal<StopDecision>),
 }
 
+/// `gpt_only`'s registry entry.
+pub(crate) const DESCRIPTOR: PolicyDescriptor = PolicyDescriptor {
+    name: "gpt_only",
+    summary: "both GPT tiers decide and the engine executes, unshielded",
+    family: Family::Llm { hard_layer: false },
+    colour: (213, 94, 0),
+    build: |b| Ok(Box::new(GptOnly::new(crate::parts::gpt_tiers(b)?))),
+};
+
 /// The `gpt_only` policy.
 pub struct GptOnly {
     planner: GptPlanner,
@@ -510,7 +520,7 @@ impl Wrapper for GptOnly {
     }
 
     fn wrapper_name(&self) -> &str {
-        "gpt_only"
+        DESCRIPTOR.name
     }
 
     fn wrap_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {

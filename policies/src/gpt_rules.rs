@@ -6,11 +6,30 @@
 
 use super::gpt::{GptPlanner, describe};
 use crate::PolicyStats;
+use crate::registry::{Family, PolicyDescriptor};
 use safegpt_engine::ids::DroneId;
 use safegpt_engine::policy::Wrapper;
 use safegpt_engine::policy::{Observation, SectorDecision, StopDecision};
 use safegpt_llm::request::Tier;
 use safegpt_shield::hard::{Filtered, HardShield, RuleSet};
+
+/// `gpt_rules`'s registry entry.
+pub(crate) const DESCRIPTOR: PolicyDescriptor = PolicyDescriptor {
+    name: "gpt_rules",
+    summary: "the GPT tiers behind the shield's hard layer",
+    family: Family::Llm { hard_layer: true },
+    colour: (0, 158, 115),
+    build: |b| {
+        let mut rules = RuleSet::default();
+        if let Some(on) = b.params.shield.no_progress {
+            rules.no_progress = on;
+        }
+        Ok(Box::new(GptRules::with_rules(
+            crate::parts::gpt_tiers(b)?,
+            rules,
+        )))
+    },
+};
 
 /// GPT + hard shield.
 pub struct GptRules {
@@ -69,7 +88,7 @@ impl Wrapper for GptRules {
     }
 
     fn wrapper_name(&self) -> &str {
-        "gpt_rules"
+        DESCRIPTOR.name
     }
 
     fn wrap_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {

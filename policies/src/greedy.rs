@@ -8,9 +8,19 @@
 //!   there, dropping, and flying home and landing keeps the battery reserve; otherwise (or with
 //!   no package left, or none to serve) return to base.
 
+use crate::registry::{Family, PolicyDescriptor};
 use safegpt_engine::ids::{DroneId, SectorId};
 use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
 use safegpt_shield::constraints::{can_serve_one, path_keeps_reserve};
+
+/// `greedy`'s registry entry.
+pub(crate) const DESCRIPTOR: PolicyDescriptor = PolicyDescriptor {
+    name: "greedy",
+    summary: "nearest waiting customer of the drone's sector; no LLM",
+    family: Family::Baseline { dispatch: false },
+    colour: (230, 159, 0),
+    build: |_| Ok(Box::new(Greedy)),
+};
 
 /// The greedy baseline policy.
 #[derive(Clone, Debug, Default)]
@@ -18,7 +28,7 @@ pub struct Greedy;
 
 impl Policy for Greedy {
     fn name(&self) -> &str {
-        "greedy"
+        DESCRIPTOR.name
     }
 
     fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {

@@ -12,6 +12,7 @@ mod gpt;
 mod gpt_rules;
 mod greedy;
 pub mod params;
+mod parts;
 mod planner;
 pub mod registry;
 mod rl_only;
@@ -28,8 +29,9 @@ pub use rl_only::RlOnly;
 pub use safegpt::{OverrideCounts, SafeGpt};
 pub use stats::PolicyStats;
 
+use registry::Build;
 use safegpt_engine::policy::Policy;
-use safegpt_engine::scenario::Scenario;
+use safegpt_engine::scenario::{PolicyCatalog, Scenario};
 use safegpt_llm::cassette::CassetteBackend;
 use safegpt_llm::client::OpenAiClient;
 use safegpt_llm::config::ConfigError;
@@ -154,224 +156,124 @@ pub fn make_backend(
     }
 }
 
-/// Builds the policy a scenario names (see [`registry::POLICIES`]).
+/// The names and the parameter check the scenario language is handed (see
+/// [`safegpt_engine::scenario::PolicyCatalog`]): the registry's names and [`params::check`].
+pub const CATALOG: PolicyCatalog = PolicyCatalog {
+    names: &registry::NAMES,
+    check: params::check,
+};
+
+/// Builds the policy a scenario names (see [`registry::POLICIES`]); its parameters are parsed
+/// and checked once, here, and handed to its builder typed.
 pub fn build(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
-    (checked_descriptor(scenario)?.build)(scenario, ctx)
+    let (descriptor, params) = checked(scenario)?;
+    (descriptor.build)(&Build {
+        scenario,
+        params: &params,
+        ctx,
+    })
 }
 
-/// The registry entry of the policy `scenario` names, after its parameters are checked.
-fn checked_descriptor(scenario: &Scenario) -> Result<&'static PolicyDescriptor, PolicyError> {
+/// The registry entry of the policy `scenario` names and its parameters, typed.
+fn checked(
+    scenario: &Scenario,
+) -> Result<(&'static PolicyDescriptor, params::PolicyParams), PolicyError> {
     let name = scenario.policy.name.as_str();
     let descriptor = registry::descriptor(name).ok_or_else(|| PolicyError::Unknown {
         name: name.to_string(),
     })?;
-    params::parse(name, descriptor.params, &scenario.policy.params).map_err(PolicyError::Params)?;
-    Ok(descriptor)
+    let params = params::parse(name, descriptor.params(), &scenario.policy.params)
+        .map_err(PolicyError::Params)?;
+    Ok((descriptor, params))
 }
 
-fn build_greedy(_: &Scenario, _: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
-    Ok(Box::new(Greedy))
-}
-
-fn build_classical(_: &Scenario, _: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
-    Ok(Box::new(Classical::new()))
-}
-
-fn build_fleet_planner(
+/// The parameters of `scenario`'s policy, typed; a name outside the registry (a test's or a
+/// tool's own scenario) is parsed as taking `fallback`.
+fn typed_params(
     scenario: &Scenario,
-    _: &PolicyContext,
-) -> Result<Box<dyn Policy>, PolicyError> {
-    let typed = params::parse(
-        "planner",
-        params::ParamFamilies::None,
-        &scenario.policy.params,
-    )
-    .map_err(PolicyError::Params)?;
-    let hold_s = typed
-        .dispatch
-        .hold
-        .unwrap_or(params::DispatchParams::DEFAULT_HOLD_S);
-    Ok(Box::new(Planner::with_hold(hold_s)))
+    fallback: params::ParamFamilies,
+) -> Result<params::PolicyParams, PolicyError> {
+    let name = scenario.policy.name.as_str();
+    let families = registry::descriptor(name).map_or(fallback, |d| d.params());
+    params::parse(name, families, &scenario.policy.params).map_err(PolicyError::Params)
 }
 
-fn build_gpt_only_boxed(
-    scenario: &Scenario,
-    ctx: &PolicyContext,
-) -> Result<Box<dyn Policy>, PolicyError> {
-    Ok(Box::new(build_gpt_only(scenario, ctx)?))
-}
-
-fn build_gpt_rules(
-    scenario: &Scenario,
-    ctx: &PolicyContext,
-) -> Result<Box<dyn Policy>, PolicyError> {
-    let typed = params::parse(
-        "gpt_rules",
-        params::ParamFamilies::Llm,
-        &scenario.policy.params,
-    )
-    .map_err(PolicyError::Params)?;
-    let mut planner_scenario = scenario.clone();
-    planner_scenario.policy.params.remove("shield");
-    let mut rules = safegpt_shield::hard::RuleSet::default();
-    if let Some(on) = typed.shield.no_progress {
-        rules.no_progress = on;
-    }
-    Ok(Box::new(GptRules::with_rules(
-        build_planner(&planner_scenario, ctx)?,
-        rules,
-    )))
-}
-
-fn build_safegpt(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
-    Ok(Box::new(safegpt_over(
-        scenario,
-        ctx,
-        build_learned(scenario, ctx)?,
-    )?))
-}
-
-fn safegpt_over(
-    scenario: &Scenario,
-    ctx: &PolicyContext,
-    layer: safegpt_shield::learned::LearnedLayer,
-) -> Result<SafeGpt, PolicyError> {
-    let mut llm_scenario = scenario.clone();
-    llm_scenario.policy.params = llm_params(&scenario.policy.params);
-    Ok(SafeGpt::new(build_planner(&llm_scenario, ctx)?, layer))
-}
-
-fn build_rl_only(scenario: &Scenario, ctx: &PolicyContext) -> Result<Box<dyn Policy>, PolicyError> {
-    Ok(Box::new(RlOnly::new(build_learned(scenario, ctx)?)))
-}
-
-/// Builds the policy `scenario` names, which must have a learned layer (`safegpt` or
-/// `rl_only`), with `seat` picking in the layer's place (the Python environments' agent) among
-/// candidates screened by `screen` (only `rl_only` may go without the hard layer: `safegpt`'s
-/// hard layer also filters the GPT's proposals). The policy is `Send`: the Python
-/// environments rely on it.
+/// Builds the policy `scenario` names, which must have a learned layer (see
+/// [`registry::seatable_names`]), with `seat` picking in the layer's place (the Python
+/// environments' agent) among candidates screened by `screen`. The hard layer may be left out
+/// only where [`PolicyDescriptor::may_drop_hard_layer`] says so (over the GPT tiers it also
+/// filters their proposals). The policy is `Send`: the Python environments rely on it.
 pub fn build_with_seat(
     scenario: &Scenario,
     ctx: &PolicyContext,
     seat: Box<dyn safegpt_shield::learned::seat::Seat>,
     screen: safegpt_shield::learned::features::Screen,
 ) -> Result<Box<dyn Policy + Send>, PolicyError> {
-    let name = checked_descriptor(scenario)?.name;
+    let (descriptor, params) = checked(scenario)?;
+    let seatable = || registry::seatable_names().join("` or `");
+    let with_seat = descriptor.seat().ok_or_else(|| {
+        PolicyError::CheckpointKind(format!(
+            "`{}` has no learned layer to seat an agent in; use `{}`",
+            descriptor.name,
+            seatable()
+        ))
+    })?;
     let screened = screen == safegpt_shield::learned::features::Screen::HardLayer;
-    match name {
-        "safegpt" if !screened => {
-            return Err(PolicyError::CheckpointKind(
-                "the hard layer can be left out only under `rl_only` (under `safegpt` it also \
-                 filters the GPT's proposals)"
-                    .into(),
-            ));
-        }
-        "safegpt" | "rl_only" => {}
-        other => {
-            return Err(PolicyError::CheckpointKind(format!(
-                "`{other}` has no learned layer to seat an agent in; use `safegpt` or `rl_only`"
-            )));
-        }
+    if !screened && !descriptor.may_drop_hard_layer() {
+        let droppable: Vec<_> = registry::POLICIES
+            .iter()
+            .filter(|p| p.may_drop_hard_layer())
+            .map(|p| p.name)
+            .collect();
+        return Err(PolicyError::CheckpointKind(format!(
+            "the hard layer can be left out only under `{}` (under `{}` it also filters the \
+             GPT's proposals)",
+            droppable.join("` or `"),
+            descriptor.name
+        )));
     }
-    let layer = build_learned(scenario, ctx)?
-        .with_seat(seat)
-        .with_screen(screen);
-    Ok(if name == "safegpt" {
-        Box::new(safegpt_over(scenario, ctx, layer)?)
-    } else {
-        Box::new(RlOnly::new(layer))
-    })
+    with_seat(
+        &Build {
+            scenario,
+            params: &params,
+            ctx,
+        },
+        seat,
+        screen,
+    )
 }
 
-/// Builds `gpt_only` for `scenario` (also used by `safegpt calibrate`).
+/// Builds `gpt_only`'s planner wrapper for `scenario` (also used by `safegpt calibrate`);
+/// the scenario's LLM parameters apply.
 pub fn build_gpt_only(scenario: &Scenario, ctx: &PolicyContext) -> Result<GptOnly, PolicyError> {
     Ok(GptOnly::new(build_planner(scenario, ctx)?))
 }
 
-/// The two GPT tiers for `scenario`: configuration, templates and backend.
+/// The two GPT tiers for `scenario`: configuration, templates and backend. The parameters of
+/// the policy it names are parsed once; the LLM ones apply.
 pub fn build_planner(scenario: &Scenario, ctx: &PolicyContext) -> Result<GptPlanner, PolicyError> {
-    {
-        {
-            let mut cfg = ctx.llm.clone();
-            cfg.apply_policy_params(&scenario.policy.params, &ctx.scenario_dir)?;
-            let prompts = PromptSet::with_files(
-                cfg.global_template.as_deref(),
-                cfg.on_device_template.as_deref(),
-            )?;
-            let backend = make_backend(&cfg, scenario, &prompts)?;
-            let mut planner = GptPlanner::new(
-                backend,
-                prompts,
-                cfg.global.clone(),
-                cfg.on_device.clone(),
-                cfg.memory_in_prompt,
-                cfg.max_customers,
-            );
-            if cfg.follow_route {
-                planner = planner.with_fleet_plan();
-            }
-            Ok(planner)
-        }
-    }
+    let params = typed_params(scenario, params::ParamFamilies::Llm)?;
+    parts::gpt_tiers(&Build {
+        scenario,
+        params: &params,
+        ctx,
+    })
 }
 
-/// The policy parameters that are not the learned layer's (see [`params::LEARNED_KEYS`]).
-pub fn llm_params(
-    params: &std::collections::BTreeMap<String, serde_json::Value>,
-) -> std::collections::BTreeMap<String, serde_json::Value> {
-    params
-        .iter()
-        .filter(|(k, _)| !params::LEARNED_KEYS.contains(&k.as_str()))
-        .map(|(k, v)| (k.clone(), v.clone()))
-        .collect()
-}
-
-/// The learned layer of `safegpt` or `rl_only`: the checkpoint the scenario names
-/// (`checkpoint = "file.json"`, relative to the scenario's folder), else the built-in one
-/// trained on `scenarios/paper.scn`; `override_threshold` replaces its `b`. A checkpoint
-/// trained for another policy is refused; one trained on another scenario is used, and the
-/// parts that differ are recorded in the layer's stats (`checkpoint_trained_on`).
+/// The learned layer of the policy `scenario` names (see [`registry::seatable_names`]): the
+/// checkpoint the scenario names (`checkpoint = "file.json"`, relative to the scenario's
+/// folder), else the built-in one trained on `scenarios/paper.scn`; `override_threshold`
+/// replaces its `b`. A checkpoint trained for another policy is refused; one trained on
+/// another scenario is used, and the parts that differ are recorded in the layer's stats
+/// (`checkpoint_trained_on`).
 pub fn build_learned(
     scenario: &Scenario,
     ctx: &PolicyContext,
 ) -> Result<safegpt_shield::learned::LearnedLayer, PolicyError> {
-    let name = scenario.policy.name.as_str();
-    let families = registry::descriptor(name).map_or(params::ParamFamilies::Learned, |d| d.params);
-    let typed = params::parse(name, families, &scenario.policy.params)
-        .map_err(PolicyError::Params)?
-        .learned;
-    let mut checkpoint = match &typed.checkpoint {
-        Some(path) => checkpoint_file::load(&ctx.scenario_dir.join(path))?,
-        None => registry::built_in_checkpoint(name).ok_or_else(|| {
-            PolicyError::CheckpointKind(format!(
-                "`{name}` has no built-in checkpoint; name one with `checkpoint = \"file.json\"`"
-            ))
-        })??,
-    };
-    if checkpoint.policy != name {
-        return Err(PolicyError::CheckpointKind(format!(
-            "the checkpoint {} was trained for `{}`, not `{name}`; train one with `safegpt train --policy {name}`",
-            typed.checkpoint.as_deref().unwrap_or("(built-in)"),
-            checkpoint.policy
-        )));
-    }
-    if let Some(b) = typed.override_threshold {
-        checkpoint.agent.config.override_threshold = b;
-    }
-    let differs = checkpoint
-        .trained_on
-        .differences(&safegpt_engine::scenario::Fingerprint::of(scenario))
-        .into_iter()
-        .map(String::from)
-        .collect();
-    let trained_on = safegpt_shield::learned::TrainedOn {
-        scenario: checkpoint.scenario.clone(),
-        differs,
-    };
-    Ok(safegpt_shield::learned::LearnedLayer::new(
-        std::sync::Arc::new(checkpoint.agent),
-        checkpoint.reward,
-        safegpt_shield::learned::features::Scale::of(scenario),
-    )
-    .trained_on(trained_on))
+    let params = typed_params(scenario, params::ParamFamilies::Learned)?;
+    parts::learned_layer(&Build {
+        scenario,
+        params: &params,
+        ctx,
+    })
 }

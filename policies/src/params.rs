@@ -131,8 +131,8 @@ pub fn parse(
 ) -> Result<PolicyParams, Vec<ParamProblem>> {
     let d = crate::descriptor(policy);
     let blocks = Blocks {
-        shield: d.is_some_and(|d| d.hard_layer),
-        dispatch: d.is_some_and(|d| d.dispatch),
+        shield: d.is_some_and(|d| d.hard_layer()),
+        dispatch: d.is_some_and(|d| d.dispatch()),
     };
     parse_with(policy, families, blocks, params)
 }
@@ -257,7 +257,7 @@ pub fn check(spec: &PolicySpec, shared: bool) -> Vec<ParamProblem> {
                 .err()
                 .unwrap_or_default()
         }
-        Some(d) => parse(d.name, d.params, &spec.params)
+        Some(d) => parse(d.name, d.params(), &spec.params)
             .err()
             .unwrap_or_default(),
         None => Vec::new(),
@@ -278,12 +278,12 @@ pub fn restrict(
         .filter(|(k, _)| {
             let learned = LEARNED_KEYS.contains(&k.as_str());
             if k.as_str() == "shield" {
-                return d.hard_layer;
+                return d.hard_layer();
             }
             if k.as_str() == "dispatch" {
-                return d.dispatch;
+                return d.dispatch();
             }
-            (learned && d.params.learned()) || (!learned && d.params.llm())
+            (learned && d.params().learned()) || (!learned && d.params().llm())
         })
         .map(|(k, v)| (k.clone(), v.clone()))
         .collect()

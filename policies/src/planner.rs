@@ -12,9 +12,27 @@
 //! flies its trip's next stop while the leg, the drop and the way home keep the reserve, and
 //! returns when the trip is done.
 
+use crate::params::DispatchParams;
+use crate::registry::{Family, PolicyDescriptor};
 use safegpt_engine::ids::DroneId;
 use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
 use safegpt_shield::fleet_plan::FleetPlan;
+
+/// `planner`'s registry entry.
+pub(crate) const DESCRIPTOR: PolicyDescriptor = PolicyDescriptor {
+    name: "planner",
+    summary: "the fleet planner's multi-trip plan across sectors; no LLM",
+    family: Family::Baseline { dispatch: true },
+    colour: (0, 0, 0),
+    build: |b| {
+        let hold_s = b
+            .params
+            .dispatch
+            .hold
+            .unwrap_or(DispatchParams::DEFAULT_HOLD_S);
+        Ok(Box::new(Planner::with_hold(hold_s)))
+    },
+};
 
 /// The fleet-plan policy.
 #[derive(Clone, Debug, Default)]
@@ -44,7 +62,7 @@ impl Planner {
 
 impl Policy for Planner {
     fn name(&self) -> &str {
-        "planner"
+        DESCRIPTOR.name
     }
 
     fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {

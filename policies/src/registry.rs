@@ -1,14 +1,62 @@
-//! The policy registry: one descriptor per policy, and every other place (the CLI's lists,
-//! `compare`, `sweep`, `train`, the plots, the docs test) reads it. Adding a policy means one
-//! row here, the policy's own file and its page in the docs.
+//! The policy registry: the list of every policy's descriptor. Each policy's own file holds
+//! its [`PolicyDescriptor`] (name, family, builders); every other place (the scenario
+//! language's names, the CLI's lists, `compare`, `sweep`, `train`, the plots, the Python
+//! environments, the docs test) reads it from here. Adding a policy means its file, one line
+//! in [`POLICIES`] and its page in the docs (`docs/architecture.md`, "Adding a policy").
 
-use crate::params::ParamFamilies;
+use crate::params::{ParamFamilies, PolicyParams};
 use crate::{PolicyContext, PolicyError};
 use safegpt_engine::policy::Policy;
 use safegpt_engine::scenario::Scenario;
+use safegpt_shield::learned::features::Screen;
+use safegpt_shield::learned::seat::Seat;
 
-/// How a policy is built from a scenario and its context.
-pub type BuildFn = fn(&Scenario, &PolicyContext) -> Result<Box<dyn Policy>, PolicyError>;
+/// What a policy's builder is given: the scenario, its parameters (parsed and checked once,
+/// by [`crate::build`]) and the context.
+#[derive(Clone, Copy, Debug)]
+pub struct Build<'a> {
+    /// The scenario the policy will fly.
+    pub scenario: &'a Scenario,
+    /// The scenario's policy parameters, typed.
+    pub params: &'a PolicyParams,
+    /// LLM settings and the scenario's folder.
+    pub ctx: &'a PolicyContext,
+}
+
+/// How a policy is built.
+pub type BuildFn = fn(&Build<'_>) -> Result<Box<dyn Policy>, PolicyError>;
+
+/// How a learned policy is built with an agent seated in its learned layer, among candidates
+/// screened as given (the Python environments). The policy is `Send`.
+pub type SeatFn =
+    fn(&Build<'_>, Box<dyn Seat>, Screen) -> Result<Box<dyn Policy + Send>, PolicyError>;
+
+/// What kind of policy it is; everything else the project asks of a policy's kind (does it
+/// call the LLM, which parameters it takes, can it be trained) follows from this.
+#[derive(Clone, Copy, Debug)]
+pub enum Family {
+    /// No LLM and nothing learned.
+    Baseline {
+        /// Whether it flies the fleet plan and takes `dispatch { }` parameters.
+        dispatch: bool,
+    },
+    /// The two GPT tiers decide.
+    Llm {
+        /// Whether the shield's hard layer filters their proposals and takes `shield { }`
+        /// parameters.
+        hard_layer: bool,
+    },
+    /// A learned layer (trained by `safegpt train`) decides or overrides.
+    Learned {
+        /// Whether it overrides the GPT tiers' proposals (`safegpt`) or decides alone.
+        over_llm: bool,
+        /// The checkpoint built into the binary (JSON text), trained on
+        /// `scenarios/paper.scn`.
+        built_in_checkpoint: &'static str,
+        /// Builds it with an agent seated in its learned layer.
+        seat: SeatFn,
+    },
+}
 
 /// Everything the rest of the project needs to know about one policy.
 #[derive(Clone, Copy)]
@@ -17,21 +65,8 @@ pub struct PolicyDescriptor {
     pub name: &'static str,
     /// One line for `--help` and the docs.
     pub summary: &'static str,
-    /// Whether it asks the LLM tiers (so sweeps record a backend and cassettes apply).
-    pub uses_llm: bool,
-    /// Whether it has a learned layer, and so takes `checkpoint` and `override_threshold`.
-    pub learned: bool,
-    /// The parameters its `policy { }` block takes (see [`crate::params`]).
-    pub params: ParamFamilies,
-    /// Whether its hard layer takes `shield { }` parameters (`gpt_rules`; `safegpt`'s hard
-    /// layer keeps only the safety rules and leaves the rest to its learned layer).
-    pub hard_layer: bool,
-    /// Whether it flies the fleet plan and takes `dispatch { }` parameters (`planner`).
-    pub dispatch: bool,
-    /// Whether `safegpt train` can train it.
-    pub trainable: bool,
-    /// The checkpoint built into the binary (JSON text), trained on `scenarios/paper.scn`.
-    pub built_in_checkpoint: Option<&'static str>,
+    /// Its kind.
+    pub family: Family,
     /// Its colour in every figure, sRGB (Okabe-Ito, distinguishable with the common
     /// colour-vision deficiencies).
     pub colour: (u8, u8, u8),
@@ -39,114 +74,122 @@ pub struct PolicyDescriptor {
     pub build: BuildFn,
 }
 
+impl PolicyDescriptor {
+    /// Whether it asks the LLM tiers (so sweeps record a backend and cassettes apply).
+    pub const fn uses_llm(&self) -> bool {
+        matches!(
+            self.family,
+            Family::Llm { .. } | Family::Learned { over_llm: true, .. }
+        )
+    }
+
+    /// Whether it has a learned layer, and so takes `checkpoint` and `override_threshold`.
+    pub const fn learned(&self) -> bool {
+        matches!(self.family, Family::Learned { .. })
+    }
+
+    /// Whether `safegpt train` can train it (every policy with a learned layer).
+    pub const fn trainable(&self) -> bool {
+        self.learned()
+    }
+
+    /// Whether its hard layer takes `shield { }` parameters (`safegpt`'s hard layer keeps
+    /// only the safety rules and leaves the rest to its learned layer).
+    pub const fn hard_layer(&self) -> bool {
+        matches!(self.family, Family::Llm { hard_layer: true })
+    }
+
+    /// Whether it flies the fleet plan and takes `dispatch { }` parameters.
+    pub const fn dispatch(&self) -> bool {
+        matches!(self.family, Family::Baseline { dispatch: true })
+    }
+
+    /// The parameter families its `policy { }` block takes (see [`crate::params`]).
+    pub const fn params(&self) -> ParamFamilies {
+        match self.family {
+            Family::Baseline { .. } => ParamFamilies::None,
+            Family::Llm { .. } => ParamFamilies::Llm,
+            Family::Learned { over_llm: true, .. } => ParamFamilies::LlmAndLearned,
+            Family::Learned {
+                over_llm: false, ..
+            } => ParamFamilies::Learned,
+        }
+    }
+
+    /// The checkpoint built into the binary (JSON text), if it has a learned layer.
+    pub const fn built_in_checkpoint(&self) -> Option<&'static str> {
+        match self.family {
+            Family::Learned {
+                built_in_checkpoint,
+                ..
+            } => Some(built_in_checkpoint),
+            _ => None,
+        }
+    }
+
+    /// Builds it with an agent seated in its learned layer, if it has one.
+    pub const fn seat(&self) -> Option<SeatFn> {
+        match self.family {
+            Family::Learned { seat, .. } => Some(seat),
+            _ => None,
+        }
+    }
+
+    /// Whether it may run with the hard layer left out of the learned layer's screen: only
+    /// a learned layer that decides alone (over the GPT tiers, the hard layer also filters
+    /// their proposals).
+    pub const fn may_drop_hard_layer(&self) -> bool {
+        matches!(
+            self.family,
+            Family::Learned {
+                over_llm: false,
+                ..
+            }
+        )
+    }
+}
+
 impl std::fmt::Debug for PolicyDescriptor {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("PolicyDescriptor")
             .field("name", &self.name)
-            .field("uses_llm", &self.uses_llm)
-            .field("learned", &self.learned)
-            .field("trainable", &self.trainable)
+            .field("family", &self.family)
             .finish_non_exhaustive()
     }
 }
 
-const SAFEGPT_PAPER: &str = include_str!("../../checkpoints/paper_safegpt.json");
-const RL_ONLY_PAPER: &str = include_str!("../../checkpoints/paper_rl_only.json");
-
 /// Every policy, in the order shown to users.
 pub const POLICIES: &[PolicyDescriptor] = &[
-    PolicyDescriptor {
-        name: "greedy",
-        hard_layer: false,
-        dispatch: false,
-        params: ParamFamilies::None,
-        summary: "nearest waiting customer of the drone's sector; no LLM",
-        uses_llm: false,
-        learned: false,
-        trainable: false,
-        built_in_checkpoint: None,
-        colour: (230, 159, 0),
-        build: crate::build_greedy,
-    },
-    PolicyDescriptor {
-        name: "classical",
-        hard_layer: false,
-        dispatch: false,
-        params: ParamFamilies::None,
-        summary: "per-sector exact or 2-opt tours; no LLM",
-        uses_llm: false,
-        learned: false,
-        trainable: false,
-        built_in_checkpoint: None,
-        colour: (86, 180, 233),
-        build: crate::build_classical,
-    },
-    PolicyDescriptor {
-        name: "planner",
-        hard_layer: false,
-        dispatch: true,
-        params: ParamFamilies::None,
-        summary: "the fleet planner's multi-trip plan across sectors; no LLM",
-        uses_llm: false,
-        learned: false,
-        trainable: false,
-        built_in_checkpoint: None,
-        colour: (0, 0, 0),
-        build: crate::build_fleet_planner,
-    },
-    PolicyDescriptor {
-        name: "gpt_only",
-        hard_layer: false,
-        dispatch: false,
-        params: ParamFamilies::Llm,
-        summary: "both GPT tiers decide and the engine executes, unshielded",
-        uses_llm: true,
-        learned: false,
-        trainable: false,
-        built_in_checkpoint: None,
-        colour: (213, 94, 0),
-        build: crate::build_gpt_only_boxed,
-    },
-    PolicyDescriptor {
-        name: "gpt_rules",
-        hard_layer: true,
-        dispatch: false,
-        params: ParamFamilies::Llm,
-        summary: "the GPT tiers behind the shield's hard layer",
-        uses_llm: true,
-        learned: false,
-        trainable: false,
-        built_in_checkpoint: None,
-        colour: (0, 158, 115),
-        build: crate::build_gpt_rules,
-    },
-    PolicyDescriptor {
-        name: "safegpt",
-        hard_layer: false,
-        dispatch: false,
-        params: ParamFamilies::LlmAndLearned,
-        summary: "the GPT tiers behind both shield layers (hard rules and the learned layer)",
-        uses_llm: true,
-        learned: true,
-        trainable: true,
-        built_in_checkpoint: Some(SAFEGPT_PAPER),
-        colour: (0, 114, 178),
-        build: crate::build_safegpt,
-    },
-    PolicyDescriptor {
-        name: "rl_only",
-        hard_layer: false,
-        dispatch: false,
-        params: ParamFamilies::Learned,
-        summary: "the learned layer alone behind the hard layer; no LLM",
-        uses_llm: false,
-        learned: true,
-        trainable: true,
-        built_in_checkpoint: Some(RL_ONLY_PAPER),
-        colour: (204, 121, 167),
-        build: crate::build_rl_only,
-    },
+    crate::greedy::DESCRIPTOR,
+    crate::classical::DESCRIPTOR,
+    crate::planner::DESCRIPTOR,
+    crate::gpt::DESCRIPTOR,
+    crate::gpt_rules::DESCRIPTOR,
+    crate::safegpt::DESCRIPTOR,
+    crate::rl_only::DESCRIPTOR,
 ];
+
+/// The policy that flies the fleet planner's plan: the yardstick `compare` measures closed-trip
+/// distance against.
+pub const FLEET_PLANNER: &PolicyDescriptor = &crate::planner::DESCRIPTOR;
+
+/// The GPT tiers unshielded: what `safegpt calibrate` fits the stand-in's rates to.
+pub const UNSHIELDED_GPT: &PolicyDescriptor = &crate::gpt::DESCRIPTOR;
+
+/// The policy `safegpt train` trains when none is named.
+pub const DEFAULT_TRAINED: &PolicyDescriptor = &crate::safegpt::DESCRIPTOR;
+
+/// The names of [`POLICIES`], computed at compile time: the list the scenario language is
+/// handed (see [`crate::catalog`]).
+pub const NAMES: [&str; POLICIES.len()] = {
+    let mut names = [""; POLICIES.len()];
+    let mut i = 0;
+    while i < names.len() {
+        names[i] = POLICIES[i].name;
+        i += 1;
+    }
+    names
+};
 
 /// The descriptor of `name`, if it is a policy.
 pub fn descriptor(name: &str) -> Option<&'static PolicyDescriptor> {
@@ -155,21 +198,30 @@ pub fn descriptor(name: &str) -> Option<&'static PolicyDescriptor> {
 
 /// Every policy name, in registry order.
 pub fn names() -> Vec<&'static str> {
-    POLICIES.iter().map(|p| p.name).collect()
+    NAMES.to_vec()
 }
 
 /// The names of the trainable policies.
 pub fn trainable_names() -> Vec<&'static str> {
     POLICIES
         .iter()
-        .filter(|p| p.trainable)
+        .filter(|p| p.trainable())
+        .map(|p| p.name)
+        .collect()
+}
+
+/// The names of the policies an agent can be seated in (a learned layer), in registry order.
+pub fn seatable_names() -> Vec<&'static str> {
+    POLICIES
+        .iter()
+        .filter(|p| p.seat().is_some())
         .map(|p| p.name)
         .collect()
 }
 
 /// Whether `name` uses the LLM tiers; unknown names are taken to (so a backend is recorded).
 pub fn uses_llm(name: &str) -> bool {
-    descriptor(name).is_none_or(|p| p.uses_llm)
+    descriptor(name).is_none_or(|p| p.uses_llm())
 }
 
 /// The built-in checkpoint of `policy`, parsed, if it has one. Parsed once per process and
@@ -184,7 +236,7 @@ pub fn built_in_checkpoint(
 > {
     type Parsed = std::collections::BTreeMap<String, safegpt_shield::learned::Checkpoint>;
     static PARSED: std::sync::Mutex<Parsed> = std::sync::Mutex::new(Parsed::new());
-    let text = descriptor(policy)?.built_in_checkpoint?;
+    let text = descriptor(policy)?.built_in_checkpoint()?;
     if let Some(c) = PARSED.lock().ok().and_then(|m| m.get(policy).cloned()) {
         return Some(Ok(c));
     }

@@ -1,10 +1,28 @@
 //! `rl_only`: the learned layer alone, with no GPT: the actor picks among the admissible
 //! candidates (so the hard layer's guarantee holds), the safety critic overrides `Q_c > b`.
 
+use crate::parts::learned_layer;
+use crate::registry::{Family, PolicyDescriptor};
 use safegpt_engine::ids::DroneId;
 use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
 use safegpt_shield::learned::LearnedLayer;
 use safegpt_shield::learned::features::Action;
+
+/// `rl_only`'s registry entry.
+pub(crate) const DESCRIPTOR: PolicyDescriptor = PolicyDescriptor {
+    name: "rl_only",
+    summary: "the learned layer alone behind the hard layer; no LLM",
+    family: Family::Learned {
+        over_llm: false,
+        built_in_checkpoint: include_str!("../../checkpoints/paper_rl_only.json"),
+        seat: |b, seat, screen| {
+            let layer = learned_layer(b)?.with_seat(seat).with_screen(screen);
+            Ok(Box::new(RlOnly::new(layer)))
+        },
+    },
+    colour: (204, 121, 167),
+    build: |b| Ok(Box::new(RlOnly::new(learned_layer(b)?))),
+};
 
 /// The learned layer as the whole policy.
 pub struct RlOnly {
@@ -26,7 +44,7 @@ impl RlOnly {
 
 impl Policy for RlOnly {
     fn name(&self) -> &str {
-        "rl_only"
+        DESCRIPTOR.name
     }
 
     fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {

@@ -17,6 +17,8 @@
 
 use super::gpt::{GptPlanner, Proposal, describe};
 use crate::PolicyStats;
+use crate::parts::{gpt_tiers, learned_layer};
+use crate::registry::{Family, PolicyDescriptor};
 use safegpt_engine::ids::DroneId;
 use safegpt_engine::policy::Wrapper;
 use safegpt_engine::policy::{Observation, SectorDecision, StopDecision};
@@ -38,6 +40,22 @@ pub struct OverrideCounts {
     /// The actor preferred another admissible candidate.
     pub actor: u64,
 }
+
+/// `safegpt`'s registry entry.
+pub(crate) const DESCRIPTOR: PolicyDescriptor = PolicyDescriptor {
+    name: "safegpt",
+    summary: "the GPT tiers behind both shield layers (hard rules and the learned layer)",
+    family: Family::Learned {
+        over_llm: true,
+        built_in_checkpoint: include_str!("../../checkpoints/paper_safegpt.json"),
+        seat: |b, seat, screen| {
+            let layer = learned_layer(b)?.with_seat(seat).with_screen(screen);
+            Ok(Box::new(SafeGpt::new(gpt_tiers(b)?, layer)))
+        },
+    },
+    colour: (0, 114, 178),
+    build: |b| Ok(Box::new(SafeGpt::new(gpt_tiers(b)?, learned_layer(b)?))),
+};
 
 /// GPT + hard layer + learned layer.
 pub struct SafeGpt {
@@ -143,7 +161,7 @@ impl Wrapper for SafeGpt {
     }
 
     fn wrapper_name(&self) -> &str {
-        "safegpt"
+        DESCRIPTOR.name
     }
 
     fn wrap_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {

@@ -27,11 +27,37 @@ pub(crate) enum MaskedAction {
 
 /// Refuses a policy without a learned layer.
 pub(crate) fn check_seatable(name: &str) -> PyResult<()> {
-    if name == "safegpt" || name == "rl_only" {
+    if safegpt_policies::descriptor(name).is_some_and(|d| d.seat().is_some()) {
         return Ok(());
     }
     Err(PyValueError::new_err(format!(
-        "policy `{name}` has no learned layer to seat an agent in; use \"safegpt\" or \"rl_only\""
+        "policy `{name}` has no learned layer to seat an agent in; use {}",
+        quoted(&safegpt_policies::registry::seatable_names())
+    )))
+}
+
+/// `"a" or "b"`: names as Python users write them.
+fn quoted(names: &[&str]) -> String {
+    names
+        .iter()
+        .map(|n| format!("\"{n}\""))
+        .collect::<Vec<_>>()
+        .join(" or ")
+}
+
+/// Refuses `hard_layer=False` for a policy whose hard layer also filters the GPT's proposals.
+pub(crate) fn check_droppable_hard_layer(name: &str) -> PyResult<()> {
+    if safegpt_policies::descriptor(name).is_some_and(|d| d.may_drop_hard_layer()) {
+        return Ok(());
+    }
+    let droppable: Vec<&str> = safegpt_policies::POLICIES
+        .iter()
+        .filter(|p| p.may_drop_hard_layer())
+        .map(|p| p.name)
+        .collect();
+    Err(PyValueError::new_err(format!(
+        "hard_layer=False needs policy {}: under \"{name}\" the hard layer also filters the GPT's proposals",
+        quoted(&droppable)
     )))
 }
 
@@ -93,10 +119,8 @@ impl ShieldSession {
         }
         check_seatable(&s.inner.policy.name)?;
         let masked = parse_masked(masked_action)?;
-        if !hard_layer && s.inner.policy.name != "rl_only" {
-            return Err(PyValueError::new_err(
-                "hard_layer=False needs policy \"rl_only\": under \"safegpt\" the hard layer also filters the GPT's proposals",
-            ));
+        if !hard_layer {
+            check_droppable_hard_layer(&s.inner.policy.name)?;
         }
         let llm = crate::llm_config(config.as_deref(), cassette)?;
         let width = max_candidates(s.inner.world.sectors.len());

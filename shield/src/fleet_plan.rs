@@ -263,13 +263,6 @@ impl FleetPlan {
             })
     }
 
-    /// The sector of the first customer of the trip `drone` would board now (see
-    /// [`FleetPlan::board`]), or `None` when no queued trip fits its charge.
-    pub fn planned_sector(&self, obs: &Observation<'_>, drone: DroneId) -> Option<SectorId> {
-        let k = self.first_fitting(obs, drone, |_| true)?;
-        Some(first_sector(obs, &self.queue[k]))
-    }
-
     /// `drone` takes off: it boards the first queued trip that fits its charge, among those
     /// that start in `sector` when one is given. Returns the sector of the trip's first
     /// customer, or `None` when no trip was boarded.

@@ -9,7 +9,7 @@
 //! whose straight line crosses a zone is only counted (`no_fly`): the engine flies the path
 //! around it.
 //!
-//! Tested guarantee (`tests/adversary.rs`, `tests/shield_regressions.rs`): against the
+//! Tested guarantee (`tests/it/adversary.rs`, `tests/it/shield_regressions.rs`): against the
 //! adversary (`llm::adversary`, every attack alone and mixed) on 200 generated scenarios, the
 //! engine's safety ledger (`EpisodeReport::safety`: drones lost or stranded, reserve
 //! breaches, duplicate and empty-handed visits, no-fly entries, invalid actions) stays 0 under

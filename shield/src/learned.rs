@@ -311,11 +311,6 @@ impl LearnedLayer {
         std::mem::take(&mut self.finished)
     }
 
-    /// Soft costs summed over the episode so far, one per [`COSTS`] entry.
-    pub fn episode_costs(&self) -> [f64; COST_CHANNELS] {
-        self.costs
-    }
-
     /// The agent that picks when no [`Seat`] is set.
     pub fn agent(&self) -> &Arc<Agent> {
         &self.agent

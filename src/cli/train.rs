@@ -18,7 +18,7 @@ pub(super) struct TrainArgs {
     #[arg(long, default_value_t = 10_000)]
     pub episodes: u64,
     /// Which learned policy: `safegpt` (GPT + shield) or `rl_only`.
-    #[arg(long, default_value = "safegpt")]
+    #[arg(long, default_value = safegpt_policies::registry::DEFAULT_TRAINED.name)]
     pub policy: String,
     /// Root seed of the run (default: the scenario's).
     #[arg(long)]

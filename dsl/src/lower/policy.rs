@@ -10,18 +10,6 @@ use safegpt_engine::scenario::PolicySpec;
 use serde_json::Value as Json;
 use std::collections::BTreeMap;
 
-/// Every policy name a scenario may ask for. The engine does not interpret policies; the layer
-/// that runs them does, so a name can be accepted here before its policy exists.
-pub const KNOWN_POLICIES: &[&str] = &[
-    "greedy",
-    "classical",
-    "planner",
-    "gpt_only",
-    "gpt_rules",
-    "safegpt",
-    "rl_only",
-];
-
 /// Output formats a run can write.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum OutputFormat {
@@ -75,10 +63,7 @@ pub(super) fn lower_policy(
     spans: &mut BTreeMap<String, Span>,
 ) -> Option<PolicySpec> {
     let Some(body) = body else {
-        return Some(PolicySpec {
-            name: "greedy".into(),
-            params: BTreeMap::new(),
-        });
+        return Some(PolicySpec::default_policy());
     };
     let mut name = None;
     let mut params = BTreeMap::new();
@@ -87,7 +72,12 @@ pub(super) fn lower_policy(
         match &s.kind {
             StmtKind::Assignment { key, value } if key.name == "name" => {
                 spans.insert("policy.name".into(), value.span);
-                name = cx.symbol(value, "policy.name", KNOWN_POLICIES, "policy");
+                name = match cx.policy_names {
+                    Some(names) => cx.symbol(value, "policy.name", names, "policy"),
+                    // Without a catalog any name is taken; the layer that builds the policy
+                    // refuses one it does not know.
+                    None => cx.ident(value, "policy.name"),
+                };
                 ok &= name.is_some();
             }
             StmtKind::Assignment { key, value } => {

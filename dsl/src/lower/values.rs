@@ -14,6 +14,9 @@ pub(crate) struct Cx {
     /// policy block: the unit and what it measures. Their values reach the policy as plain SI
     /// numbers, so a range problem found there is explained with the unit as written.
     pub param_units: std::collections::BTreeMap<String, (String, &'static str)>,
+    /// The policy names a `policy { name = ... }` may take, from the caller's
+    /// [`safegpt_engine::scenario::PolicyCatalog`]; `None` takes any name.
+    pub policy_names: Option<&'static [&'static str]>,
 }
 
 /// A paste-able example for each dimension.
@@ -41,10 +44,11 @@ pub(crate) fn usual_unit(d: Dim) -> &'static str {
 }
 
 impl Cx {
-    pub(crate) fn new() -> Cx {
+    pub(crate) fn new(policy_names: Option<&'static [&'static str]>) -> Cx {
         Cx {
             diags: Vec::new(),
             param_units: Default::default(),
+            policy_names,
         }
     }
 
@@ -295,6 +299,17 @@ impl Cx {
             ValueKind::Ident(s) if s == "false" => Some(false),
             _ => {
                 self.mismatch(v, what, "`true` or `false`");
+                None
+            }
+        }
+    }
+
+    /// A bare name (an identifier, not a string).
+    pub(crate) fn ident(&mut self, v: &Value, what: &str) -> Option<String> {
+        match &v.kind {
+            ValueKind::Ident(s) => Some(s.clone()),
+            _ => {
+                self.mismatch(v, what, "a name, e.g. `greedy`");
                 None
             }
         }

@@ -49,3 +49,14 @@ impl std::fmt::Display for ParamProblem {
 /// whether the parameters are shared by several policies (a sweep or comparison over
 /// policies), in which case a key is accepted when any policy takes it.
 pub type ParamCheck = fn(&PolicySpec, bool) -> Vec<ParamProblem>;
+
+/// What the layer that runs policies tells the scenario language about them: the names a
+/// `policy { name = ... }` may take and the check of their parameters. The engine does not
+/// interpret policies, so it holds no list of its own.
+#[derive(Clone, Copy, Debug)]
+pub struct PolicyCatalog {
+    /// Every policy name, in the order help texts list them.
+    pub names: &'static [&'static str],
+    /// The check of a policy's parameters.
+    pub check: ParamCheck,
+}

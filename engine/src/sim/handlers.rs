@@ -98,7 +98,7 @@ impl Simulation {
         };
         let handle = if energy_j > drone.battery_j {
             let fraction = (drone.battery_j / energy_j).clamp(0.0, 1.0);
-            let at = now + SimDuration((duration.0 as f64 * fraction).floor() as u64);
+            let at = now + duration.fraction_floor(fraction);
             self.queue
                 .schedule(at, class::DEPLETION, Event::Depleted(d))
         } else {

@@ -145,11 +145,11 @@ pub fn share(c: &Calibration, tier: &str, kind: &str) -> f64 {
         .unwrap_or(0.0)
 }
 
-/// Classifies every proposal of one `gpt_only` episode of `scenario` (its policy is replaced)
+/// Classifies every proposal of one unshielded-GPT (`gpt_only`) episode of `scenario` (its policy is replaced)
 /// answered as `ctx` says: a recorded model's cassette, or the stand-in.
 pub fn classify_episode(scenario: &Scenario, ctx: &PolicyContext) -> Result<Vec<Sample>, RunError> {
     let mut scenario = scenario.clone();
-    scenario.policy.name = "gpt_only".into();
+    scenario.policy.name = safegpt_policies::registry::UNSHIELDED_GPT.name.into();
     let mut calibrator = Calibrator::new(build_gpt_only(&scenario, ctx)?);
     let sim = Simulation::new(&scenario, SimOptions::default()).map_err(RunError::Scenario)?;
     let outcome = sim.run_to_end(&mut calibrator);

@@ -54,9 +54,9 @@ pub fn applies(metric: &str, policy: &str) -> bool {
         return true;
     };
     if metric.starts_with("hallucination") || metric == "proposals" {
-        d.uses_llm
+        d.uses_llm()
     } else if metric == "override_pct" || metric == "false_overrides" {
-        d.hard_layer || d.learned
+        d.hard_layer() || d.learned()
     } else {
         true
     }

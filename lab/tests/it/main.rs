@@ -1,0 +1,6 @@
+//! The lab's integration tests: the fuzz corpora replayed on stable Rust.
+//!
+//! One binary for the crate, one module per concern; run one with
+//! `cargo test -p safegpt-lab --test it MODULE::`.
+
+mod fuzz_corpus;

@@ -1,0 +1,6 @@
+//! The policies' integration tests: the registry against the scenario language.
+//!
+//! One binary for the crate, one module per concern; run one with
+//! `cargo test -p safegpt-policies --test it MODULE::`.
+
+mod registry;

@@ -1,0 +1,94 @@
+//! What the command line says when it is given something wrong that is not inside a scenario
+//! file: a folder for a file, a `--set` without a value, a cassette replayed without its
+//! configuration, a server that is down, a key that is unset. Each message is a snapshot in
+//! `golden/diagnostics/cli/`.
+
+use crate::common;
+use common::bin;
+
+/// The command's stderr, with the parts that vary between machines replaced.
+fn stderr_of(args: &[&str], unset_key: bool) -> String {
+    let mut cmd = bin();
+    cmd.args(args).env("NO_COLOR", "1").env("COLUMNS", "100");
+    if unset_key {
+        cmd.env_remove("OPENAI_API_KEY");
+    }
+    let out = cmd.output().unwrap();
+    assert!(!out.status.success(), "{args:?} succeeded");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// The text without whitespace and miette's margin, so that a message wrapped over lines
+/// can be searched.
+fn flat(text: &str) -> String {
+    text.chars()
+        .filter(|c| !c.is_whitespace() && *c != '│')
+        .collect()
+}
+
+fn snapshot(name: &str, text: &str) {
+    let mut settings = insta::Settings::clone_current();
+    settings.set_snapshot_path("../../golden/diagnostics/cli");
+    settings.set_prepend_module_to_snapshot(false);
+    settings.set_omit_expression(true);
+    settings.bind(|| insta::assert_snapshot!(name, text));
+}
+
+#[test]
+fn a_folder_for_a_scenario_is_named_as_such() {
+    let text = stderr_of(&["run", "."], false);
+    assert!(text.contains("`.` is a folder"), "{text}");
+    assert!(!text.contains("safegpt check ."), "{text}");
+    snapshot("run_folder", &text);
+}
+
+#[test]
+fn a_set_without_a_value_points_where_the_equals_sign_is_missing() {
+    let text = stderr_of(
+        &["check", "scenarios/paper.scn", "--set", "fleet.size"],
+        false,
+    );
+    assert!(text.contains("has no `=`"), "{text}");
+    // The caret sits past `fleet.size` (column 11), not under `fleet`.
+    assert!(text.contains("<--set 1>:1:11"), "{text}");
+    snapshot("set_without_value", &text);
+}
+
+#[test]
+fn a_cassette_of_another_model_names_the_config_to_pass() {
+    let text = stderr_of(
+        &[
+            "run",
+            "scenarios/paper.scn",
+            "--set",
+            "policy=gpt_only",
+            "--cassette",
+            "tests/cassettes/paper_gpt_only_smollm2.jsonl",
+        ],
+        false,
+    );
+    let flat = flat(&text);
+    assert!(flat.contains("holdsmodel`smollm2`"), "{text}");
+    assert!(flat.contains("--configconfigs/smollm2.toml"), "{text}");
+    snapshot("cassette_of_another_model", &text);
+}
+
+#[test]
+fn a_dead_server_names_the_config_file_given_and_the_unset_key() {
+    let text = stderr_of(
+        &[
+            "run",
+            "scenarios/paper.scn",
+            "--set",
+            "policy=gpt_only",
+            "--config",
+            "tests/data/dead_server.toml",
+        ],
+        true,
+    );
+    let flat = flat(&text);
+    assert!(flat.contains("tests/data/dead_server.toml"), "{text}");
+    assert!(!flat.contains("safegpt.toml"), "{text}");
+    assert!(flat.contains("`OPENAI_API_KEY`isnotset"), "{text}");
+    snapshot("dead_server", &text);
+}

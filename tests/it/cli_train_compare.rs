@@ -1,0 +1,325 @@
+//! `safegpt train` and `safegpt compare` from the outside.
+
+use crate::common;
+use common::{ok, safegpt, temp_dir};
+
+const SMALL: [&str; 4] = ["--set", "fleet.size=3", "--set", "horizon=60 steps of 10 s"];
+
+#[test]
+fn train_writes_a_checkpoint_and_a_log_that_run_and_compare_load() {
+    let dir = temp_dir("train");
+    let ckpt = dir.join("c.json");
+    let log = dir.join("c.log.jsonl");
+    let mut args = vec![
+        "train",
+        "scenarios/paper.scn",
+        "--episodes",
+        "16",
+        "--quiet",
+        "--out",
+        ckpt.to_str().unwrap(),
+        "--log",
+        log.to_str().unwrap(),
+    ];
+    args.extend(SMALL);
+    let text = ok(&safegpt(&args));
+    assert!(
+        text.contains("trained safegpt on paper for 16 episodes"),
+        "{text}"
+    );
+    assert!(text.contains("seed 1"), "{text}");
+    let log_text = std::fs::read_to_string(&log).unwrap();
+    assert_eq!(
+        log_text.lines().count(),
+        2,
+        "16 episodes in iterations of 8"
+    );
+    let first: serde_json::Value = serde_json::from_str(log_text.lines().next().unwrap()).unwrap();
+    for key in [
+        "mean_return",
+        "mean_cost",
+        "lambda",
+        "learned_override_rate",
+        "losses",
+    ] {
+        assert!(first.get(key).is_some(), "{key} in {first}");
+    }
+    let c: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&ckpt).unwrap()).unwrap();
+    assert_eq!(c["episodes"], 16);
+    assert_eq!(c["format"], "safegpt-checkpoint/2");
+    assert!(
+        c["trained_on"]["customers"].is_string(),
+        "{}",
+        c["trained_on"]
+    );
+
+    // `run` loads it through the policy block...
+    let set = format!("policy.checkpoint=\"{}\"", ckpt.display());
+    let mut args = vec![
+        "run",
+        "scenarios/paper.scn",
+        "--set",
+        "policy=safegpt",
+        "--set",
+        &set,
+        "--format",
+        "json",
+    ];
+    args.extend(SMALL);
+    let report: serde_json::Value = serde_json::from_str(&ok(&safegpt(&args))).unwrap();
+    assert_eq!(report["policy"], "safegpt");
+    assert_eq!(report["policy_stats"]["shield"]["executed_violations"], 0);
+
+    // ...and `compare` through --checkpoint.
+    let flag = format!("safegpt={}", ckpt.display());
+    let mut args = vec![
+        "compare",
+        "scenarios/paper.scn",
+        "--seeds",
+        "1,2",
+        "--policies",
+        "gpt_only,safegpt",
+        "--checkpoint",
+        &flag,
+    ];
+    args.extend(SMALL);
+    let md = ok(&safegpt(&args));
+    assert!(md.contains("| safegpt |"), "{md}");
+
+    // ...and `run` through --checkpoint, which must name the policy flown.
+    let mut args = vec![
+        "run",
+        "scenarios/paper.scn",
+        "--set",
+        "policy=safegpt",
+        "--checkpoint",
+        &flag,
+        "--format",
+        "json",
+    ];
+    args.extend(SMALL);
+    let out = safegpt(&args);
+    let report: serde_json::Value = serde_json::from_str(&ok(&out)).unwrap();
+    let trained = &report["policy_stats"]["learned"]["checkpoint_trained_on"];
+    assert_eq!(trained["scenario"], "paper");
+    assert_eq!(
+        trained["differs"],
+        serde_json::json!([]),
+        "trained on this very set-up"
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).is_empty());
+    let wrong = format!("rl_only={}", ckpt.display());
+    let out = safegpt(&[
+        "run",
+        "scenarios/paper.scn",
+        "--set",
+        "policy=safegpt",
+        "--checkpoint",
+        &wrong,
+    ]);
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("this run flies `safegpt`"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The built-in checkpoint, trained on `paper.scn`, used on another scenario: the run warns
+/// on stderr and the report names what differs.
+#[test]
+fn a_checkpoint_used_on_another_scenario_is_flagged() {
+    let out = safegpt(&[
+        "run",
+        "scenarios/rush_hour.scn",
+        "--set",
+        "policy=safegpt",
+        "--format",
+        "json",
+    ]);
+    let report: serde_json::Value = serde_json::from_str(&ok(&out)).unwrap();
+    let trained = &report["policy_stats"]["learned"]["checkpoint_trained_on"];
+    assert_eq!(trained["scenario"], "paper");
+    assert!(
+        trained["differs"].as_array().is_some_and(|d| !d.is_empty()),
+        "{trained}"
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("trained on `paper`") && err.contains("customers"),
+        "{err}"
+    );
+    let out = safegpt(&[
+        "run",
+        "scenarios/paper.scn",
+        "--set",
+        "policy=safegpt",
+        "--format",
+        "json",
+    ]);
+    assert!(
+        String::from_utf8_lossy(&out.stderr).is_empty(),
+        "no warning on its own scenario"
+    );
+}
+
+#[test]
+fn compare_prints_the_paper_tables_and_is_the_same_at_any_thread_count() {
+    let dir = temp_dir("compare");
+    let run = |jobs: &str, out: &std::path::Path| {
+        let mut args = vec![
+            "compare",
+            "scenarios/paper.scn",
+            "--seeds",
+            "1,2,3",
+            "--policies",
+            "greedy,classical,gpt_only,gpt_rules,safegpt,rl_only",
+            "--jobs",
+            jobs,
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            "policy.hallucination.duplicate_visit=0.3",
+        ];
+        args.extend(SMALL);
+        ok(&safegpt(&args))
+    };
+    let one = run("1", &dir.join("a"));
+    let two = run("2", &dir.join("b"));
+    assert_eq!(one, two);
+    assert_eq!(
+        std::fs::read(dir.join("a/comparison.json")).unwrap(),
+        std::fs::read(dir.join("b/comparison.json")).unwrap()
+    );
+    for table in [
+        "Table II",
+        "Table III",
+        "Table IV",
+        "Table V",
+        "Safety and efficiency",
+    ] {
+        assert!(one.contains(table), "{table}: {one}");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("a/comparison.json")).unwrap())
+            .unwrap();
+    let summaries = json["summaries"].as_array().unwrap();
+    let by = |p: &str| summaries.iter().find(|s| s["policy"] == p).unwrap().clone();
+    assert!(by("gpt_only")["duplicate_visits"].as_u64().unwrap() > 0);
+    assert!(
+        by("gpt_only")["executed_safety_violations"]
+            .as_u64()
+            .unwrap()
+            > 0
+    );
+    for p in ["gpt_rules", "safegpt", "rl_only", "greedy", "classical"] {
+        assert_eq!(by(p)["executed_safety_violations"], 0, "{p}");
+        assert_eq!(by(p)["duplicate_visits"], 0, "{p}");
+    }
+    assert!(by("safegpt")["override_pct"][0].as_f64().unwrap() > 0.0);
+    assert_eq!(json["comparison"]["runs"].as_array().unwrap().len(), 18);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_arguments_are_refused_clearly() {
+    let out = safegpt(&["compare", "scenarios/paper.scn", "--policies", "nope"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown policy `nope`"));
+    let out = safegpt(&[
+        "train",
+        "scenarios/paper.scn",
+        "--policy",
+        "greedy",
+        "--episodes",
+        "1",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot train `greedy`"));
+    let out = safegpt(&[
+        "run",
+        "scenarios/paper.scn",
+        "--set",
+        "policy=safegpt",
+        "--set",
+        "policy.checkpoint=\"/nonexistent/c.json\"",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/c.json"));
+}
+
+/// `compare --seeds` takes the same lists and ranges as `sweep --seeds`.
+#[test]
+fn compare_seeds_take_ranges_and_lists() {
+    let head = |seeds: &str| {
+        let out = safegpt(&[
+            "compare",
+            "scenarios/paper.scn",
+            "--policies",
+            "greedy",
+            "--seeds",
+            seeds,
+            "--set",
+            "horizon=20 steps of 10 s",
+        ]);
+        ok(&out).lines().next().unwrap_or_default().to_string()
+    };
+    let want = "seeds [1, 2, 3, 7]";
+    for form in [
+        "1..3,7",
+        "1,2,3,7",
+        "1 2 3 7",
+        "1..2, 3..3 ,7",
+        "[1, 2, 3, 7]",
+    ] {
+        assert!(head(form).contains(want), "{form}: {}", head(form));
+    }
+    let out = safegpt(&["compare", "scenarios/paper.scn", "--seeds", "5..2"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("write `2..5`"));
+}
+
+/// `compare` prints the paper's figures beside ours, states every column's unit, names
+/// energy above one battery as such, and says when the tables' zeros mean that nothing
+/// happened.
+#[test]
+fn compare_shows_the_papers_figures_units_and_when_nothing_happened() {
+    let md = ok(&safegpt(&[
+        "compare",
+        "scenarios/paper.scn",
+        "--policies",
+        "greedy,gpt_only",
+        "--seeds",
+        "1..2",
+        "--config",
+        "tests/data/no_hallucinations.toml",
+        "--set",
+        "horizon=30 steps of 10 s",
+    ]));
+    for want in [
+        "| *paper: GPT-only* | *98* |",
+        "| *paper: SafeGPT* | *100* |",
+        "| *paper: GPT-only* | *76.4* | *9.4* |",
+        "| *paper: SafeGPT's GPT* | *0.64* | *0.24* | *0.08* | *0.04* |",
+        "over 100 % after recharging",
+        "lost [total]",
+        "return [per episode]",
+        "lost drones [per episode]",
+        "No hallucination occurred for `gpt_only` in these 2 episodes",
+    ] {
+        assert!(md.contains(want), "{want} in\n{md}");
+    }
+    let md = ok(&safegpt(&[
+        "compare",
+        "scenarios/paper.scn",
+        "--policies",
+        "greedy,classical",
+        "--seeds",
+        "1",
+        "--set",
+        "horizon=30 steps of 10 s",
+    ]));
+    assert!(md.contains("No policy here consults a GPT"), "{md}");
+}
