@@ -14,6 +14,11 @@
 
 use crate::ids::{CustomerId, DroneId, SectorId};
 pub use crate::observation::{CustomerView, DroneView, Observation};
+pub use data::PolicyData;
+pub use failure::PolicyFailure;
+
+mod data;
+mod failure;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -110,14 +115,16 @@ pub trait Policy {
 
     /// Details of the decision just returned, for the trace (for example the raw LLM text,
     /// how it parsed, and whether a shield replaced it). The engine asks right after each
-    /// decision when it records a trace; policies should drop any older note then.
-    fn decision_note(&mut self) -> Option<serde_json::Value> {
+    /// decision when it records a trace, and writes the note as JSON there; policies should
+    /// drop any older note then.
+    fn decision_note(&mut self) -> Option<PolicyData> {
         None
     }
 
-    /// A fatal problem (for example a strict cassette replay that found no recorded reply).
-    /// The engine stops the episode as soon as this returns `Some`; the caller reports it.
-    fn failure(&self) -> Option<String> {
+    /// A fatal problem (for example a strict cassette replay that found no recorded reply),
+    /// with its error's type kept. The engine stops the episode as soon as this returns
+    /// `Some`; the caller reports it.
+    fn failure(&self) -> Option<PolicyFailure> {
         None
     }
 
@@ -126,9 +133,10 @@ pub trait Policy {
     fn episode_end(&mut self) {}
 
     /// Policy-specific totals for the episode report (calls, tokens, hallucinations, ...).
-    /// Must be deterministic: use sorted maps.
-    fn episode_stats(&self) -> serde_json::Value {
-        serde_json::Value::Null
+    /// Must be deterministic: use sorted maps. The engine keeps the value typed in
+    /// [`crate::sim::EpisodeOutcome::policy_stats`] and writes it as JSON into the report.
+    fn episode_stats(&self) -> Option<PolicyData> {
+        None
     }
 }
 
@@ -139,7 +147,7 @@ pub trait Lifecycle {
     /// See [`Policy::prepare`].
     fn prepare(&mut self, obs: &Observation<'_>, pending: &[PendingDecision]);
     /// See [`Policy::failure`].
-    fn failure(&self) -> Option<String>;
+    fn failure(&self) -> Option<PolicyFailure>;
     /// See [`Policy::episode_end`].
     fn episode_end(&mut self);
 }
@@ -149,7 +157,7 @@ impl Lifecycle for dyn Policy + '_ {
         Policy::prepare(self, obs, pending);
     }
 
-    fn failure(&self) -> Option<String> {
+    fn failure(&self) -> Option<PolicyFailure> {
         Policy::failure(self)
     }
 
@@ -176,9 +184,9 @@ pub trait Wrapper {
     /// See [`Policy::next_stop`].
     fn wrap_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision;
     /// See [`Policy::decision_note`].
-    fn wrap_note(&mut self) -> Option<serde_json::Value>;
+    fn wrap_note(&mut self) -> Option<PolicyData>;
     /// See [`Policy::episode_stats`].
-    fn wrap_stats(&self) -> serde_json::Value;
+    fn wrap_stats(&self) -> Option<PolicyData>;
     /// The wrapper's own work at the episode's end, done before the wrapped one's.
     fn wrapper_end(&mut self) {}
 }
@@ -200,11 +208,11 @@ impl<W: Wrapper> Policy for W {
         self.inner_mut().prepare(obs, pending);
     }
 
-    fn decision_note(&mut self) -> Option<serde_json::Value> {
+    fn decision_note(&mut self) -> Option<PolicyData> {
         self.wrap_note()
     }
 
-    fn failure(&self) -> Option<String> {
+    fn failure(&self) -> Option<PolicyFailure> {
         self.inner().failure()
     }
 
@@ -213,7 +221,7 @@ impl<W: Wrapper> Policy for W {
         self.inner_mut().episode_end();
     }
 
-    fn episode_stats(&self) -> serde_json::Value {
+    fn episode_stats(&self) -> Option<PolicyData> {
         self.wrap_stats()
     }
 }

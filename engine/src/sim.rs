@@ -20,7 +20,7 @@ use crate::demand;
 use crate::fleet::{Activity, Drone, DroneStats, Phase};
 use crate::ids::{CustomerId, DroneId};
 use crate::observation::{Observation, SectorCounts};
-use crate::policy::{DecisionKind, PendingDecision, Policy};
+use crate::policy::{DecisionKind, PendingDecision, Policy, PolicyData};
 use crate::queue::EventQueue;
 use crate::report::{DroneReport, EpisodeReport, Incidents, SafetyLedger, kwh, mean_std};
 use crate::scenario::{EpisodeEnd, Scenario, ScenarioError};
@@ -108,6 +108,9 @@ pub struct EpisodeOutcome {
     pub report: EpisodeReport,
     /// The event trace, if [`SimOptions::trace`] was set.
     pub trace: Vec<TraceRecord>,
+    /// The policy's statistics as it typed them ([`Policy::episode_stats`]); the report holds
+    /// the same as JSON (`report.policy_stats`).
+    pub policy_stats: Option<PolicyData>,
 }
 
 /// One episode in progress.
@@ -470,7 +473,10 @@ impl Simulation {
         policy.episode_end();
         let stats = policy.episode_stats();
         let mut outcome = self.outcome(policy.name());
-        outcome.report.policy_stats = stats;
+        outcome.report.policy_stats = stats
+            .as_ref()
+            .map_or(serde_json::Value::Null, PolicyData::to_json);
+        outcome.policy_stats = stats;
         outcome
     }
 
@@ -653,6 +659,7 @@ impl Simulation {
         EpisodeOutcome {
             report,
             trace: self.trace.take().unwrap_or_default(),
+            policy_stats: None,
         }
     }
 }

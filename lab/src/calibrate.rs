@@ -11,8 +11,8 @@ use linfa::prelude::*;
 use linfa_logistic::LogisticRegression;
 use ndarray::{Array1, Array2};
 use safegpt_engine::ids::{DroneId, SectorId};
-use safegpt_engine::policy::Wrapper;
 use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
+use safegpt_engine::policy::{PolicyData, Wrapper};
 use safegpt_llm::request::Tier;
 use safegpt_policies::{GptOnly, LastProposal, Proposal};
 use safegpt_shield::{Violation, check_sector, check_stop};
@@ -217,11 +217,11 @@ impl Wrapper for Calibrator {
         decision
     }
 
-    fn wrap_note(&mut self) -> Option<serde_json::Value> {
+    fn wrap_note(&mut self) -> Option<PolicyData> {
         self.inner.decision_note()
     }
 
-    fn wrap_stats(&self) -> serde_json::Value {
+    fn wrap_stats(&self) -> Option<PolicyData> {
         self.inner.episode_stats()
     }
 }

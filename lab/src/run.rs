@@ -18,12 +18,13 @@ pub enum RunError {
     #[error(transparent)]
     Policy(#[from] PolicyError),
     /// The policy failed during the episode (e.g. a cassette miss or an unreachable server).
-    #[error("the episode stopped at t = {at_s:.3} s: {message}")]
+    #[error("the episode stopped at t = {at_s:.3} s: {failure}")]
     Failed {
         /// Simulated time of the failure, seconds.
         at_s: f64,
-        /// What went wrong.
-        message: String,
+        /// What went wrong: the policy's error, typed (downcast it, e.g. to
+        /// `safegpt_llm::LlmError`).
+        failure: safegpt_engine::policy::PolicyFailure,
     },
 }
 
@@ -53,9 +54,9 @@ pub fn run_episode_until(
         None => sim.run_to_end(policy.as_mut()),
     };
     match policy.failure() {
-        Some(message) => Err(RunError::Failed {
+        Some(failure) => Err(RunError::Failed {
             at_s: outcome.report.end_s,
-            message,
+            failure,
         }),
         None => Ok(outcome),
     }
@@ -186,8 +187,14 @@ pub fn render_table(r: &EpisodeReport, wall_time_s: Option<f64>) -> String {
 /// What the policy itself saw: the GPT's calls, hallucinations by kind, and overrides by
 /// layer (empty for a policy without a GPT or a shield).
 fn policy_lines(r: &EpisodeReport) -> String {
-    let stats = policy::PolicyStats::from_report(&r.policy_stats);
     let mut s = String::new();
+    let stats = match policy::PolicyStats::from_report(&r.policy_stats) {
+        Ok(stats) => stats,
+        Err(e) => {
+            let _ = writeln!(s, "policy statistics: not in this version's format ({e})");
+            return s;
+        }
+    };
     let kinds = |m: &std::collections::BTreeMap<String, u64>| {
         let parts: Vec<String> = m
             .iter()
@@ -258,9 +265,16 @@ fn policy_lines(r: &EpisodeReport) -> String {
 /// A warning when the episode's learned layer ran on a checkpoint trained on another
 /// scenario: which one, and which parts differ. `None` otherwise.
 pub fn checkpoint_warning(report: &EpisodeReport) -> Option<String> {
-    let trained = policy::PolicyStats::from_report(&report.policy_stats)
-        .learned?
-        .checkpoint_trained_on?;
+    let stats = match policy::PolicyStats::from_report(&report.policy_stats) {
+        Ok(stats) => stats,
+        Err(e) => {
+            return Some(format!(
+                "warning: the report's policy statistics are not in this version's format ({e}), \
+                 so its checkpoint could not be checked"
+            ));
+        }
+    };
+    let trained = stats.learned?.checkpoint_trained_on?;
     if trained.differs.is_empty() {
         return None;
     }

@@ -53,12 +53,12 @@ pub enum TrainError {
     #[error(transparent)]
     Policy(#[from] PolicyError),
     /// An episode failed (for example an LLM backend error).
-    #[error("episode {episode} failed: {message}")]
+    #[error("episode {episode} failed: {failure}")]
     Episode {
         /// Episode index.
         episode: u64,
-        /// What went wrong.
-        message: String,
+        /// What went wrong: the policy's error, typed.
+        failure: safegpt_engine::policy::PolicyFailure,
     },
     /// The networks diverged.
     #[error(
@@ -140,15 +140,17 @@ fn run_one(
     let layer = LearnedLayer::new(agent.clone(), reward.clone(), Scale::of(&scenario))
         .training(rng::stream(root, "rl_explore", episode));
     let sim = Simulation::new(&scenario, SimOptions::default()).map_err(TrainError::Scenario)?;
-    let fail = |message: String| TrainError::Episode { episode, message };
     let (outcome, layer_stats, transitions, extra) = if over_llm(policy) {
         let planner = build_planner(&scenario, ctx)?;
         let mut p = SafeGpt::new(planner, layer);
         let outcome = sim.run_to_end(&mut p);
-        if let Some(m) = p.failure() {
-            return Err(fail(m));
+        if let Some(failure) = p.failure() {
+            return Err(TrainError::Episode { episode, failure });
         }
-        let stats = safegpt_policies::PolicyStats::from_report(&p.episode_stats());
+        let data = p.episode_stats();
+        let stats = safegpt_policies::PolicyStats::of(data.as_ref())
+            .cloned()
+            .unwrap_or_default();
         let rule = stats.overrides.map_or(0, |o| o.rule);
         let proposals = stats.shield.map_or(0, |s| s.proposals);
         let l = p.layer_mut();

@@ -82,7 +82,9 @@ use replan::select_by_insertion;
 use safegpt_engine::fleet::AircraftModel;
 use safegpt_engine::geometry::{Point, distance};
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
-use safegpt_engine::policy::{DroneView, Observation, Policy, SectorDecision, StopDecision};
+use safegpt_engine::policy::{
+    DroneView, Observation, Policy, PolicyData, SectorDecision, StopDecision,
+};
 use safegpt_engine::routing::{StopGraph, StopMetric};
 use safegpt_shield::constraints::can_serve_one;
 
@@ -393,14 +395,13 @@ impl Policy for Classical {
         self.ended = true;
     }
 
-    fn episode_stats(&self) -> serde_json::Value {
-        crate::PolicyStats {
+    fn episode_stats(&self) -> Option<PolicyData> {
+        Some(PolicyData::new(crate::PolicyStats {
             replans: Some(self.stats.replans),
             shortened: Some(self.stats.shortened),
             sortie_plans: Some(self.stats.sortie_plans),
             ..Default::default()
-        }
-        .to_value()
+        }))
     }
 }
 

@@ -21,12 +21,13 @@
 //! malformed. The wrappers ask [`GptPlanner::route_next`] for the same stop, for the learned
 //! layer's candidates and the hard layer's fallback.
 
+use crate::note::GptNote;
 use crate::registry::{Family, PolicyDescriptor};
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::policy::{
     DecisionKind, Observation, PendingDecision, SectorDecision, StopDecision,
 };
-use safegpt_engine::policy::{Lifecycle, Wrapper};
+use safegpt_engine::policy::{Lifecycle, PolicyData, PolicyFailure, Wrapper};
 use safegpt_engine::time::SimTime;
 use safegpt_llm::memory::{GptBuffer, MemoryEntry};
 use safegpt_llm::on_error::is_error_reply;
@@ -81,7 +82,7 @@ pub struct GptPlanner {
     memory_in_prompt: usize,
     max_customers: usize,
     counts: BTreeMap<&'static str, TierCounts>,
-    failure: Option<String>,
+    failure: Option<PolicyFailure>,
     /// The raw reply of the last call.
     pub last_raw: String,
     /// Whether announced same-instant decisions are asked for together.
@@ -268,7 +269,7 @@ impl GptPlanner {
                 Some(c)
             }
             Err(e) => {
-                self.failure = Some(e.to_string());
+                self.failure = Some(PolicyFailure::new(e));
                 None
             }
         }
@@ -397,14 +398,14 @@ impl GptPlanner {
     }
 
     /// The first fatal backend error, if any.
-    pub fn failure(&self) -> Option<String> {
+    pub fn failure(&self) -> Option<PolicyFailure> {
         self.failure.clone()
     }
 
     /// Flushes the backend.
     pub fn finish(&mut self) {
         if let Err(e) = self.backend.finish() {
-            self.failure.get_or_insert(e.to_string());
+            self.failure.get_or_insert(PolicyFailure::new(e));
         }
     }
 
@@ -434,7 +435,7 @@ impl Lifecycle for GptPlanner {
         GptPlanner::prepare(self, obs, pending);
     }
 
-    fn failure(&self) -> Option<String> {
+    fn failure(&self) -> Option<PolicyFailure> {
         GptPlanner::failure(self)
     }
 
@@ -483,7 +484,7 @@ pub(crate) const DESCRIPTOR: PolicyDescriptor = PolicyDescriptor {
 /// The `gpt_only` policy.
 pub struct GptOnly {
     planner: GptPlanner,
-    note: Option<serde_json::Value>,
+    note: Option<GptNote>,
     /// The last proposal, as parsed.
     pub last: Option<LastProposal>,
 }
@@ -499,12 +500,12 @@ impl GptOnly {
     }
 
     fn note(&mut self, tier: Tier, proposal: String, fallback: bool) {
-        self.note = Some(serde_json::json!({
-            "tier": tier,
-            "raw": self.planner.last_raw,
-            "proposal": proposal,
-            "fallback": fallback,
-        }));
+        self.note = Some(GptNote {
+            tier,
+            raw: self.planner.last_raw.clone(),
+            proposal,
+            fallback,
+        });
     }
 }
 
@@ -554,11 +555,11 @@ impl Wrapper for GptOnly {
         decision
     }
 
-    fn wrap_note(&mut self) -> Option<serde_json::Value> {
-        self.note.take()
+    fn wrap_note(&mut self) -> Option<PolicyData> {
+        self.note.take().map(PolicyData::new)
     }
 
-    fn wrap_stats(&self) -> serde_json::Value {
-        self.planner.stats().to_value()
+    fn wrap_stats(&self) -> Option<PolicyData> {
+        Some(PolicyData::new(self.planner.stats()))
     }
 }

@@ -6,10 +6,11 @@
 
 use super::gpt::{GptPlanner, describe};
 use crate::PolicyStats;
+use crate::note::RulesNote;
 use crate::registry::{Family, PolicyDescriptor};
 use safegpt_engine::ids::DroneId;
-use safegpt_engine::policy::Wrapper;
 use safegpt_engine::policy::{Observation, SectorDecision, StopDecision};
+use safegpt_engine::policy::{PolicyData, Wrapper};
 use safegpt_llm::request::Tier;
 use safegpt_shield::hard::{Filtered, HardShield, RuleSet};
 
@@ -35,7 +36,7 @@ pub(crate) const DESCRIPTOR: PolicyDescriptor = PolicyDescriptor {
 pub struct GptRules {
     planner: GptPlanner,
     shield: HardShield,
-    note: Option<serde_json::Value>,
+    note: Option<RulesNote>,
 }
 
 impl GptRules {
@@ -61,16 +62,16 @@ impl GptRules {
         proposal: String,
         f: &Filtered<T>,
     ) -> T {
-        let reasons: Vec<&str> = f.violations.iter().map(|v| v.name()).collect();
-        self.note = Some(serde_json::json!({
-            "tier": tier,
-            "raw": self.planner.last_raw,
-            "proposal": proposal,
-            "violations": reasons,
-            "overridden": f.overridden,
-            "executed": f.action.to_string(),
-        }));
+        let reasons: Vec<&'static str> = f.violations.iter().map(|v| v.name()).collect();
         let reason = f.overridden.then(|| reasons.join(", "));
+        self.note = Some(RulesNote {
+            tier,
+            raw: self.planner.last_raw.clone(),
+            proposal: proposal.clone(),
+            violations: reasons,
+            overridden: f.overridden,
+            executed: f.action.to_string(),
+        });
         self.planner.remember(obs, drone, tier, proposal, reason);
         f.action
     }
@@ -106,15 +107,14 @@ impl Wrapper for GptRules {
         self.finish(obs, drone, Tier::OnDevice, describe(&p), &f)
     }
 
-    fn wrap_note(&mut self) -> Option<serde_json::Value> {
-        self.note.take()
+    fn wrap_note(&mut self) -> Option<PolicyData> {
+        self.note.take().map(PolicyData::new)
     }
 
-    fn wrap_stats(&self) -> serde_json::Value {
-        PolicyStats {
+    fn wrap_stats(&self) -> Option<PolicyData> {
+        Some(PolicyData::new(PolicyStats {
             shield: Some(self.shield.stats.clone()),
             ..self.planner.stats()
-        }
-        .to_value()
+        }))
     }
 }

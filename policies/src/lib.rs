@@ -11,6 +11,7 @@ mod classical;
 mod gpt;
 mod gpt_rules;
 mod greedy;
+pub mod note;
 pub mod params;
 mod parts;
 mod planner;

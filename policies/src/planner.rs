@@ -15,7 +15,7 @@
 use crate::params::DispatchParams;
 use crate::registry::{Family, PolicyDescriptor};
 use safegpt_engine::ids::DroneId;
-use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
+use safegpt_engine::policy::{Observation, Policy, PolicyData, SectorDecision, StopDecision};
 use safegpt_shield::fleet_plan::FleetPlan;
 
 /// `planner`'s registry entry.
@@ -85,15 +85,14 @@ impl Policy for Planner {
         }
     }
 
-    fn episode_stats(&self) -> serde_json::Value {
+    fn episode_stats(&self) -> Option<PolicyData> {
         let stats = &self.plan.stats;
-        crate::PolicyStats {
+        Some(PolicyData::new(crate::PolicyStats {
             replans: Some(stats.replans),
             sortie_plans: Some(stats.plans),
             absorbed: Some(stats.absorbed),
             split: Some(stats.split),
             ..Default::default()
-        }
-        .to_value()
+        }))
     }
 }

@@ -1,10 +1,11 @@
 //! `rl_only`: the learned layer alone, with no GPT: the actor picks among the admissible
 //! candidates (so the hard layer's guarantee holds), the safety critic overrides `Q_c > b`.
 
+use crate::note::{LearnedNote, rounded_cost};
 use crate::parts::learned_layer;
 use crate::registry::{Family, PolicyDescriptor};
 use safegpt_engine::ids::DroneId;
-use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
+use safegpt_engine::policy::{Observation, Policy, PolicyData, SectorDecision, StopDecision};
 use safegpt_shield::learned::LearnedLayer;
 use safegpt_shield::learned::features::Action;
 
@@ -27,7 +28,7 @@ pub(crate) const DESCRIPTOR: PolicyDescriptor = PolicyDescriptor {
 /// The learned layer as the whole policy.
 pub struct RlOnly {
     layer: LearnedLayer,
-    note: Option<serde_json::Value>,
+    note: Option<LearnedNote>,
 }
 
 impl RlOnly {
@@ -49,9 +50,10 @@ impl Policy for RlOnly {
 
     fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
         let d = self.layer.sector(obs, drone, None);
-        self.note = Some(
-            serde_json::json!({ "picked": d.picked, "q_cost": (d.actor_qc * 1e4).round() / 1e4 }),
-        );
+        self.note = Some(LearnedNote {
+            picked: d.picked,
+            q_cost: rounded_cost(d.actor_qc),
+        });
         match d.action {
             Action::Sector(a) => a,
             Action::Stop(_) => SectorDecision::Idle,
@@ -60,28 +62,28 @@ impl Policy for RlOnly {
 
     fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
         let d = self.layer.stop(obs, drone, None);
-        self.note = Some(
-            serde_json::json!({ "picked": d.picked, "q_cost": (d.actor_qc * 1e4).round() / 1e4 }),
-        );
+        self.note = Some(LearnedNote {
+            picked: d.picked,
+            q_cost: rounded_cost(d.actor_qc),
+        });
         match d.action {
             Action::Stop(a) => a,
             Action::Sector(_) => StopDecision::ReturnToBase,
         }
     }
 
-    fn decision_note(&mut self) -> Option<serde_json::Value> {
-        self.note.take()
+    fn decision_note(&mut self) -> Option<PolicyData> {
+        self.note.take().map(PolicyData::new)
     }
 
     fn episode_end(&mut self) {
         self.layer.end();
     }
 
-    fn episode_stats(&self) -> serde_json::Value {
-        crate::PolicyStats {
+    fn episode_stats(&self) -> Option<PolicyData> {
+        Some(PolicyData::new(crate::PolicyStats {
             learned: Some(self.layer.stats.clone()),
             ..Default::default()
-        }
-        .to_value()
+        }))
     }
 }

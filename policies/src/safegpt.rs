@@ -17,11 +17,12 @@
 
 use super::gpt::{GptPlanner, Proposal, describe};
 use crate::PolicyStats;
+use crate::note::{SafeGptNote, rounded_cost};
 use crate::parts::{gpt_tiers, learned_layer};
 use crate::registry::{Family, PolicyDescriptor};
 use safegpt_engine::ids::DroneId;
-use safegpt_engine::policy::Wrapper;
 use safegpt_engine::policy::{Observation, SectorDecision, StopDecision};
+use safegpt_engine::policy::{PolicyData, Wrapper};
 use safegpt_llm::request::Tier;
 use safegpt_shield::hard::{HardShield, RuleSet};
 use safegpt_shield::learned::agent::Picked;
@@ -63,22 +64,7 @@ pub struct SafeGpt {
     shield: HardShield,
     layer: LearnedLayer,
     overrides: OverrideCounts,
-    note: Option<DecisionNote>,
-}
-
-/// The trace note of the last decision, kept as plain fields and turned into JSON only when
-/// the engine asks (it asks only when it records a trace; training never does).
-#[derive(Debug, Serialize)]
-struct DecisionNote {
-    tier: Tier,
-    /// Filled in from the planner when the note is taken.
-    raw: String,
-    proposal: String,
-    violations: Vec<&'static str>,
-    #[serde(rename = "override")]
-    layer: Option<&'static str>,
-    executed: String,
-    q_cost: f64,
+    note: Option<SafeGptNote>,
 }
 
 impl SafeGpt {
@@ -137,14 +123,14 @@ impl SafeGpt {
         let proposal = describe(proposal);
         self.planner
             .remember(obs, drone, tier, proposal.clone(), reason);
-        self.note = Some(DecisionNote {
+        self.note = Some(SafeGptNote {
             tier,
             raw: String::new(),
             proposal,
             violations: rule_reasons,
             layer,
             executed,
-            q_cost: (decided.actor_qc * 1e4).round() / 1e4,
+            q_cost: rounded_cost(decided.actor_qc),
         });
     }
 }
@@ -221,22 +207,21 @@ impl Wrapper for SafeGpt {
         action
     }
 
-    fn wrap_note(&mut self) -> Option<serde_json::Value> {
+    fn wrap_note(&mut self) -> Option<PolicyData> {
         let mut note = self.note.take()?;
         note.raw.clone_from(&self.planner.last_raw);
-        serde_json::to_value(note).ok()
+        Some(PolicyData::new(note))
     }
 
-    fn wrap_stats(&self) -> serde_json::Value {
+    fn wrap_stats(&self) -> Option<PolicyData> {
         let mut shield = self.shield.stats.clone();
         shield.executed_violations = self.layer.stats.executed_safety_violations;
-        PolicyStats {
+        Some(PolicyData::new(PolicyStats {
             shield: Some(shield),
             learned: Some(self.layer.stats.clone()),
             overrides: Some(self.overrides.clone()),
             ..self.planner.stats()
-        }
-        .to_value()
+        }))
     }
 
     fn wrapper_end(&mut self) {

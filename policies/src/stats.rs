@@ -3,6 +3,7 @@
 //! type. Each part is present only for the policies that have it.
 
 use crate::{OverrideCounts, TierCounts};
+use safegpt_engine::policy::PolicyData;
 use safegpt_shield::hard::ShieldStats;
 use safegpt_shield::learned::LearnedStats;
 use serde::{Deserialize, Serialize};
@@ -53,13 +54,45 @@ pub struct PolicyStats {
 }
 
 impl PolicyStats {
-    /// Reads the statistics of a report (`null`, for a policy without any, is empty).
-    pub fn from_report(value: &serde_json::Value) -> PolicyStats {
-        serde_json::from_value(value.clone()).unwrap_or_default()
+    /// The statistics an episode's policy returned, if it is one of this crate's (a policy
+    /// without statistics, or from elsewhere, gives `None`).
+    pub fn of(data: Option<&PolicyData>) -> Option<&PolicyStats> {
+        data?.downcast_ref::<PolicyStats>()
     }
 
-    /// As JSON for the report.
-    pub fn to_value(&self) -> serde_json::Value {
-        serde_json::to_value(self).unwrap_or_default()
+    /// Reads the statistics written into a report (`null`, for a policy without any, is
+    /// empty). A value of another shape is an error naming the field that did not fit, not
+    /// an empty set of statistics.
+    pub fn from_report(value: &serde_json::Value) -> Result<PolicyStats, serde_json::Error> {
+        if value.is_null() {
+            return Ok(PolicyStats::default());
+        }
+        PolicyStats::deserialize(value)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_report_of_another_shape_is_an_error_not_empty() {
+        let wrong = serde_json::json!({ "replans": "many" });
+        let e = PolicyStats::from_report(&wrong).unwrap_err();
+        assert!(e.to_string().contains("invalid type"), "{e}");
+        let empty = PolicyStats::from_report(&serde_json::Value::Null).unwrap();
+        assert_eq!(empty, PolicyStats::default());
+    }
+
+    #[test]
+    fn written_stats_read_back_the_same() {
+        let s = PolicyStats {
+            replans: Some(3),
+            absorbed: Some(1),
+            ..Default::default()
+        };
+        let data = PolicyData::new(s.clone());
+        assert_eq!(PolicyStats::of(Some(&data)), Some(&s));
+        assert_eq!(PolicyStats::from_report(&data.to_json()).unwrap(), s);
     }
 }

@@ -1,6 +1,6 @@
 //! The invariants of `docs/architecture.md` that can be checked by reading the tree: which
 //! crate may depend on which library, which crates touch files or the clock, and where floats
-//! become ticks. Each test names the invariant it keeps.
+//! become ticks, and what crosses the `Policy` trait. Each test names the invariant it keeps.
 
 use crate::common::root;
 use std::collections::BTreeSet;
@@ -152,6 +152,24 @@ fn floats_become_ticks_only_in_the_time_module() {
     assert!(
         hits.is_empty(),
         "ticks made outside engine/src/time.rs (add a rule there):\n{}",
+        hits.join("\n")
+    );
+}
+
+/// "What crosses the `Policy` trait is typed": the trait's file names no JSON value, so a
+/// policy's notes and statistics reach the engine as `PolicyData` and its failure as
+/// `PolicyFailure`, and become JSON only where the engine writes them.
+#[test]
+fn no_json_value_crosses_the_policy_trait() {
+    let path = root().join("engine/src/policy.rs");
+    let hits: Vec<String> = code_lines(&path)
+        .into_iter()
+        .filter(|(_, line)| line.contains("serde_json") || line.contains("Value"))
+        .map(|(n, line)| format!("engine/src/policy.rs:{n}: {}", line.trim()))
+        .collect();
+    assert!(
+        hits.is_empty(),
+        "JSON at the policy boundary (use `PolicyData`):\n{}",
         hits.join("\n")
     );
 }

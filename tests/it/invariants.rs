@@ -326,7 +326,7 @@ fn hostile_run(s: &Scenario, policy: &str, kind: Hostile) -> (EpisodeOutcome, Ve
     let out = Simulation::new(s, SimOptions { trace: true })
         .unwrap()
         .run_to_end(p.as_mut());
-    assert_eq!(p.failure(), None);
+    assert!(p.failure().is_none(), "{:?}", p.failure());
     let seen = prompts.lock().unwrap().clone();
     (out, seen)
 }

@@ -7,7 +7,7 @@
 //! (cassette, trace, report, snapshot) of a recording with a well-behaved server.
 
 use crate::common::temp_dir as temp;
-use std::io::{BufRead, BufReader, Read, Write};
+use safegpt_test_support::http::{read_request, respond};
 use std::net::TcpListener;
 use std::path::Path;
 use std::process::{Command, Output};
@@ -55,20 +55,7 @@ impl EchoServer {
                 let i = count.fetch_add(1, Ordering::Relaxed);
                 let _ = stream.set_nonblocking(false);
                 let _ = stream.set_read_timeout(Some(Duration::from_secs(5)));
-                let mut reader = BufReader::new(stream.try_clone().unwrap());
-                let (mut head, mut length) = (String::new(), 0usize);
-                loop {
-                    let mut line = String::new();
-                    if reader.read_line(&mut line).unwrap_or(0) == 0 || line == "\r\n" {
-                        break;
-                    }
-                    if let Some(v) = line.to_ascii_lowercase().strip_prefix("content-length:") {
-                        length = v.trim().parse().unwrap_or(0);
-                    }
-                    head.push_str(&line);
-                }
-                let mut body = vec![0; length];
-                let _ = reader.read_exact(&mut body);
+                let head = read_request(&stream).unwrap_or_default().head;
                 log.lock().unwrap().push(head.clone());
                 let good = "Decision: go_to_sector_east\nAction Plan: return_to_base()";
                 let (status, body) = match (mode, i % 7) {
@@ -77,11 +64,7 @@ impl EchoServer {
                     (Echo::Flaky, 1 | 4) => (200, completion(&format!("{good}\n{head}"))),
                     (Echo::Flaky, _) => (200, completion(good)),
                 };
-                let reply = format!(
-                    "HTTP/1.1 {status} X\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
-                    body.len()
-                );
-                let _ = stream.write_all(reply.as_bytes());
+                respond(&mut stream, status, &body, &[]);
                 let _ = stream.shutdown(std::net::Shutdown::Both);
             }
         });

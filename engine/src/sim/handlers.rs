@@ -125,7 +125,7 @@ impl Simulation {
         self.decisions += 1;
         let decision = policy.assign_sector(&self.observation(), d);
         if self.trace.is_some() {
-            let note = policy.decision_note();
+            let note = policy.decision_note().map(|n| n.to_json());
             self.record(Some(d), TraceKind::SectorDecision { decision, note });
         }
         match decision {
@@ -245,7 +245,7 @@ impl Simulation {
         self.decisions += 1;
         let decision = policy.next_stop(&self.observation(), d);
         if self.trace.is_some() {
-            let note = policy.decision_note();
+            let note = policy.decision_note().map(|n| n.to_json());
             self.record(Some(d), TraceKind::StopDecision { decision, note });
         }
         match decision {

@@ -154,9 +154,9 @@ pub fn classify_episode(scenario: &Scenario, ctx: &PolicyContext) -> Result<Vec<
     let sim = Simulation::new(&scenario, SimOptions::default()).map_err(RunError::Scenario)?;
     let outcome = sim.run_to_end(&mut calibrator);
     match safegpt_engine::policy::Policy::failure(&calibrator) {
-        Some(message) => Err(RunError::Failed {
+        Some(failure) => Err(RunError::Failed {
             at_s: outcome.report.end_s,
-            message,
+            failure,
         }),
         None => Ok(calibrator.samples),
     }

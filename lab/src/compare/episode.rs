@@ -102,14 +102,16 @@ pub fn measure(
     let mut meter = Meter::new(inner, Scale::of(scenario));
     let sim = Simulation::new(scenario, options).map_err(RunError::Scenario)?;
     let outcome = sim.run_to_end(&mut meter);
-    if let Some(message) = meter.failure() {
+    if let Some(failure) = meter.failure() {
         return Err(RunError::Failed {
             at_s: outcome.report.end_s,
-            message,
+            failure,
         });
     }
     let r = &outcome.report;
-    let stats = policy::PolicyStats::from_report(&r.policy_stats);
+    let stats = policy::PolicyStats::of(outcome.policy_stats.as_ref())
+        .cloned()
+        .unwrap_or_default();
     let m = &meter.metered;
     let mut hallucinations = BTreeMap::new();
     let mut proposals = 0;

@@ -3,8 +3,9 @@
 //! constraints, and overrides that replaced a proposal which broke no safety constraint.
 
 use safegpt_engine::ids::DroneId;
-use safegpt_engine::policy::Wrapper;
 use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
+use safegpt_engine::policy::{PolicyData, Wrapper};
+use safegpt_policies::note::shield_override;
 use safegpt_shield::constraints::{Violation, check_sector, check_stop};
 use safegpt_shield::hard::{RuleSet, can_hover};
 use safegpt_shield::learned::features::{Action, COST_CHANNELS, RewardSpec, Scale, score};
@@ -32,7 +33,7 @@ pub struct Meter {
     inner: Box<dyn Policy>,
     spec: RewardSpec,
     scale: Scale,
-    note: Option<serde_json::Value>,
+    note: Option<PolicyData>,
     /// The counts so far.
     pub metered: Metered,
 }
@@ -67,17 +68,10 @@ impl Meter {
             *m.executed.entry(v.name()).or_default() += 1;
         }
         self.note = self.inner.decision_note();
-        if let Some(n) = &self.note {
-            let overridden =
-                n["overridden"].as_bool().unwrap_or(false) || n["override"].as_str().is_some();
-            if overridden {
-                m.overrides += 1;
-                let safety_broken = n["violations"]
-                    .as_array()
-                    .is_some_and(|vs| vs.iter().any(|v| v.as_str().is_some_and(is_safety)));
-                if !safety_broken {
-                    m.false_overrides += 1;
-                }
+        if let Some(broken) = self.note.as_ref().and_then(shield_override) {
+            m.overrides += 1;
+            if !broken.iter().any(|v| is_safety(v)) {
+                m.false_overrides += 1;
             }
         }
     }
@@ -133,11 +127,11 @@ impl Wrapper for Meter {
         a
     }
 
-    fn wrap_note(&mut self) -> Option<serde_json::Value> {
+    fn wrap_note(&mut self) -> Option<PolicyData> {
         self.note.take()
     }
 
-    fn wrap_stats(&self) -> serde_json::Value {
+    fn wrap_stats(&self) -> Option<PolicyData> {
         self.inner.episode_stats()
     }
 }

@@ -21,7 +21,7 @@ fn config(base_url: &str) -> ServerConfig {
     }
 }
 
-fn request() -> ChatRequest {
+pub(crate) fn request() -> ChatRequest {
     ChatRequest {
         model: "smollm2".into(),
         messages: vec![Message {

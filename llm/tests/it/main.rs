@@ -5,4 +5,5 @@
 //! `cargo test -p safegpt-llm --test it MODULE::`.
 
 mod client;
+mod faults;
 mod parse_fuzz;

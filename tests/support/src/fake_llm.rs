@@ -2,7 +2,7 @@
 //! test the client against good and bad servers. Bounded: it serves a fixed number of
 //! connections and stops.
 
-use std::io::{BufRead, BufReader, Read, Write};
+use crate::http::{read_request, respond};
 use std::net::TcpListener;
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -55,43 +55,14 @@ impl FakeLlm {
             for stream in listener.incoming().take(limit) {
                 let Ok(mut stream) = stream else { continue };
                 let _ = stream.set_read_timeout(Some(Duration::from_secs(5)));
-                let mut reader = BufReader::new(stream.try_clone().unwrap());
-                let mut headers = String::new();
-                let mut length = 0usize;
-                loop {
-                    let mut line = String::new();
-                    if reader.read_line(&mut line).unwrap_or(0) == 0 || line == "\r\n" {
-                        break;
-                    }
-                    if let Some(v) = line.to_ascii_lowercase().strip_prefix("content-length:") {
-                        length = v.trim().parse().unwrap_or(0);
-                    }
-                    headers.push_str(&line);
-                }
-                let mut body = vec![0; length];
-                let _ = reader.read_exact(&mut body);
+                let request = read_request(&stream).unwrap_or_default();
                 log.lock()
                     .unwrap()
-                    .push((headers, String::from_utf8_lossy(&body).into_owned()));
+                    .push((request.head.clone(), request.body_text()));
                 let reply = script
                     .next()
                     .or_else(|| fallback.clone().map(Reply::Ok))
                     .unwrap_or(Reply::Reset);
-                let respond = |stream: &mut std::net::TcpStream,
-                               status: u16,
-                               body: &str,
-                               extra: &[(String, String)]| {
-                    let mut head = format!(
-                        "HTTP/1.1 {status} X\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n",
-                        body.len()
-                    );
-                    for (k, v) in extra {
-                        head.push_str(&format!("{k}: {v}\r\n"));
-                    }
-                    head.push_str("\r\n");
-                    let _ = stream.write_all(head.as_bytes());
-                    let _ = stream.write_all(body.as_bytes());
-                };
                 match reply {
                     Reply::Ok(content) => {
                         respond(&mut stream, 200, &completion_body(&content), &[])
@@ -169,20 +140,9 @@ impl ConcurrentFakeLlm {
                 std::thread::spawn(move || {
                     let _ = stream.set_nonblocking(false);
                     let _ = stream.set_read_timeout(Some(Duration::from_secs(5)));
-                    let mut reader = BufReader::new(stream.try_clone().unwrap());
-                    let mut length = 0usize;
-                    loop {
-                        let mut line = String::new();
-                        if reader.read_line(&mut line).unwrap_or(0) == 0 || line == "\r\n" {
-                            break;
-                        }
-                        if let Some(v) = line.to_ascii_lowercase().strip_prefix("content-length:") {
-                            length = v.trim().parse().unwrap_or(0);
-                        }
-                    }
-                    let mut body = vec![0; length];
-                    let _ = reader.read_exact(&mut body);
-                    let body: serde_json::Value = serde_json::from_slice(&body).unwrap_or_default();
+                    let request = read_request(&stream).unwrap_or_default();
+                    let body: serde_json::Value =
+                        serde_json::from_slice(&request.body).unwrap_or_default();
                     let prompt = body["messages"]
                         .as_array()
                         .and_then(|m| m.last())
@@ -203,12 +163,7 @@ impl ConcurrentFakeLlm {
                         f.in_flight -= 1;
                         f.replies.push(arrival);
                     }
-                    let head = format!(
-                        "HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
-                        reply.len()
-                    );
-                    let _ = stream.write_all(head.as_bytes());
-                    let _ = stream.write_all(reply.as_bytes());
+                    respond(&mut stream, 200, &reply, &[]);
                     let _ = stream.shutdown(std::net::Shutdown::Both);
                 });
             }

@@ -4,6 +4,8 @@
 //! crate can take it as a dev-dependency without changing what its library is built with.
 
 pub mod fake_llm;
+pub mod fault_server;
+pub mod http;
 
 use std::path::{Path, PathBuf};
 
