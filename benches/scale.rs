@@ -15,9 +15,13 @@
 //! The peak memory (VmHWM) of the 100,000-customer episode is measured in a child process
 //! that runs only that episode, so nothing else in this process counts towards it.
 
-use safegpt_engine::scenario::{Horizon, Scenario};
+#[path = "shared/scale_world.rs"]
+mod scale_world;
+
+use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::{SimOptions, Simulation};
 use safegpt_policies::Greedy;
+use scale_world::scale_scenario as scenario;
 use std::hint::black_box;
 use std::process::Command;
 use std::time::Instant;
@@ -33,17 +37,6 @@ const CHILD_ENV: &str = "SAFEGPT_SCALE_BENCH_CHILD";
 const BUDGET_10K_S: f64 = 1.0;
 /// The budget for the peak memory of the 100,000-customer episode, bytes.
 const BUDGET_MEMORY_BYTES: u64 = 1 << 30;
-
-/// The scale scenario: `drones` drones and chargers, `customers` customers.
-fn scenario(customers: u32, drones: u32) -> Scenario {
-    let mut s = Scenario::paper();
-    s.name = format!("scale_{customers}c_{drones}d");
-    s.fleet[0].count = drones;
-    s.chargers.count = drones;
-    s.customers.generated[0].count = Some(customers.into());
-    s.horizon = Horizon::steps(3000, 10.0);
-    s
-}
 
 /// What one episode produced, for the table.
 struct Run {

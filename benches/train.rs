@@ -8,7 +8,7 @@ use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::SimOptions;
 use safegpt_lab::run::run_episode;
 use safegpt_lab::train::{TrainOptions, train};
-use safegpt_llm::{BackendKind, LlmConfig};
+use safegpt_llm::synthetic::HallucinationRates;
 use safegpt_policies::PolicyContext;
 use safegpt_shield::learned::agent::AgentConfig;
 use safegpt_shield::learned::features::RewardSpec;
@@ -26,13 +26,7 @@ fn main() {
         .skip(1)
         .find_map(|a| a.parse().ok())
         .unwrap_or(2_000);
-    let ctx = PolicyContext {
-        llm: LlmConfig {
-            backend: BackendKind::Synthetic,
-            ..LlmConfig::default()
-        },
-        scenario_dir: Default::default(),
-    };
+    let ctx = PolicyContext::synthetic(HallucinationRates::default());
     let mut s = Scenario::paper();
 
     s.policy.name = "gpt_only".into();

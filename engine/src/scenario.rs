@@ -167,6 +167,37 @@ pub struct CustomerGroup {
     pub arrivals: Arrivals,
 }
 
+impl CustomerGroup {
+    /// How many customers the group brings: its count, or for Poisson arrivals without one
+    /// the expected number (rate × window); 0 for a group at the start without a count.
+    pub fn expected_count(&self) -> f64 {
+        match (self.count, &self.arrivals) {
+            (Some(n), _) => n as f64,
+            (
+                None,
+                Arrivals::Poisson {
+                    rate_per_s,
+                    start_s,
+                    end_s,
+                },
+            ) => rate_per_s * (end_s - start_s),
+            (None, Arrivals::AtStart) => 0.0,
+        }
+    }
+}
+
+impl CustomerPlan {
+    /// The listed customers plus every group's [`CustomerGroup::expected_count`].
+    pub fn expected_count(&self) -> f64 {
+        self.explicit.len() as f64
+            + self
+                .generated
+                .iter()
+                .map(CustomerGroup::expected_count)
+                .sum::<f64>()
+    }
+}
+
 /// Where generated customers are placed. Points falling in a no-fly zone are redrawn.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]

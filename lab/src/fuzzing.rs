@@ -6,7 +6,6 @@
 //! Not part of the library's API: hidden from the docs and free to change.
 
 use safegpt_engine::routing::tsplib;
-use safegpt_engine::scenario::Arrivals;
 use safegpt_engine::sim::{SimOptions, Simulation};
 use safegpt_llm::cassette::CassetteBackend;
 use safegpt_llm::client::parse_completion;
@@ -94,22 +93,7 @@ fn render(d: &safegpt_dsl::Diagnostics) {
 }
 
 fn small(s: &safegpt_engine::scenario::Scenario) -> bool {
-    let mut customers = s.customers.explicit.len() as f64;
-    for g in &s.customers.generated {
-        customers += match (g.count, &g.arrivals) {
-            (Some(n), _) => n as f64,
-            (
-                None,
-                Arrivals::Poisson {
-                    rate_per_s,
-                    start_s,
-                    end_s,
-                },
-            ) => rate_per_s * (end_s - start_s),
-            (None, Arrivals::AtStart) => 0.0,
-        };
-    }
-    s.fleet_size() <= MAX_BUILT_DRONES && customers <= MAX_BUILT_CUSTOMERS
+    s.fleet_size() <= MAX_BUILT_DRONES && s.customers.expected_count() <= MAX_BUILT_CUSTOMERS
 }
 
 /// The sector names the Global parser is given.

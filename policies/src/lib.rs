@@ -38,7 +38,7 @@ use safegpt_llm::client::OpenAiClient;
 use safegpt_llm::config::ConfigError;
 use safegpt_llm::on_error::{ErrorsAsReplies, OnError};
 use safegpt_llm::prompt::{PromptError, PromptSet};
-use safegpt_llm::synthetic::Synthetic;
+use safegpt_llm::synthetic::{HallucinationRates, Synthetic};
 use safegpt_llm::{Backend, BackendKind, LlmConfig, LlmError, RecordMode};
 use std::path::PathBuf;
 use thiserror::Error;
@@ -79,6 +79,21 @@ pub struct PolicyContext {
     pub llm: LlmConfig,
     /// Folder that relative template paths in the scenario are resolved against.
     pub scenario_dir: PathBuf,
+}
+
+impl PolicyContext {
+    /// Policies that talk to the synthetic model, hallucinating at `rates`, with every other
+    /// LLM setting at its default and template paths relative to the working folder.
+    pub fn synthetic(rates: HallucinationRates) -> PolicyContext {
+        PolicyContext {
+            llm: LlmConfig {
+                backend: BackendKind::Synthetic,
+                synthetic: rates,
+                ..LlmConfig::default()
+            },
+            scenario_dir: PathBuf::new(),
+        }
+    }
 }
 
 /// The run label used in cassettes: `scenario/seed/policy`.

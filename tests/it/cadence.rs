@@ -12,7 +12,7 @@ use safegpt_engine::scenario::{Cadence, Scenario};
 use safegpt_engine::sim::{SimOptions, Simulation};
 use safegpt_engine::trace::TraceKind;
 use safegpt_lab::run::run_episode;
-use safegpt_llm::{BackendKind, LlmConfig};
+use safegpt_llm::synthetic::HallucinationRates;
 use safegpt_policies::PolicyContext;
 
 fn paper(policy: &str, cadence: Cadence) -> Scenario {
@@ -23,13 +23,7 @@ fn paper(policy: &str, cadence: Cadence) -> Scenario {
 }
 
 fn synthetic() -> PolicyContext {
-    PolicyContext {
-        llm: LlmConfig {
-            backend: BackendKind::Synthetic,
-            ..LlmConfig::default()
-        },
-        scenario_dir: Default::default(),
-    }
+    PolicyContext::synthetic(HallucinationRates::default())
 }
 
 /// Greedy, recording where each drone was when it was asked for a stop.

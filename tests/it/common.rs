@@ -4,9 +4,8 @@
 pub(crate) use safegpt_test_support::{fake_llm, fresh_path, proptest_cases, temp_dir};
 
 use safegpt_llm::synthetic::HallucinationRates;
-use safegpt_llm::{BackendKind, LlmConfig};
 use safegpt_policies::PolicyContext;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// The `safegpt` binary, run in the repository root.
@@ -31,16 +30,55 @@ pub(crate) fn ok(out: &Output) -> String {
     String::from_utf8(out.stdout.clone()).unwrap()
 }
 
+/// Asserts that two folders hold the same files with the same bytes.
+pub(crate) fn assert_same_folders(a: &Path, b: &Path) {
+    let (fa, fb) = (files_under(a), files_under(b));
+    assert_eq!(
+        fa.keys().collect::<Vec<_>>(),
+        fb.keys().collect::<Vec<_>>(),
+        "different files"
+    );
+    for (k, v) in &fa {
+        assert!(
+            v == &fb[k],
+            "{k} differs between {} and {}",
+            a.display(),
+            b.display()
+        );
+    }
+}
+
+/// A report's words on one line: miette wraps long lines where the terminal width says (so
+/// where depends on the lengths of the paths in it) and draws a margin; compare these.
+pub(crate) fn words(report: &[u8]) -> String {
+    String::from_utf8_lossy(report)
+        .split_whitespace()
+        .filter(|w| *w != "│")
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 /// Policies built with the synthetic model hallucinating at `rate` on every kind.
 pub(crate) fn synthetic(rate: f64) -> PolicyContext {
-    PolicyContext {
-        llm: LlmConfig {
-            backend: BackendKind::Synthetic,
-            synthetic: HallucinationRates::uniform(rate),
-            ..LlmConfig::default()
-        },
-        scenario_dir: PathBuf::new(),
+    PolicyContext::synthetic(HallucinationRates::uniform(rate))
+}
+
+/// Every file under `dir` (at any depth) and its bytes, by path relative to `dir`.
+pub(crate) fn files_under(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(dir).unwrap().display().to_string();
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
     }
+    out
 }
 
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};

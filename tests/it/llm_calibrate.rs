@@ -15,14 +15,7 @@ fn calibrate(
     let mut s = Scenario::paper();
     s.policy.name = "gpt_only".into();
     s.seed = seed;
-    let ctx = PolicyContext {
-        llm: LlmConfig {
-            backend: BackendKind::Synthetic,
-            synthetic: rates,
-            ..LlmConfig::default()
-        },
-        scenario_dir: Default::default(),
-    };
+    let ctx = PolicyContext::synthetic(rates);
     let mut cal = Calibrator::new(build_gpt_only(&s, &ctx).unwrap());
     let out = Simulation::new(&s, SimOptions::default())
         .unwrap()

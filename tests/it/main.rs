@@ -44,6 +44,9 @@ mod reproducibility;
 mod resource_bounds;
 mod rl_learning;
 mod scale;
+/// The scale scenario, one definition with `benches/scale.rs`.
+#[path = "../../benches/shared/scale_world.rs"]
+mod scale_world;
 mod scenario_malformed;
 mod secrets;
 mod shield_properties;

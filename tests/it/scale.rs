@@ -11,6 +11,7 @@
 
 use crate::common;
 
+use crate::scale_world::scale_scenario;
 use common::{Chaos, check_invariants};
 use safegpt_engine::geometry::distance;
 use safegpt_engine::ids::{DroneId, SectorId};
@@ -20,18 +21,6 @@ use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
 use safegpt_engine::trace::trace_hash;
 use safegpt_policies::Greedy;
 use std::path::PathBuf;
-
-/// The scale scenario of `benches/scale.rs`: the paper world with `drones` drones and
-/// chargers and `customers` customers, over 3,000 steps of 10 s.
-fn scale(customers: u32, drones: u32) -> Scenario {
-    let mut s = Scenario::paper();
-    s.name = format!("scale_{customers}c_{drones}d");
-    s.fleet[0].count = drones;
-    s.chargers.count = drones;
-    s.customers.generated[0].count = Some(customers.into());
-    s.horizon = Horizon::steps(3000, 10.0);
-    s
-}
 
 /// Runs `s` under `policy` step by step, checking the engine's indexes every `every` events
 /// and at the end.
@@ -58,7 +47,7 @@ fn run(s: &Scenario, policy: &mut dyn Policy) -> EpisodeOutcome {
 
 #[test]
 fn a_thousand_drones_serve_ten_thousand_customers() {
-    let s = scale(10_000, 1000);
+    let s = scale_scenario(10_000, 1000);
     let out = run_checked(&s, &mut Greedy, true, 997);
     let r = &out.report;
     check_invariants(r, &out.trace);
@@ -172,7 +161,7 @@ fn shipped(file: &str, sets: &[&str]) -> Scenario {
 
 #[test]
 fn greedy_decides_as_the_linear_scans() {
-    let mut cases = vec![scale(3000, 150), scale(2000, 10)];
+    let mut cases = vec![scale_scenario(3000, 150), scale_scenario(2000, 10)];
     for file in [
         "paper.scn",
         "downtown_nofly.scn",
@@ -213,7 +202,7 @@ fn greedy_decides_as_the_linear_scans() {
 #[test]
 fn indexes_stay_exact_under_chaos() {
     for seed in 0..4 {
-        let mut s = scale(400, 40);
+        let mut s = scale_scenario(400, 40);
         s.seed = seed;
         s.horizon = Horizon::steps(200, 10.0);
         let out = run_checked(&s, &mut Chaos::new(seed), true, 1);

@@ -6,7 +6,7 @@
 //! key's actual value can catch it. `tests/it/llm_cassette.rs` checks the in-process outputs
 //! (cassette, trace, report, snapshot) of a recording with a well-behaved server.
 
-use crate::common::temp_dir as temp;
+use crate::common::{files_under, temp_dir as temp, words};
 use safegpt_test_support::http::{read_request, respond};
 use std::net::TcpListener;
 use std::path::Path;
@@ -143,17 +143,7 @@ fn every_output(dir: &Path, out: &Output) -> Vec<(String, Vec<u8>)> {
         ("stdout".to_string(), out.stdout.clone()),
         ("stderr".to_string(), out.stderr.clone()),
     ];
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                all.push((p.display().to_string(), std::fs::read(&p).unwrap()));
-            }
-        }
-    }
+    all.extend(files_under(dir));
     all
 }
 
@@ -222,12 +212,7 @@ fn error_messages_of_failing_and_rejecting_servers_carry_no_key() {
         let server = EchoServer::start(mode);
         let out = record(&dir, &server, "SAFEGPT_SECRET_KEYVAR", "stop");
         assert!(!out.status.success(), "{name}");
-        // miette wraps long lines and draws a margin; compare the words.
-        let stderr = String::from_utf8_lossy(&out.stderr)
-            .split_whitespace()
-            .filter(|w| *w != "│")
-            .collect::<Vec<_>>()
-            .join(" ");
+        let stderr = words(&out.stderr);
         assert!(stderr.contains(expect), "{name}: {stderr}");
         assert!(
             stderr.contains("[redacted]"),

@@ -3,7 +3,7 @@
 //! per-run cassettes that replay, and a live sweep that keeps within the server's limits.
 
 use crate::common;
-use common::{bin, fresh_path as tmp};
+use common::{assert_same_folders, bin, files_under, fresh_path as tmp};
 
 use common::fake_llm::{ConcurrentFakeLlm, plausible_answer};
 use std::collections::BTreeMap;
@@ -41,41 +41,6 @@ fn sweep(out: &Path, extra: &[&str]) -> std::process::Output {
 fn ok(o: std::process::Output) -> std::process::Output {
     common::ok(&o);
     o
-}
-
-/// Every file under `dir`, by relative path.
-fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let rel = p.strip_prefix(dir).unwrap().display().to_string();
-                out.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    out
-}
-
-fn assert_same_folders(a: &Path, b: &Path) {
-    let (fa, fb) = (files(a), files(b));
-    assert_eq!(
-        fa.keys().collect::<Vec<_>>(),
-        fb.keys().collect::<Vec<_>>(),
-        "different files"
-    );
-    for (k, v) in &fa {
-        assert!(
-            v == &fb[k],
-            "{k} differs between {} and {}",
-            a.display(),
-            b.display()
-        );
-    }
 }
 
 fn csv_rows(path: &Path) -> Vec<BTreeMap<String, String>> {
@@ -423,7 +388,7 @@ fn a_live_sweep_stays_within_the_gate_records_per_run_and_resumes() {
         "every call is in a run's cassette"
     );
     let merged = std::fs::read(cassettes.join("sweep.jsonl")).unwrap();
-    let finished = files(&out);
+    let finished = files_under(&out);
 
     // Lose run 2 (its record and cassette), as an interrupted sweep would, and resume.
     let lost = interactions(&cassettes.join("run-00002.jsonl"));
@@ -435,7 +400,7 @@ fn a_live_sweep_stays_within_the_gate_records_per_run_and_resumes() {
         asked, lost,
         "only the lost run's calls go to the server again"
     );
-    assert!(files(&out) == finished, "the resumed folder differs");
+    assert!(files_under(&out) == finished, "the resumed folder differs");
     assert_eq!(
         std::fs::read(cassettes.join("sweep.jsonl")).unwrap(),
         merged

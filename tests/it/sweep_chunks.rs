@@ -4,9 +4,8 @@
 //! job scripts that `scripts/slurm_selftest.sh` runs, as they are.
 
 use crate::common;
-use common::{bin, fresh_path as tmp};
+use common::{assert_same_folders, bin, files_under, fresh_path as tmp};
 
-use std::collections::BTreeMap;
 use std::path::Path;
 
 /// 2 fleet sizes x 6 seeds x 2 policies = 24 short runs.
@@ -30,49 +29,14 @@ fn sweep(out: &Path, extra: &[&str]) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// Every file under `dir` (one level of sub-folders), by relative path.
-fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    for e in std::fs::read_dir(dir).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            for (k, v) in files(&p) {
-                out.insert(
-                    format!("{}/{k}", p.file_name().unwrap().to_string_lossy()),
-                    v,
-                );
-            }
-        } else {
-            out.insert(
-                p.file_name().unwrap().to_string_lossy().into_owned(),
-                std::fs::read(&p).unwrap(),
-            );
-        }
-    }
-    out
-}
-
-fn assert_same(a: &Path, b: &Path) {
-    let (fa, fb) = (files(a), files(b));
-    assert_eq!(fa.keys().collect::<Vec<_>>(), fb.keys().collect::<Vec<_>>());
-    for (k, v) in &fa {
-        assert!(
-            v == &fb[k],
-            "{k} differs between {} and {}",
-            a.display(),
-            b.display()
-        );
-    }
-}
-
 #[test]
 fn chunks_give_the_same_bytes_at_any_jobs_and_across_shards() {
     let one = tmp("chunks_jobs1");
     let two = tmp("chunks_jobs2");
     sweep(&one, &["--jobs", "1"]);
     sweep(&two, &["--jobs", "2"]);
-    assert_same(&one, &two);
-    let names: Vec<String> = files(&one).into_keys().collect();
+    assert_same_folders(&one, &two);
+    let names: Vec<String> = files_under(&one).into_keys().collect();
     assert!(
         names.contains(&"runs/chunk-00000.jsonl".to_string()),
         "{names:?}"
@@ -102,7 +66,7 @@ fn chunks_give_the_same_bytes_at_any_jobs_and_across_shards() {
             .output()
             .unwrap(),
     );
-    assert_same(&one, &merged);
+    assert_same_folders(&one, &merged);
 
     // A folder of per-run files is another sweep for --resume.
     let o = bin()
@@ -120,7 +84,8 @@ fn chunks_give_the_same_bytes_at_any_jobs_and_across_shards() {
         .output()
         .unwrap();
     assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("record formats"));
+    let report = common::words(&o.stderr);
+    assert!(report.contains("its record formats differ"), "{report}");
 }
 
 #[test]
@@ -153,7 +118,7 @@ fn an_interrupted_chunked_sweep_resumes_exactly() {
         err.contains("9 kept from an earlier attempt, 15 run now"),
         "{err}"
     );
-    let names: Vec<String> = files(&d).into_keys().collect();
+    let names: Vec<String> = files_under(&d).into_keys().collect();
     assert!(!names.iter().any(|n| n.contains("journal")), "{names:?}");
     let resumed = std::fs::read_to_string(d.join("runs/chunk-00000.jsonl")).unwrap();
     let back: Vec<&str> = resumed.lines().collect();

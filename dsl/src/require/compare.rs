@@ -8,7 +8,7 @@ use crate::diagnostics::Diag;
 use crate::source::Span;
 use crate::suggest;
 use crate::units::{self, Dim};
-use safegpt_engine::scenario::{Arrivals, Scenario};
+use safegpt_engine::scenario::Scenario;
 
 impl Checker<'_> {
     /// Evaluates one comparison and reports it if it does not hold (or cannot be evaluated);
@@ -142,7 +142,7 @@ impl Checker<'_> {
             ["horizon", "step"] => q(s.horizon.step_s, units::TIME),
             ["horizon", "steps"] => n((s.horizon.duration_s / s.horizon.step_s).round()),
             ["customers", "explicit"] => n(s.customers.explicit.len() as f64),
-            ["customers", "count"] => n(expected_customers(s)),
+            ["customers", "count"] => n(s.customers.expected_count()),
             ["world", "width"] => q(s.world.bounds.width_m(), units::LENGTH),
             ["world", "height"] => q(s.world.bounds.height_m(), units::LENGTH),
             ["world", "sectors"] => n(s.world.sectors.len() as f64),
@@ -252,27 +252,6 @@ fn field_names(s: &Scenario) -> Vec<String> {
         }
     }
     v
-}
-
-/// Explicit customers plus generated counts (Poisson groups without a count: the expected
-/// number of arrivals).
-fn expected_customers(s: &Scenario) -> f64 {
-    let mut n = s.customers.explicit.len() as f64;
-    for g in &s.customers.generated {
-        n += match (g.count, &g.arrivals) {
-            (Some(c), _) => c as f64,
-            (
-                None,
-                Arrivals::Poisson {
-                    rate_per_s,
-                    start_s,
-                    end_s,
-                },
-            ) => rate_per_s * (end_s - start_s),
-            (None, Arrivals::AtStart) => 0.0,
-        };
-    }
-    n
 }
 
 /// A compared value as a failure message shows it: plain, as a percentage, or with its unit.

@@ -2,7 +2,7 @@
 
 use super::Checker;
 use crate::diagnostics::Diag;
-use safegpt_engine::scenario::{Arrivals, ScenarioError};
+use safegpt_engine::scenario::{CustomerGroup, ScenarioError};
 
 impl Checker<'_> {
     /// The field that contributes most to a [`ScenarioError::TooLarge`] quantity, for its
@@ -25,18 +25,7 @@ impl Checker<'_> {
                     .customers
                     .generated
                     .iter()
-                    .map(|g| match (g.count, &g.arrivals) {
-                        (Some(n), _) => n as f64,
-                        (
-                            None,
-                            Arrivals::Poisson {
-                                rate_per_s,
-                                start_s,
-                                end_s,
-                            },
-                        ) => rate_per_s * (end_s - start_s),
-                        (None, Arrivals::AtStart) => 0.0,
-                    })
+                    .map(CustomerGroup::expected_count)
                     .collect();
                 match largest(sizes) {
                     Some(i) => format!("customers.generated[{i}]"),

@@ -6,28 +6,16 @@ use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::{SimOptions, Simulation};
 use safegpt_lab::compare::meter::Meter;
 use safegpt_llm::synthetic::HallucinationRates;
-use safegpt_llm::{BackendKind, LlmConfig};
 use safegpt_policies::{PolicyContext, PolicyStats};
 use safegpt_shield::learned::features::Scale;
-use std::path::PathBuf;
-
-fn hallucinating(rate: f64) -> PolicyContext {
-    PolicyContext {
-        llm: LlmConfig {
-            backend: BackendKind::Synthetic,
-            synthetic: HallucinationRates::uniform(rate),
-            ..LlmConfig::default()
-        },
-        scenario_dir: PathBuf::new(),
-    }
-}
 
 /// The meter's override count and the policy's own, over one episode of `policy`.
 fn overrides(policy: &str, seed: u64) -> (u64, u64, u64) {
     let mut s = Scenario::paper();
     s.policy.name = policy.into();
     s.seed = seed;
-    let inner = safegpt_policies::build(&s, &hallucinating(0.3)).unwrap();
+    let ctx = PolicyContext::synthetic(HallucinationRates::uniform(0.3));
+    let inner = safegpt_policies::build(&s, &ctx).unwrap();
     let mut meter = Meter::new(inner, Scale::of(&s));
     let out = Simulation::new(&s, SimOptions::default())
         .unwrap()
