@@ -144,8 +144,9 @@ impl OpenAiClient {
             return Err(LlmError::MissingKey(config.api_key_env.clone()));
         }
         // ring's provider has no post-quantum key exchange (rustls 0.23.48 deprecates it for
-        // that); aws-lc-rs has one but needs cmake and minutes of C compilation on 2 cores.
-        // Classical X25519/ECDHE is what the OpenAI-compatible servers here accept anyway.
+        // that); aws-lc-rs has one but doubles the HTTP stack's cold build (measured in
+        // docs/dependencies.md). Classical X25519/ECDHE is accepted by every
+        // OpenAI-compatible server.
         #[allow(deprecated, reason = "ring lacks post-quantum key exchange; see above")]
         let provider = rustls::crypto::ring::default_provider();
         let tls = ureq::tls::TlsConfig::builder()

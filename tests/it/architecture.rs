@@ -173,3 +173,44 @@ fn no_json_value_crosses_the_policy_trait() {
         hits.join("\n")
     );
 }
+
+/// The packages `cargo tree` lists for `package`'s normal build, by name.
+fn built_packages(package: &str) -> BTreeSet<String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = std::process::Command::new(cargo)
+        .current_dir(root())
+        .args([
+            "tree",
+            "--offline",
+            "-e",
+            "normal",
+            "--prefix",
+            "none",
+            "-p",
+            package,
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .map(str::to_string)
+        .collect()
+}
+
+/// "Plotting and calibration are lab features the CLI turns on": the Python extension builds
+/// neither plotters nor linfa, and the CLI builds both.
+#[test]
+fn the_python_extension_builds_no_plotting_or_calibration() {
+    let heavy = ["plotters", "png", "linfa", "linfa-logistic"];
+    let python = built_packages("safegpt-python");
+    let found: Vec<&str> = heavy.into_iter().filter(|p| python.contains(*p)).collect();
+    assert!(found.is_empty(), "the Python extension builds {found:?}");
+    let cli = built_packages("safegpt");
+    assert!(heavy.iter().all(|p| cli.contains(*p)), "{cli:?}");
+}
