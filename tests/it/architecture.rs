@@ -214,3 +214,29 @@ fn the_python_extension_builds_no_plotting_or_calibration() {
     let cli = built_packages("safegpt");
     assert!(heavy.iter().all(|p| cli.contains(*p)), "{cli:?}");
 }
+
+/// "Remove what is unused, move test-only crates to dev-dependencies": every normal
+/// dependency of a crate is named by the code of its library or binary (before the unit
+/// tests), as a path (`name::`) or in a `use`.
+#[test]
+fn every_normal_dependency_is_used_outside_the_tests() {
+    let mut unused = Vec::new();
+    for (folder, package) in CRATES {
+        let code: String = sources(&root().join(folder).join("src"))
+            .iter()
+            .flat_map(|p| code_lines(p).into_iter().map(|(_, line)| line))
+            .collect::<Vec<_>>()
+            .join("\n");
+        for dep in normal_dependencies(folder) {
+            let ident = dep.replace('-', "_");
+            if !code.contains(&format!("{ident}::")) && !code.contains(&format!("use {ident}")) {
+                unused.push(format!("{package}: {dep}"));
+            }
+        }
+    }
+    assert!(
+        unused.is_empty(),
+        "dependencies no library or binary code names (move them to [dev-dependencies] or drop them):\n{}",
+        unused.join("\n")
+    );
+}
