@@ -20,10 +20,11 @@ REGIME=(--checkpoint safegpt=checkpoints/paper_regime_safegpt.json
 cmp() { local name=$1; shift; echo "== $name: safegpt compare $*" >&2; "$S" compare "$@" > "$OUT/$name.md"; }
 
 # The two scenarios, every policy.
-cmp paper_A scenarios/paper.scn --seeds $SEEDS
-cmp paper_B scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}"
-cmp regime_A scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}"
-cmp regime_B scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}" "${NOISY[@]}"
+# Each ends with every policy's paired difference against gpt_rules (the hard layer alone).
+cmp paper_A scenarios/paper.scn --seeds $SEEDS --baseline gpt_rules
+cmp paper_B scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}" --baseline gpt_rules
+cmp regime_A scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}" --baseline gpt_rules
+cmp regime_B scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}" "${NOISY[@]}" --baseline gpt_rules
 
 # The real model (SmolLM2-135M-Instruct, issue 21), replayed from its committed cassettes: one
 # per seed and LLM policy; greedy and planner fly the same customers for reference.

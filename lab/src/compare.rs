@@ -7,12 +7,14 @@
 //! customers. Confidence intervals are 95 % Student-t intervals over the per-seed means.
 //!
 //! This module schedules the episodes; [`episode`] measures one, [`summary`] reduces a
-//! policy's episodes to its figures, and [`markdown`] renders the tables.
+//! policy's episodes to its figures, [`paired`] gives each policy's per-seed difference
+//! against a baseline, and [`markdown`] renders the tables.
 
 pub mod bound;
 pub mod episode;
 mod markdown;
 pub mod meter;
+pub mod paired;
 pub mod paper;
 pub mod stats;
 pub mod summary;

@@ -28,6 +28,10 @@ pub(super) struct CompareArgs {
     /// Policies, in table order.
     #[arg(long, value_delimiter = ',', default_values_t = safegpt_policies::registry::names().into_iter().map(String::from).collect::<Vec<_>>())]
     pub policies: Vec<String>,
+    /// Also report every other policy's paired difference against this one (policy minus
+    /// baseline per seed, with its 95 % t interval); it must be one of `--policies`.
+    #[arg(long, value_name = "POLICY")]
+    pub baseline: Option<String>,
     /// Checkpoints of learned policies.
     #[command(flatten)]
     pub checkpoints: super::CheckpointArgs,
@@ -64,6 +68,14 @@ pub(super) fn run(args: &CompareArgs) -> miette::Result<ExitCode> {
             );
         }
     }
+    if let Some(b) = &args.baseline
+        && !args.policies.contains(b)
+    {
+        miette::bail!(
+            "the baseline `{b}` is not among the compared policies ({}); add it to --policies",
+            args.policies.join(", ")
+        );
+    }
     let opts = CompareOptions {
         policies: args.policies.clone(),
         seeds: args.seeds.0.clone(),
@@ -98,14 +110,23 @@ pub(super) fn run(args: &CompareArgs) -> miette::Result<ExitCode> {
     for w in warnings {
         eprintln!("{w}");
     }
-    let markdown = comparison.markdown();
-    let json = serde_json::to_string_pretty(&serde_json::json!({
+    let paired = args
+        .baseline
+        .as_deref()
+        .map(|b| comparison.paired(b))
+        .transpose()
+        .into_diagnostic()?;
+    let mut markdown = comparison.markdown();
+    let mut json = serde_json::json!({
         "comparison": comparison,
         "summaries": comparison.summaries(),
         "scenario_hash": loaded.source_hash,
-    }))
-    .into_diagnostic()?
-        + "\n";
+    });
+    if let Some(p) = &paired {
+        markdown.push_str(&p.markdown());
+        json["paired"] = serde_json::to_value(p).into_diagnostic()?;
+    }
+    let json = serde_json::to_string_pretty(&json).into_diagnostic()? + "\n";
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).into_diagnostic()?;
         super::write_atomic(&dir.join("comparison.json"), json.as_bytes())?;

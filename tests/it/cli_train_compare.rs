@@ -323,3 +323,62 @@ fn compare_shows_the_papers_figures_units_and_when_nothing_happened() {
     ]));
     assert!(md.contains("No policy here consults a GPT"), "{md}");
 }
+
+/// `compare --baseline` adds each policy's paired difference against the baseline to the
+/// Markdown and the JSON, from the same episodes as the tables; a baseline that was not
+/// compared is refused before anything runs.
+#[test]
+fn compare_reports_paired_differences_against_a_baseline() {
+    let args = |baseline: &str, format: &str| {
+        safegpt(&[
+            "compare",
+            "scenarios/paper.scn",
+            "--policies",
+            "greedy,gpt_only",
+            "--seeds",
+            "1..4",
+            "--set",
+            "customers.generate.count=20",
+            "--baseline",
+            baseline,
+            "--format",
+            format,
+            "--quiet",
+        ])
+    };
+    let md = ok(&args("gpt_only", "markdown"));
+    assert!(
+        md.contains("**Paired differences against `gpt_only`**"),
+        "{md}"
+    );
+    assert!(md.contains("| greedy − gpt_only (4 seeds) |"), "{md}");
+    let json: serde_json::Value = serde_json::from_str(&ok(&args("gpt_only", "json"))).unwrap();
+    let paired = &json["paired"];
+    assert_eq!(paired["baseline"], "gpt_only");
+    let greedy = &paired["policies"][0];
+    assert_eq!(greedy["policy"], "greedy");
+    assert_eq!(greedy["seeds"], 4);
+    // The paired mean is the difference of the two policies' own means over the same seeds.
+    let summaries = json["summaries"].as_array().unwrap();
+    let mean = |i: usize| summaries[i]["distance_km"]["mean"].as_f64().unwrap();
+    let distance = greedy["differences"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|d| d["metric"] == "distance")
+        .unwrap();
+    let paired_mean = distance["difference"]["mean"].as_f64().unwrap();
+    assert!(
+        paired_mean.abs() > 1e-3,
+        "the two policies fly different distances"
+    );
+    assert!(
+        (paired_mean - (mean(0) - mean(1))).abs() < 1e-9,
+        "{distance}"
+    );
+
+    let refused = args("safegpt", "markdown");
+    assert!(!refused.status.success());
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(err.contains("add it to --policies"), "{err}");
+}
