@@ -48,6 +48,15 @@ cmp adversary scenarios/tight_battery.scn --seeds 1..3 --backend adversary \
     --set policy.hallucination.battery_unsafe=0.5 --set policy.hallucination.duplicate_visit=0.2 \
     --policies gpt_only,gpt_rules,safegpt
 
+# What the cost-to-go G changes on paper_regime.scn: the shipped checkpoint with G switched
+# off at evaluation, and one trained with the cost discount at 0, paired against safegpt.
+G_VARIANTS=(--variant safegpt_g_off=safegpt,future_cost=false
+            --variant "safegpt_trained_g0=safegpt,checkpoint=$PWD/checkpoints/paper_regime_safegpt_g0.json")
+cmp ablation_g_regime_A scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}" \
+    --policies gpt_rules,safegpt "${G_VARIANTS[@]}" --baseline safegpt
+cmp ablation_g_regime_B scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}" "${NOISY[@]}" \
+    --policies gpt_rules,safegpt "${G_VARIANTS[@]}" --baseline safegpt
+
 # Ablations on paper.scn, run B (noisy GPT). gpt_rules is "hard layer only".
 cmp ablation_override_off scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}" --policies safegpt \
     --set policy.override_threshold=1000

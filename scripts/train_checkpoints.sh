@@ -23,3 +23,7 @@ noisy=(--set policy.hallucination.duplicate_visit=0.05 --set policy.hallucinatio
   --out checkpoints/paper_regime_safegpt.json --log checkpoints/paper_regime_safegpt.log.jsonl "$@"
 ./target/release/safegpt train scenarios/paper_regime.scn --episodes 10000 --policy rl_only \
   --out checkpoints/paper_regime_rl_only.json --log checkpoints/paper_regime_rl_only.log.jsonl "$@"
+# The G-off ablation of training: the same safegpt run with the cost discount at 0, so the
+# safety critic's cost-to-go G learns 0 (docs/results.md, "What the cost-to-go G changes").
+./target/release/safegpt train scenarios/paper_regime.scn --episodes 10000 --policy safegpt "${noisy[@]}" \
+  --cost-gamma 0 --out checkpoints/paper_regime_safegpt_g0.json "$@"

@@ -42,6 +42,62 @@ pub struct CompareOptions {
     pub episodes: u64,
     /// Checkpoint files by policy name (others use their built-in checkpoint).
     pub checkpoints: BTreeMap<String, PathBuf>,
+    /// Variants by label: a label in `policies` found here runs its policy with these
+    /// parameters on top (an ablation, paired with the policy itself on the same seeds).
+    pub variants: BTreeMap<String, Variant>,
+}
+
+/// A policy run with some of its parameters changed, under a label of its own.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Variant {
+    /// The registered policy.
+    pub policy: String,
+    /// Parameters set on top of the scenario's, as in a policy block.
+    pub params: BTreeMap<String, serde_json::Value>,
+}
+
+impl Variant {
+    /// Reads `LABEL=POLICY,KEY=VALUE,...` (for example `safegpt_g_off=safegpt,future_cost=false`);
+    /// a value that is JSON (a number, `true`, a quoted string) is read as such, any other as
+    /// text. The label must not be a registered policy's name.
+    pub fn parse(spec: &str) -> Result<(String, Variant), String> {
+        let hint =
+            "write LABEL=POLICY,KEY=VALUE,... (e.g. safegpt_g_off=safegpt,future_cost=false)";
+        let (label, rest) = spec
+            .split_once('=')
+            .ok_or_else(|| format!("`{spec}` names no policy; {hint}"))?;
+        let label = label.trim();
+        if label.is_empty() || policy::descriptor(label).is_some() {
+            return Err(format!(
+                "`{label}` cannot label a variant (empty, or a policy's own name); {hint}"
+            ));
+        }
+        let mut parts = rest.split(',');
+        let name = parts.next().unwrap_or("").trim();
+        if policy::descriptor(name).is_none() {
+            return Err(format!(
+                "`{name}` is not a policy; available: {}",
+                policy::registry::names().join(", ")
+            ));
+        }
+        let mut params = BTreeMap::new();
+        for kv in parts {
+            let (k, v) = kv
+                .split_once('=')
+                .ok_or_else(|| format!("`{kv}` in `{spec}` is not KEY=VALUE; {hint}"))?;
+            let v = v.trim();
+            let value =
+                serde_json::from_str(v).unwrap_or_else(|_| serde_json::Value::String(v.into()));
+            params.insert(k.trim().to_string(), value);
+        }
+        Ok((
+            label.to_string(),
+            Variant {
+                policy: name.to_string(),
+                params,
+            },
+        ))
+    }
 }
 
 fn run_one(
@@ -52,9 +108,16 @@ fn run_one(
     seed: u64,
     episode: u64,
 ) -> Result<EpisodeMetrics, RunError> {
-    let mut scenario = for_policy(base, policy_name, &opts.checkpoints);
+    let variant = opts.variants.get(policy_name);
+    let name = variant.map_or(policy_name, |v| v.policy.as_str());
+    let mut scenario = for_policy(base, name, &opts.checkpoints);
+    if let Some(v) = variant {
+        scenario.policy.params.extend(v.params.clone());
+    }
     scenario.seed = episode_seed(opts, seed, episode);
-    measure(&scenario, ctx, SimOptions::default(), seed, episode).map(|(m, _)| m)
+    let (mut m, _) = measure(&scenario, ctx, SimOptions::default(), seed, episode)?;
+    m.policy = policy_name.to_string();
+    Ok(m)
 }
 
 /// The scenario seed of episode `episode` of root seed `seed`.

@@ -16,10 +16,14 @@ pub struct LearnedParams {
     /// The learned override's threshold `b` on the summed cost-to-go `Q_c`, ≥ 0, in cost
     /// units. Default: the checkpoint's.
     pub override_threshold: Option<f64>,
+    /// Whether the safety critic uses its learned cost-to-go `G` (`Q_c = c + max(0, G)`);
+    /// `false` makes it the immediate cost alone, the ablation that shows what `G` changes in
+    /// a trained checkpoint's decisions. Default: true.
+    pub future_cost: Option<bool>,
 }
 
 /// The keys of [`LearnedParams`].
-pub const LEARNED_KEYS: [&str; 2] = ["checkpoint", "override_threshold"];
+pub const LEARNED_KEYS: [&str; 3] = ["checkpoint", "override_threshold", "future_cost"];
 
 impl LearnedParams {
     fn range_problems(&self) -> Vec<ParamProblem> {

@@ -56,6 +56,9 @@ pub(crate) fn learned_layer(b: &Build<'_>) -> Result<LearnedLayer, PolicyError> 
     if let Some(threshold) = typed.override_threshold {
         checkpoint.agent.config.override_threshold = threshold;
     }
+    if let Some(on) = typed.future_cost {
+        checkpoint.agent.set_future_cost(on);
+    }
     let differs = checkpoint
         .trained_on
         .differences(&safegpt_engine::scenario::Fingerprint::of(b.scenario))

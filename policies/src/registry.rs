@@ -83,7 +83,7 @@ impl PolicyDescriptor {
         )
     }
 
-    /// Whether it has a learned layer, and so takes `checkpoint` and `override_threshold`.
+    /// Whether it has a learned layer, and so takes `checkpoint`, `override_threshold` and `future_cost`.
     pub const fn learned(&self) -> bool {
         matches!(self.family, Family::Learned { .. })
     }

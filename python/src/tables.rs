@@ -41,6 +41,7 @@ pub(crate) fn compare_json(
         seeds,
         episodes,
         checkpoints: checkpoints.unwrap_or_default(),
+        variants: Default::default(),
     };
     let pool = pool(jobs)?;
     let comparison = py

@@ -28,6 +28,12 @@ pub(super) struct CompareArgs {
     /// Policies, in table order.
     #[arg(long, value_delimiter = ',', default_values_t = safegpt_policies::registry::names().into_iter().map(String::from).collect::<Vec<_>>())]
     pub policies: Vec<String>,
+    /// A policy with some parameters changed, compared on the same seeds under its own label
+    /// (repeatable): `LABEL=POLICY,KEY=VALUE,...`, e.g. `safegpt_g_off=safegpt,future_cost=false`.
+    /// It is added after `--policies`; `--baseline POLICY` then gives the ablation's paired
+    /// difference.
+    #[arg(long = "variant", value_name = "LABEL=POLICY,KEY=VALUE")]
+    pub variants: Vec<String>,
     /// Also report every other policy's paired difference against this one (policy minus
     /// baseline per seed, with its 95 % t interval); it must be one of `--policies`.
     #[arg(long, value_name = "POLICY")]
@@ -68,16 +74,34 @@ pub(super) fn run(args: &CompareArgs) -> miette::Result<ExitCode> {
             );
         }
     }
+    let mut policies = args.policies.clone();
+    let mut variants = std::collections::BTreeMap::new();
+    for spec in &args.variants {
+        let (label, variant) = safegpt_lab::compare::Variant::parse(spec)
+            .map_err(|e| miette::miette!("--variant: {e}"))?;
+        let mut probe = loaded.scenario.clone();
+        probe.policy.name = variant.policy.clone();
+        probe.policy.params.extend(variant.params.clone());
+        let problems = safegpt_policies::params::check(&probe.policy, true);
+        if let Some(p) = problems.first() {
+            miette::bail!("--variant `{label}`: {p}");
+        }
+        if !policies.contains(&label) {
+            policies.push(label.clone());
+        }
+        variants.insert(label, variant);
+    }
     if let Some(b) = &args.baseline
-        && !args.policies.contains(b)
+        && !policies.contains(b)
     {
         miette::bail!(
             "the baseline `{b}` is not among the compared policies ({}); add it to --policies",
-            args.policies.join(", ")
+            policies.join(", ")
         );
     }
     let opts = CompareOptions {
-        policies: args.policies.clone(),
+        policies,
+        variants,
         seeds: args.seeds.0.clone(),
         episodes: args.episodes,
         checkpoints,

@@ -41,6 +41,10 @@ pub(super) struct TrainArgs {
     /// Override threshold b on the safety critic.
     #[arg(long)]
     pub override_threshold: Option<f64>,
+    /// Discount per decision of the costs, γ_c in [0, 1] (default 0.95); 0 trains the safety
+    /// critic's cost-to-go G to zero, the G-off ablation of training.
+    #[arg(long)]
+    pub cost_gamma: Option<f64>,
     /// Episode cost budget d, one value for every soft constraint or one per constraint
     /// (battery_margin,sector_imbalance,inefficient_route,no_progress).
     #[arg(long, value_delimiter = ',')]
@@ -70,6 +74,12 @@ pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
     }
     if let Some(b) = args.override_threshold {
         config.override_threshold = b;
+    }
+    if let Some(g) = args.cost_gamma {
+        if !(0.0..=1.0).contains(&g) {
+            miette::bail!("--cost-gamma must be in [0, 1], got {g}");
+        }
+        config.cost_gamma = g;
     }
     match args.budget.as_slice() {
         [] => {}

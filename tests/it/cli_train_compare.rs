@@ -382,3 +382,58 @@ fn compare_reports_paired_differences_against_a_baseline() {
     let err = String::from_utf8_lossy(&refused.stderr);
     assert!(err.contains("add it to --policies"), "{err}");
 }
+
+/// `compare --variant` runs a policy with changed parameters under its own label on the same
+/// seeds: here the learned override switched off (`override_threshold = 1000`), which must
+/// show as no critic overrides in the variant's row while the policy itself has some. Bad
+/// variants are refused before anything runs.
+#[test]
+fn compare_runs_a_variant_beside_its_policy() {
+    let run = |variant: &str| {
+        safegpt(&[
+            "compare",
+            "scenarios/paper.scn",
+            "--policies",
+            "safegpt",
+            "--seeds",
+            "1..3",
+            "--set",
+            "policy.hallucination.battery_unsafe=0.2",
+            "--variant",
+            variant,
+            "--baseline",
+            "safegpt",
+            "--format",
+            "json",
+            "--quiet",
+        ])
+    };
+    let json: serde_json::Value =
+        serde_json::from_str(&ok(&run("no_override=safegpt,override_threshold=1000"))).unwrap();
+    assert_eq!(
+        json["comparison"]["policies"],
+        serde_json::json!(["safegpt", "no_override"])
+    );
+    let critic = |i: usize| json["summaries"][i]["override_pct"][1].as_f64().unwrap();
+    assert!(critic(0) > 0.0, "safegpt's critic overrides: {}", critic(0));
+    assert_eq!(critic(1), 0.0, "the variant has the override off");
+    assert_eq!(json["paired"]["policies"][0]["policy"], "no_override");
+
+    for (bad, says) in [
+        (
+            "no_override=safegpt,overide_threshold=1",
+            "overide_threshold",
+        ),
+        (
+            "safegpt=safegpt,future_cost=false",
+            "cannot label a variant",
+        ),
+        ("x=nonesuch", "is not a policy"),
+        ("safegpt", "names no policy"),
+    ] {
+        let out = run(bad);
+        assert!(!out.status.success(), "{bad}");
+        let err = common::words(&out.stderr);
+        assert!(err.contains(says), "{bad}: {err}");
+    }
+}

@@ -21,6 +21,7 @@ fn gpt_only_misses_deliveries_in_the_paper_regime() {
         seeds: (1..=10).collect(),
         episodes: 1,
         checkpoints,
+        variants: Default::default(),
     };
     let c = compare(&loaded.scenario, &PolicyContext::default(), &opts).expect("compares");
     let s = c.summaries();

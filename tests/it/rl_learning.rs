@@ -216,8 +216,9 @@ fn updates_fit_the_reward_critic_to_a_fixed_batch() {
 
 /// The cost critic learns the cost-to-go `G`: a stop that costs nothing now but leads to a
 /// state whose only action costs 1 gets `G ≈ γ_c`, and that learned `G` alone, with zero
-/// immediate cost, makes the override replace the GPT's proposal. Without the updates (the
-/// mechanism switched off) `G` stays near its initial value and the proposal stands.
+/// immediate cost, makes the override replace the GPT's proposal; with `G` switched off in the
+/// trained agent the proposal stands. Without the updates (the mechanism switched off) `G`
+/// stays near its initial value and the proposal stands.
 #[test]
 fn a_learned_cost_to_go_alone_triggers_the_override() {
     use safegpt_engine::ids::CustomerId;
@@ -267,6 +268,13 @@ fn a_learned_cost_to_go_alone_triggers_the_override() {
         (1, Picked::CriticOverride),
         "G alone overrides"
     );
+    // The same trained agent with G switched off (`future_cost = false`): Q_c is the
+    // immediate cost, 0, and the proposal stands.
+    let mut g_off = trained.clone();
+    g_off.set_future_cost(false);
+    assert!(g(&g_off, &risky).abs() < 1e-12, "Q_c = c = 0 without G");
+    let c = g_off.choose(&cands, None);
+    assert_eq!((c.index, c.picked), (0, Picked::Actor), "no G, no override");
     let mut untrained = fresh;
     untrained.actor.w2.fill(0.0);
     untrained.config.override_threshold = 0.5;

@@ -197,8 +197,17 @@ pub struct Agent {
     pub q_cost: Mlp,
     /// Lagrange multipliers.
     pub lagrange: Lagrange,
+    /// Whether decisions use the learned cost-to-go `G` (`Q_c = c + max(0, G)`); off, the
+    /// safety critic is the immediate cost alone (`Q_c = c`), the ablation that measures what
+    /// `G` changes. Set per run ([`Agent::set_future_cost`]); never written to a checkpoint.
+    #[serde(skip, default = "future_cost_on")]
+    future_cost: bool,
     #[serde(skip)]
     targets: Option<Targets>,
+}
+
+fn future_cost_on() -> bool {
+    true
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -326,9 +335,25 @@ fn cost_q(x: ArrayView2<'_, f64>, g: &Array2<f64>) -> Array2<f64> {
 }
 
 impl Agent {
-    /// `Q_c` per channel for every row of `x`.
+    /// `Q_c` per channel for every row of `x` (the immediate cost alone when the future cost
+    /// is switched off).
     pub fn cost_values(&self, x: ArrayView2<'_, f64>) -> Array2<f64> {
-        cost_q(x, &self.q_cost.predict(x))
+        let g = self.q_cost.predict(x);
+        if self.future_cost {
+            cost_q(x, &g)
+        } else {
+            cost_q(x, &Array2::zeros(g.raw_dim()))
+        }
+    }
+
+    /// Switches the learned cost-to-go `G` on (the default) or off in this agent's decisions.
+    pub fn set_future_cost(&mut self, on: bool) {
+        self.future_cost = on;
+    }
+
+    /// Whether decisions use the learned cost-to-go `G`.
+    pub fn future_cost(&self) -> bool {
+        self.future_cost
     }
 
     /// A fresh agent with weights drawn from `rng`.
@@ -348,6 +373,7 @@ impl Agent {
             q_reward,
             q_cost,
             lagrange,
+            future_cost: true,
             targets: None,
         }
     }
