@@ -5,7 +5,7 @@ use crate::geometry::{Point, distance};
 use crate::ids::{CustomerId, DroneId, SectorId};
 use crate::report::{Incidents, SafetyLedger};
 use crate::spatial::{ClaimableIndex, box_distance};
-use crate::time::SimTime;
+use crate::time::{SimDuration, SimTime};
 use crate::world::{Customer, CustomerStatus, World};
 use std::collections::BTreeSet;
 
@@ -43,6 +43,7 @@ pub struct Observation<'a> {
     pub(crate) unsectored: &'a [CustomerId],
     pub(crate) incidents: &'a Incidents,
     pub(crate) flown: &'a SafetyLedger,
+    pub(crate) deadline: Option<SimDuration>,
 }
 
 /// One drone as seen at the observation time.
@@ -81,12 +82,37 @@ pub struct CustomerView {
     pub served: bool,
     /// The drone flying to it, if any.
     pub claimed_by: Option<DroneId>,
+    /// When the order was placed.
+    pub ordered_at: SimTime,
+    /// When its delivery is due (`ordered_at` plus the scenario's deadline); `None` without
+    /// a deadline. A later delivery still happens but counts as late.
+    pub due: Option<SimTime>,
 }
 
 impl<'a> Observation<'a> {
     /// Simulated time of the decision.
     pub fn now(&self) -> SimTime {
         self.now
+    }
+
+    /// How long an order may wait for its delivery, if the scenario sets a deadline.
+    pub fn deadline(&self) -> Option<SimDuration> {
+        self.deadline
+    }
+
+    /// The slack of `customer` for `drone`, seconds: its due time minus the earliest the drone
+    /// could reach it from where it is now, flying the leg (around no-fly zones) at cruise
+    /// speed with no stop on the way. Negative when the drone can no longer be on time.
+    /// `None` without a deadline, for an unknown drone or customer, or for a point the drone
+    /// cannot reach.
+    pub fn slack_s(&self, drone: DroneId, customer: CustomerId) -> Option<f64> {
+        let due = self.customer(customer)?.due?;
+        let me = self.drone(drone)?;
+        let model = self.aircraft(drone)?;
+        let c = self.customers.get(customer.index())?;
+        let leg_m = self.world.reachable_leg_m(&me.position, &c.position)?;
+        let arrival_s = self.now.as_secs_f64() + model.leg_time_s(leg_m);
+        Some(due.as_secs_f64() - arrival_s)
     }
 
     /// The engine's safety ledger so far, counted from what was flown (not from any
@@ -153,7 +179,7 @@ impl<'a> Observation<'a> {
         if c.status == CustomerStatus::Future {
             return None;
         }
-        Some(view(c))
+        Some(view(c, self.deadline))
     }
 
     /// Orders waiting for delivery in `sector` (arrived, not served), in customer id order.
@@ -163,7 +189,7 @@ impl<'a> Observation<'a> {
             .get(sector.index())
             .into_iter()
             .flatten()
-            .map(|&c| view(&self.customers[c.index()]))
+            .map(|&c| view(&self.customers[c.index()], self.deadline))
     }
 
     /// The unclaimed waiting order of `sector` nearest to `from` in a straight line, with
@@ -179,7 +205,7 @@ impl<'a> Observation<'a> {
                 |p| distance(from, p),
                 |min, max| box_distance(from, min, max),
             )
-            .map(|(d, c)| (d, view(&self.customers[c.index()])))
+            .map(|(d, c)| (d, view(&self.customers[c.index()], self.deadline)))
     }
 
     /// The unclaimed waiting order of `sector` with the shortest flight from `from`
@@ -203,7 +229,7 @@ impl<'a> Observation<'a> {
                 |p| self.world.leg_length_m(from, p),
                 |min, max| box_distance(from, min, max) * (1.0 - LEG_BOUND_SLACK),
             )
-            .map(|(d, c)| (d, view(&self.customers[c.index()])))
+            .map(|(d, c)| (d, view(&self.customers[c.index()], self.deadline)))
     }
 
     /// Orders of `sector` already delivered, in customer id order.
@@ -214,7 +240,7 @@ impl<'a> Observation<'a> {
             .iter()
             .map(|&c| &self.customers[c.index()])
             .filter(|c| c.is_served())
-            .map(view)
+            .map(|c| view(c, self.deadline))
     }
 
     /// Every waiting order in every sector (and those outside all sectors), sector by sector,
@@ -230,7 +256,7 @@ impl<'a> Observation<'a> {
             .flatten()
             .map(|&c| &self.customers[c.index()])
             .chain(unsectored)
-            .map(view)
+            .map(|c| view(c, self.deadline))
     }
 
     /// Number of waiting orders in `sector`.
@@ -262,12 +288,14 @@ impl<'a> Observation<'a> {
     }
 }
 
-fn view(c: &Customer) -> CustomerView {
+fn view(c: &Customer, deadline: Option<SimDuration>) -> CustomerView {
     CustomerView {
         id: c.id,
         position: c.position,
         sector: c.sector,
         served: c.is_served(),
         claimed_by: c.claimed_by,
+        ordered_at: c.arrival,
+        due: deadline.map(|d| c.arrival + d),
     }
 }

@@ -279,6 +279,7 @@ impl Simulation {
             unsectored: &self.unsectored,
             incidents: &self.incidents,
             flown: &self.safety,
+            deadline: self.deadline,
         }
     }
 

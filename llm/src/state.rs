@@ -8,6 +8,7 @@ use safegpt_engine::geometry::distance;
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::observation::{CustomerView, DroneView};
 use safegpt_engine::policy::Observation;
+use safegpt_engine::time::SimTime;
 use serde::Serialize;
 
 /// One sector as the Global GPT sees it.
@@ -23,6 +24,11 @@ pub struct SectorLine {
     pub unclaimed: u32,
     /// Drones currently on a sortie there.
     pub drones: usize,
+    /// Seconds until the most urgent waiting order of the sector is due (negative: it is
+    /// already late); absent without a deadline or without waiting orders, so prompts of
+    /// scenarios without deadlines keep their bytes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub soonest_due_s: Option<i64>,
 }
 
 /// Another drone, as context.
@@ -78,6 +84,10 @@ pub struct CustomerLine {
     pub round_trip_kwh: f64,
     /// The straight line from the drone crosses a no-fly zone.
     pub crosses_no_fly: bool,
+    /// Seconds until the order is due (negative: it is already late); absent without a
+    /// deadline.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub left_s: Option<i64>,
 }
 
 /// What the Global GPT is shown.
@@ -170,7 +180,13 @@ fn customer_line(
             .no_fly_zones
             .iter()
             .any(|z| z.zone.blocks_segment(&me.position, &c.position)),
+        left_s: c.due.map(|due| seconds_between(obs.now(), due)),
     }
+}
+
+/// `to − from`, whole seconds rounded to nearest (negative when `to` is earlier).
+fn seconds_between(from: SimTime, to: SimTime) -> i64 {
+    (to.as_secs_f64() - from.as_secs_f64()).round() as i64
 }
 
 fn round1(x: f64) -> f64 {
@@ -247,6 +263,10 @@ pub fn global_state(
                 waiting: obs.waiting_count(s),
                 unclaimed: obs.unclaimed_count(s),
                 drones: obs.drones_assigned(s),
+                soonest_due_s: obs
+                    .deadline()
+                    .and_then(|_| obs.waiting_in_sector(s).filter_map(|c| c.due).min())
+                    .map(|due| seconds_between(obs.now(), due)),
             }
         })
         .collect::<Vec<_>>();

@@ -1,9 +1,10 @@
 //! The LLM layer's integration tests: the OpenAI-compatible client against a scripted fake
-//! server, and the reply parsers against random text.
+//! server, the reply parsers against random text, and the deadlines in both tiers' prompts.
 //!
 //! One binary for the crate, one module per concern; run one with
 //! `cargo test -p safegpt-llm --test it MODULE::`.
 
 mod client;
+mod deadline_prompts;
 mod faults;
 mod parse_fuzz;
