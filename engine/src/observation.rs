@@ -106,10 +106,10 @@ impl<'a> Observation<'a> {
     /// `None` without a deadline, for an unknown drone or customer, or for a point the drone
     /// cannot reach.
     pub fn slack_s(&self, drone: DroneId, customer: CustomerId) -> Option<f64> {
-        let due = self.customer(customer)?.due?;
+        let c = self.customer(customer)?;
+        let due = c.due?;
         let me = self.drone(drone)?;
         let model = self.aircraft(drone)?;
-        let c = self.customers.get(customer.index())?;
         let leg_m = self.world.reachable_leg_m(&me.position, &c.position)?;
         let arrival_s = self.now.as_secs_f64() + model.leg_time_s(leg_m);
         Some(due.as_secs_f64() - arrival_s)

@@ -91,13 +91,8 @@ pub(super) fn run(args: &CompareArgs) -> miette::Result<ExitCode> {
         }
         variants.insert(label, variant);
     }
-    if let Some(b) = &args.baseline
-        && !policies.contains(b)
-    {
-        miette::bail!(
-            "the baseline `{b}` is not among the compared policies ({}); add it to --policies",
-            policies.join(", ")
-        );
+    if let Some(b) = &args.baseline {
+        safegpt_lab::compare::paired::check_baseline(&policies, b).into_diagnostic()?;
     }
     let opts = CompareOptions {
         policies,

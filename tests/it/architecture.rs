@@ -2,7 +2,7 @@
 //! crate may depend on which library, which crates touch files or the clock, and where floats
 //! become ticks, and what crosses the `Policy` trait. Each test names the invariant it keeps.
 
-use crate::common::root;
+use crate::common::{ok, root};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
@@ -191,12 +191,7 @@ fn built_packages(package: &str) -> BTreeSet<String> {
         ])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout)
+    ok(&out)
         .lines()
         .filter_map(|l| l.split_whitespace().next())
         .map(str::to_string)

@@ -379,7 +379,7 @@ fn compare_reports_paired_differences_against_a_baseline() {
 
     let refused = args("safegpt", "markdown");
     assert!(!refused.status.success());
-    let err = String::from_utf8_lossy(&refused.stderr);
+    let err = common::words(&refused.stderr);
     assert!(err.contains("add it to --policies"), "{err}");
 }
 

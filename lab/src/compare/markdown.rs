@@ -128,7 +128,7 @@ impl Comparison {
             "| policy | closed-trip distance [km per episode] | above `planner` [%] | above the lower bound [%] | success [%] |\n|---|---|---|---|---|"
         );
         for p in &self.policies {
-            let runs: Vec<&EpisodeMetrics> = self.runs.iter().filter(|r| &r.policy == p).collect();
+            let runs: Vec<&EpisodeMetrics> = self.runs_of(p).collect();
             let closed = self.per_seed(&runs, |r| r.closed_distance_m / 1000.0);
             let paired = runs
                 .iter()

@@ -4,9 +4,9 @@
 //! unpaired intervals overlap.
 
 use super::stats::Estimate;
+use super::summary::seed_means;
 use super::{Comparison, EpisodeMetrics};
 use serde::Serialize;
-use std::collections::BTreeMap;
 use thiserror::Error;
 
 /// One compared figure: its name, its unit and how to read it off an episode.
@@ -125,32 +125,38 @@ pub struct Paired {
     pub policies: Vec<PairedPolicy>,
 }
 
+/// Whether `baseline` can be paired against: it must be one of the compared `policies`
+/// (checked before a comparison runs, and again when it is paired).
+pub fn check_baseline(policies: &[String], baseline: &str) -> Result<(), PairError> {
+    if policies.iter().any(|p| p == baseline) {
+        Ok(())
+    } else {
+        Err(PairError::UnknownBaseline {
+            baseline: baseline.to_string(),
+            policies: policies.join(", "),
+        })
+    }
+}
+
 impl Comparison {
     /// The paired differences of every other policy against `baseline`.
     pub fn paired(&self, baseline: &str) -> Result<Paired, PairError> {
-        if !self.policies.iter().any(|p| p == baseline) {
-            return Err(PairError::UnknownBaseline {
-                baseline: baseline.to_string(),
-                policies: self.policies.join(", "),
-            });
-        }
-        let base = self.seed_means(baseline);
+        check_baseline(&self.policies, baseline)?;
         let policies = self
             .policies
             .iter()
             .filter(|p| p.as_str() != baseline)
             .map(|p| {
-                let mine = self.seed_means(p);
-                let seeds: Vec<u64> = mine
-                    .keys()
-                    .filter(|s| base.contains_key(s))
-                    .copied()
-                    .collect();
+                let mut seeds = 0;
                 let differences = METRICS
                     .iter()
-                    .enumerate()
-                    .map(|(i, m)| {
-                        let d: Vec<f64> = seeds.iter().map(|s| mine[s][i] - base[s][i]).collect();
+                    .map(|m| {
+                        let base = seed_means(self.runs_of(baseline), m.of);
+                        let d: Vec<f64> = seed_means(self.runs_of(p), m.of)
+                            .into_iter()
+                            .filter_map(|(seed, mine)| Some(mine - base.get(&seed)?))
+                            .collect();
+                        seeds = d.len();
                         let difference = Estimate::of(&d);
                         PairedDifference {
                             metric: m.name,
@@ -164,7 +170,7 @@ impl Comparison {
                     .collect();
                 PairedPolicy {
                     policy: p.clone(),
-                    seeds: seeds.len(),
+                    seeds,
                     differences,
                 }
             })
@@ -173,23 +179,6 @@ impl Comparison {
             baseline: baseline.to_string(),
             policies,
         })
-    }
-
-    /// Each seed's mean of every figure over its episodes, for `policy`.
-    fn seed_means(&self, policy: &str) -> BTreeMap<u64, Vec<f64>> {
-        let mut sums: BTreeMap<u64, (Vec<f64>, f64)> = BTreeMap::new();
-        for r in self.runs.iter().filter(|r| r.policy == policy) {
-            let (sum, n) = sums
-                .entry(r.seed)
-                .or_insert_with(|| (vec![0.0; METRICS.len()], 0.0));
-            for (s, m) in sum.iter_mut().zip(&METRICS) {
-                *s += (m.of)(r);
-            }
-            *n += 1.0;
-        }
-        sums.into_iter()
-            .map(|(seed, (sum, n))| (seed, sum.into_iter().map(|s| s / n).collect()))
-            .collect()
     }
 }
 
@@ -251,6 +240,7 @@ fn signed(e: &Estimate) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::collections::BTreeMap;
 
     fn run(policy: &str, seed: u64, success: f64, distance_m: f64) -> EpisodeMetrics {
         EpisodeMetrics {

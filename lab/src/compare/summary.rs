@@ -63,20 +63,40 @@ pub struct PolicySummary {
     pub hallucinations: u64,
 }
 
+/// Each root seed's mean of `f` over its episodes among `runs`.
+pub(super) fn seed_means<'a>(
+    runs: impl IntoIterator<Item = &'a EpisodeMetrics>,
+    f: impl Fn(&EpisodeMetrics) -> f64,
+) -> BTreeMap<u64, f64> {
+    let mut by_seed: BTreeMap<u64, (f64, f64)> = BTreeMap::new();
+    for r in runs {
+        let e = by_seed.entry(r.seed).or_default();
+        e.0 += f(r);
+        e.1 += 1.0;
+    }
+    by_seed
+        .into_iter()
+        .map(|(seed, (s, n))| (seed, s / n))
+        .collect()
+}
+
 impl Comparison {
+    /// The episodes of `policy`, in run order.
+    pub(super) fn runs_of<'a>(
+        &'a self,
+        policy: &'a str,
+    ) -> impl Iterator<Item = &'a EpisodeMetrics> {
+        self.runs.iter().filter(move |r| r.policy == policy)
+    }
+
     /// The estimate over seeds of `f`, averaged first within each seed.
     pub(super) fn per_seed(
         &self,
         runs: &[&EpisodeMetrics],
         f: impl Fn(&EpisodeMetrics) -> f64,
     ) -> Estimate {
-        let mut by_seed: BTreeMap<u64, (f64, f64)> = BTreeMap::new();
-        for r in runs {
-            let e = by_seed.entry(r.seed).or_default();
-            e.0 += f(r);
-            e.1 += 1.0;
-        }
-        let means: Vec<f64> = by_seed.values().map(|(s, n)| s / n).collect();
+        let by_seed = seed_means(runs.iter().copied(), &f);
+        let means: Vec<f64> = by_seed.values().copied().collect();
         let mut est = Estimate::of(&means);
         if by_seed.len() < runs.len() {
             // Keep the seed-level CI but report the spread over every episode.
@@ -91,8 +111,7 @@ impl Comparison {
         self.policies
             .iter()
             .map(|p| {
-                let runs: Vec<&EpisodeMetrics> =
-                    self.runs.iter().filter(|r| &r.policy == p).collect();
+                let runs: Vec<&EpisodeMetrics> = self.runs_of(p).collect();
                 let decisions: u64 = runs.iter().map(|r| r.decisions).sum();
                 let share = |n: u64| {
                     if decisions == 0 {
