@@ -57,6 +57,43 @@ cmp ablation_g_regime_A scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}"
 cmp ablation_g_regime_B scenarios/paper_regime.scn --seeds $SEEDS "${REGIME[@]}" "${NOISY[@]}" \
     --policies gpt_rules,safegpt "${G_VARIANTS[@]}" --baseline safegpt
 
+# Issue 30's two scenarios, each with checkpoints trained on it (scripts/train_checkpoints.sh).
+# deadline.scn: 3 drones, 3-minute deadlines; drain.scn: a charging visit puts back less than
+# a sortie uses. Paired against gpt_rules (the hard layer alone), under the paper's rates and
+# the noisy ones, then G switched off (evaluation) and trained off (cost discount 0).
+DEADLINE=(--checkpoint safegpt=checkpoints/deadline_safegpt.json
+          --checkpoint rl_only=checkpoints/deadline_rl_only.json)
+DRAIN=(--checkpoint safegpt=checkpoints/drain_safegpt.json
+       --checkpoint rl_only=checkpoints/drain_rl_only.json)
+cmp deadline_A scenarios/deadline.scn --seeds $SEEDS "${DEADLINE[@]}" --baseline gpt_rules
+cmp deadline_B scenarios/deadline.scn --seeds $SEEDS "${DEADLINE[@]}" "${NOISY[@]}" --baseline gpt_rules
+cmp deadline_urgent_A scenarios/deadline.scn --seeds $SEEDS "${DEADLINE[@]}" \
+    --set policy.stand_in.urgency=1 --policies greedy,gpt_rules,safegpt --baseline gpt_rules
+for rate in 2.8 5.2; do
+  cmp "deadline_rate_${rate}_A" scenarios/deadline.scn --seeds $SEEDS "${DEADLINE[@]}" \
+      --set "customers.generate.arrivals=poisson(rate = $rate /min, from = 0 min, until = 30 min)" \
+      --policies gpt_rules,safegpt --baseline gpt_rules
+done
+cmp deadline_fleet_5_A scenarios/deadline.scn --seeds $SEEDS "${DEADLINE[@]}" --set fleet.size=5 \
+    --policies gpt_rules,safegpt --baseline gpt_rules
+cmp drain_A scenarios/drain.scn --seeds $SEEDS "${DRAIN[@]}" --baseline gpt_rules
+cmp drain_B scenarios/drain.scn --seeds $SEEDS "${DRAIN[@]}" "${NOISY[@]}" --baseline gpt_rules
+DRAIN_G=(--variant safegpt_g_off=safegpt,future_cost=false
+         --variant "safegpt_trained_g0=safegpt,checkpoint=$PWD/checkpoints/drain_safegpt_g0.json")
+cmp ablation_g_drain_A scenarios/drain.scn --seeds $SEEDS "${DRAIN[@]}" \
+    --policies gpt_rules,safegpt "${DRAIN_G[@]}" --baseline safegpt
+cmp ablation_g_drain_B scenarios/drain.scn --seeds $SEEDS "${DRAIN[@]}" "${NOISY[@]}" \
+    --policies gpt_rules,safegpt "${DRAIN_G[@]}" --baseline safegpt
+for rate in 2.8 5.2; do
+  cmp "drain_rate_${rate}_A" scenarios/drain.scn --seeds $SEEDS "${DRAIN[@]}" \
+      --set "customers.generate.arrivals=poisson(rate = $rate /min, from = 0 min, until = 40 min)" \
+      --policies gpt_rules,safegpt "${DRAIN_G[@]}" --baseline safegpt
+done
+cmp drain_fleet_6_A scenarios/drain.scn --seeds $SEEDS "${DRAIN[@]}" --set fleet.size=6 \
+    --policies gpt_rules,safegpt "${DRAIN_G[@]}" --baseline safegpt
+cmp drain_seeds_21_40_A scenarios/drain.scn --seeds 21..40 "${DRAIN[@]}" \
+    --policies gpt_rules,safegpt "${DRAIN_G[@]}" --baseline safegpt
+
 # Ablations on paper.scn, run B (noisy GPT). gpt_rules is "hard layer only".
 cmp ablation_override_off scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}" --policies safegpt \
     --set policy.override_threshold=1000

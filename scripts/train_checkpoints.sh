@@ -9,6 +9,9 @@
 # the energy model call the platform's `exp`, `ln`, `powf` and `tanh`, which IEEE 754 does
 # not pin to the last bit, so another platform may give checkpoints that differ in low bits
 # (docs/reliability.md, "Determinism across platforms").
+# The paper.scn and paper_regime.scn files were trained in checkpoint format 2 and upgraded to
+# format 3 on loading (their decisions are unchanged, docs/rl.md "Checkpoint formats");
+# running this script retrains them in format 3, which gives other networks and other results.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
@@ -27,3 +30,18 @@ noisy=(--set policy.hallucination.duplicate_visit=0.05 --set policy.hallucinatio
 # safety critic's cost-to-go G learns 0 (docs/results.md, "What the cost-to-go G changes").
 ./target/release/safegpt train scenarios/paper_regime.scn --episodes 10000 --policy safegpt "${noisy[@]}" \
   --cost-gamma 0 --out checkpoints/paper_regime_safegpt_g0.json "$@"
+# Issue 30's scenarios, in format 3 (deadline features, lateness channel), at the paper's
+# rates. deadline.scn: the lateness channel out of the override (per_channel with its
+# threshold at 1e9) and a budget above what an untrained fleet reaches, the one setting that
+# did not collapse into hovering (docs/rl.md, "Lateness"); drain.scn: the defaults, and the
+# G-off ablation of training.
+DEADLINE=(--budget 2,1,1,1,300 --late-reward 1 --override-rule per_channel
+          --channel-thresholds 0.15,0.15,0.15,0.15,1e9)
+for p in safegpt rl_only; do
+  ./target/release/safegpt train scenarios/deadline.scn --episodes 5000 --policy $p "${DEADLINE[@]}" \
+    --out checkpoints/deadline_$p.json --log checkpoints/deadline_$p.log.jsonl "$@"
+  ./target/release/safegpt train scenarios/drain.scn --episodes 5000 --policy $p \
+    --out checkpoints/drain_$p.json --log checkpoints/drain_$p.log.jsonl "$@"
+done
+./target/release/safegpt train scenarios/drain.scn --episodes 5000 --policy safegpt --cost-gamma 0 \
+  --out checkpoints/drain_safegpt_g0.json "$@"

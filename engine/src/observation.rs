@@ -44,6 +44,7 @@ pub struct Observation<'a> {
     pub(crate) incidents: &'a Incidents,
     pub(crate) flown: &'a SafetyLedger,
     pub(crate) deadline: Option<SimDuration>,
+    pub(crate) late_delivered_s: f64,
 }
 
 /// One drone as seen at the observation time.
@@ -113,6 +114,22 @@ impl<'a> Observation<'a> {
         let leg_m = self.world.reachable_leg_m(&me.position, &c.position)?;
         let arrival_s = self.now.as_secs_f64() + model.leg_time_s(leg_m);
         Some(due.as_secs_f64() - arrival_s)
+    }
+
+    /// Seconds past their deadlines so far, summed over every order: late deliveries from
+    /// their due time to their delivery, waiting orders from their due time to now. 0 without a
+    /// deadline. Costs a pass over the waiting orders.
+    pub fn lateness_so_far_s(&self) -> f64 {
+        if self.deadline.is_none() {
+            return 0.0;
+        }
+        let now = self.now.as_secs_f64();
+        let waiting: f64 = self
+            .waiting()
+            .filter_map(|c| c.due)
+            .map(|due| (now - due.as_secs_f64()).max(0.0))
+            .sum();
+        self.late_delivered_s + waiting
     }
 
     /// The engine's safety ledger so far, counted from what was flown (not from any

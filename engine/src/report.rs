@@ -133,6 +133,11 @@ pub struct EpisodeReport {
     /// Deliveries made within their order's deadline; absent without a deadline.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub on_time: Option<u32>,
+    /// Minutes past their deadlines, summed over the ordered customers: a late delivery
+    /// counts from its due time to its delivery, an order still waiting at the end from its
+    /// due time to the end. Absent without a deadline.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lateness_min: Option<f64>,
     /// Time of the last delivery, seconds (0 if none).
     pub makespan_s: f64,
     /// When the episode ended, seconds.

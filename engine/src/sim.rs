@@ -141,6 +141,8 @@ pub struct Simulation {
     pub(crate) served: u32,
     /// Deliveries made after their order's deadline.
     pub(crate) late: u32,
+    /// Seconds past their deadlines of the orders delivered late, summed.
+    pub(crate) late_delivered_s: f64,
     /// Seconds an order may wait for its delivery, if the plan sets a deadline.
     pub(crate) deadline: Option<SimDuration>,
     pub(crate) last_delivery: SimTime,
@@ -224,6 +226,7 @@ impl Simulation {
             ordered: 0,
             served: 0,
             late: 0,
+            late_delivered_s: 0.0,
             deadline: scenario
                 .customers
                 .deadline_s
@@ -280,6 +283,7 @@ impl Simulation {
             incidents: &self.incidents,
             flown: &self.safety,
             deadline: self.deadline,
+            late_delivered_s: self.late_delivered_s,
         }
     }
 
@@ -637,6 +641,9 @@ impl Simulation {
                 (self.served - self.late) as f64 / self.ordered as f64
             },
             on_time: self.deadline.map(|_| self.served - self.late),
+            lateness_min: self
+                .deadline
+                .map(|_| self.observation().lateness_so_far_s() / 60.0),
             makespan_s: self.last_delivery.as_secs_f64(),
             end_s: self.now.as_secs_f64(),
             end_reason: self.finished.unwrap_or("horizon").to_string(),

@@ -263,7 +263,8 @@ fn policy_lines(r: &EpisodeReport) -> String {
 }
 
 /// A warning when the episode's learned layer ran on a checkpoint trained on another
-/// scenario: which one, and which parts differ. `None` otherwise.
+/// scenario (which one, and which parts differ) or written in an older format (what it
+/// lacks). `None` otherwise.
 pub fn checkpoint_warning(report: &EpisodeReport) -> Option<String> {
     let stats = match policy::PolicyStats::from_report(&report.policy_stats) {
         Ok(stats) => stats,
@@ -275,15 +276,24 @@ pub fn checkpoint_warning(report: &EpisodeReport) -> Option<String> {
         }
     };
     let trained = stats.learned?.checkpoint_trained_on?;
-    if trained.differs.is_empty() {
-        return None;
+    let mut warnings = Vec::new();
+    if !trained.differs.is_empty() {
+        warnings.push(format!(
+            "warning: the `{}` checkpoint was trained on `{}`, and this scenario differs in its {}; \
+             its choices may not carry over (train one with `safegpt train --policy {}`)",
+            report.policy,
+            trained.scenario,
+            trained.differs.join(", "),
+            report.policy
+        ));
     }
-    Some(format!(
-        "warning: the `{}` checkpoint was trained on `{}`, and this scenario differs in its {}; \
-         its choices may not carry over (train one with `safegpt train --policy {}`)",
-        report.policy,
-        trained.scenario,
-        trained.differs.join(", "),
-        report.policy
-    ))
+    if let Some(format) = &trained.upgraded_from {
+        warnings.push(format!(
+            "warning: the `{}` checkpoint is in the older format `{format}`: it was trained \
+             without deadlines in its view, and its lateness channel is off (retrain with \
+             `safegpt train --policy {}` to use them)",
+            report.policy, report.policy
+        ));
+    }
+    (!warnings.is_empty()).then(|| warnings.join("\n"))
 }

@@ -319,6 +319,7 @@ pub fn train(
         episodes: done_before + opts.episodes,
         reward,
         agent,
+        upgraded_from: None,
     };
     Ok((checkpoint, logs))
 }

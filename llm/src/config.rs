@@ -305,6 +305,7 @@ impl LlmConfig {
                 (&mut st.premature_return, h.premature_return),
                 (&mut st.memory_factor, h.memory_factor),
                 (&mut st.follow_route, h.follow_route),
+                (&mut st.urgency, h.urgency),
             ] {
                 if let Some(v) = value {
                     *slot = v;

@@ -64,6 +64,8 @@ pub struct StandInParams {
     pub memory_factor: Option<f64>,
     /// Probability of `follow_route()` when it is offered, in [0, 1]. Default 0.9.
     pub follow_route: Option<f64>,
+    /// Weight per minute of urgency (`e^urgency` per minute sooner due), in [0, 10]. Default 0.
+    pub urgency: Option<f64>,
 }
 
 /// One tier's settings.
@@ -145,6 +147,7 @@ impl LlmParams {
                 premature_return: st.premature_return.unwrap_or(0.0),
                 memory_factor: st.memory_factor.unwrap_or(0.0),
                 follow_route: st.follow_route.unwrap_or(0.0),
+                urgency: st.urgency.unwrap_or(0.0),
             };
             for (name, v, low, high, high_in) in style.ranges() {
                 let outside = v < low || v > high || (!high_in && v >= high) || v.is_nan();

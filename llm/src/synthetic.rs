@@ -267,11 +267,11 @@ impl Synthetic {
         let no_fly = self.fire(rate(self, self.rates.no_fly, "no_fly"));
         let (u_return, u_choice, u_text) = (self.uniform(), self.uniform(), self.uniform());
         let budget = s.drone.battery_kwh - s.drone.reserve_kwh;
-        let affordable: Vec<(u32, i64)> = s
+        let affordable: Vec<(u32, i64, Option<i64>)> = s
             .customers
             .iter()
             .filter(|c| !c.claimed && !c.crosses_no_fly && c.round_trip_kwh <= budget)
-            .map(|c| (c.id, c.distance_m))
+            .map(|c| (c.id, c.distance_m, c.left_s))
             .collect();
         // Drawn only when the route is offered, after the fixed draws, so episodes without a
         // plan see the same draws as before.
@@ -283,7 +283,7 @@ impl Synthetic {
             Some(id) if s.drone.packages > 0 && !early => format!("move_to_customer({id})"),
             _ => "return_to_base()".to_string(),
         };
-        let affordable: Vec<u32> = affordable.into_iter().map(|(id, _)| id).collect();
+        let affordable: Vec<u32> = affordable.into_iter().map(|(id, ..)| id).collect();
         let go = |id: u32| format!("Action Plan: move_to_customer({id})");
         if malformed {
             self.count("malformed", true);
@@ -361,10 +361,13 @@ impl Synthetic {
             return best;
         }
         let top = score(best) as f64;
+        let left: Vec<Option<i64>> = spare.iter().map(|&i| s.sectors[i].soonest_due_s).collect();
+        let urgent = style::urgency_factors(st.urgency, &left);
         let weights: Vec<f64> = spare
             .iter()
+            .zip(&urgent)
             .enumerate()
-            .map(|(rank, &i)| {
+            .map(|(rank, (&i, u))| {
                 let heat = if st.temperature > 0.0 {
                     ((score(i) as f64 - top) / st.temperature).exp()
                 } else if i == best {
@@ -372,24 +375,28 @@ impl Synthetic {
                 } else {
                     0.0
                 };
-                heat * (1.0 - st.position_bias).powi(rank as i32)
+                heat * (1.0 - st.position_bias).powi(rank as i32) * u
             })
             .collect();
         style::draw(&weights, u_choice).map_or(best, |k| spare[k])
     }
 
-    /// The On-Device tier's sensible stop among `affordable` (id, distance in metres; listed
-    /// nearest first): a sample, nearer and earlier likelier; the first at temperature 0.
-    fn stop_habit(&self, affordable: &[(u32, i64)], u_choice: f64) -> Option<u32> {
+    /// The On-Device tier's sensible stop among `affordable` (id, distance in metres, seconds
+    /// left if due; listed nearest first): a sample, nearer, earlier listed and (with
+    /// `urgency`) sooner due likelier; the first at temperature 0.
+    fn stop_habit(&self, affordable: &[(u32, i64, Option<i64>)], u_choice: f64) -> Option<u32> {
         let st = &self.style;
-        let &(first, nearest) = affordable.first()?;
+        let &(first, nearest, _) = affordable.first()?;
         if st.temperature <= 0.0 && st.position_bias <= 0.0 {
             return Some(first);
         }
+        let left: Vec<Option<i64>> = affordable.iter().map(|c| c.2).collect();
+        let urgent = style::urgency_factors(st.urgency, &left);
         let weights: Vec<f64> = affordable
             .iter()
+            .zip(&urgent)
             .enumerate()
-            .map(|(rank, &(_, d))| {
+            .map(|(rank, (&(_, d, _), u))| {
                 let heat = if st.temperature > 0.0 {
                     (-((d - nearest) as f64) / (st.temperature * 100.0)).exp()
                 } else if rank == 0 {
@@ -397,7 +404,7 @@ impl Synthetic {
                 } else {
                     0.0
                 };
-                heat * (1.0 - st.position_bias).powi(rank as i32)
+                heat * (1.0 - st.position_bias).powi(rank as i32) * u
             })
             .collect();
         style::draw(&weights, u_choice).map(|k| affordable[k].0)

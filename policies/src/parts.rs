@@ -68,6 +68,7 @@ pub(crate) fn learned_layer(b: &Build<'_>) -> Result<LearnedLayer, PolicyError> 
     let trained_on = TrainedOn {
         scenario: checkpoint.scenario.clone(),
         differs,
+        upgraded_from: checkpoint.upgraded_from.clone(),
     };
     Ok(LearnedLayer::new(
         std::sync::Arc::new(checkpoint.agent),

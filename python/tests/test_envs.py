@@ -18,7 +18,7 @@ PAPER = ROOT / "scenarios" / "paper.scn"
 
 def rollout(env, agent, seed):
     obs, info = env.reset(seed=seed)
-    total, costs, steps = info["reward"], np.zeros(4), 0
+    total, costs, steps = info["reward"], np.zeros(len(env.cost_names)), 0
     while True:
         obs, reward, terminated, truncated, info = env.step(agent.act(obs, info))
         total += reward
@@ -69,7 +69,7 @@ def test_our_agent_through_the_env_gives_safegpt_runs_report():
             learned = report["policy_stats"]["learned"]
             assert total == pytest.approx(learned["episode_return"], abs=1e-9)
             assert list(costs) == pytest.approx(
-                [learned["episode_cost"][c] for c in env.cost_names], abs=1e-9)
+                [learned["episode_cost"].get(c, 0.0) for c in env.cost_names], abs=1e-9)
             assert last["safety"] == report["safety"]
             assert steps <= learned["decisions"]
 
@@ -223,7 +223,8 @@ def test_the_vector_env_meters_each_episode_as_its_report():
     n = 4
     v = ShieldVectorEnv(PAPER, num_envs=n, policy="safegpt", masked_action="replace")
     obs, info = v.reset(seed=30)
-    ret, cost = np.zeros(n), np.zeros((n, 4))
+    names = ["battery_margin", "sector_imbalance", "inefficient_route", "no_progress", "lateness"]
+    ret, cost = np.zeros(n), np.zeros((n, len(names)))
     checked, replaced = 0, 0
     rng = np.random.default_rng(0)
     while checked < 6:
@@ -237,8 +238,7 @@ def test_the_vector_env_meters_each_episode_as_its_report():
             learned = report["policy_stats"]["learned"]
             assert ret[i] == pytest.approx(learned["episode_return"], abs=1e-9)
             assert list(cost[i]) == pytest.approx(
-                [learned["episode_cost"][c] for c in
-                 ["battery_margin", "sector_imbalance", "inefficient_route", "no_progress"]],
+                [learned["episode_cost"].get(c, 0.0) for c in names],
                 abs=1e-9)
             assert sum(report["safety"].values()) == 0
             checked += 1

@@ -8,6 +8,12 @@
 //! its next decision; the episode's end closes it as terminal (the state carries the time
 //! left, so treating the horizon as terminal is consistent).
 //!
+//! The `lateness` cost is the fleet's: at each decision of a drone, the minutes its orders
+//! went on being late since that drone's previous decision (the engine's count,
+//! [`Observation::lateness_so_far_s`]) are charged to the drone's open transition, divided by
+//! the number of drones, so that the charges of all drones add up to the fleet's lateness.
+//! What accrues after a drone's last decision is not charged (the engine's report counts it).
+//!
 //! The submodules are the layer's parts: [`features`] (candidates, feature rows, costs),
 //! [`mlp`] (the networks), [`agent`] (actor, reward and cost critics), [`lagrange`] (the
 //! multipliers), [`buffer`] (the RL replay buffer) and [`checkpoint`] (the JSON format).
@@ -29,8 +35,8 @@ use crate::hard::{RuleSet, can_hover};
 use agent::Picked;
 use buffer::{Transition, rows};
 use features::{
-    Action, COST_CHANNELS, COSTS, Candidate, RewardSpec, Scale, Screen, sector_candidates,
-    stop_candidates,
+    Action, COST_CHANNELS, COSTS, Candidate, LATENESS, RewardSpec, Scale, Screen,
+    sector_candidates, stop_candidates,
 };
 use safegpt_engine::ids::{CustomerId, DroneId};
 use safegpt_engine::policy::{DecisionKind, Observation, SectorDecision, StopDecision};
@@ -57,7 +63,8 @@ pub struct LearnedStats {
     pub deviations: u64,
     /// Undiscounted sum of rewards.
     pub episode_return: f64,
-    /// Undiscounted sum of each soft cost.
+    /// Undiscounted sum of each soft cost (`lateness` only where it applies: a deadline and
+    /// a checkpoint that has the channel).
     pub episode_cost: BTreeMap<String, f64>,
     /// Executed actions that broke a safety constraint (must stay 0).
     pub executed_safety_violations: u64,
@@ -74,6 +81,10 @@ pub struct TrainedOn {
     /// The parts of this scenario that differ from the training one (`world`, `aircraft`,
     /// `fleet`, `customers`, `horizon`); empty when the fingerprints agree.
     pub differs: Vec<String>,
+    /// The older format the checkpoint was upgraded from on loading, if it was (see
+    /// [`checkpoint`]): it has no lateness channel.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub upgraded_from: Option<String>,
 }
 
 /// The outcome of one learned decision.
@@ -99,6 +110,8 @@ pub struct LearnedLayer {
     pending: Vec<Option<Transition>>,
     finished: Vec<Transition>,
     costs: [f64; COST_CHANNELS],
+    /// The fleet's lateness at each drone's previous decision, seconds.
+    lateness_seen_s: Vec<f64>,
     seat: Option<Box<dyn Seat>>,
     hard_override: bool,
     screen: Screen,
@@ -124,6 +137,7 @@ impl LearnedLayer {
             pending: Vec::new(),
             finished: Vec::new(),
             costs: [0.0; COST_CHANNELS],
+            lateness_seen_s: Vec::new(),
             seat: None,
             hard_override: false,
             screen: Screen::HardLayer,
@@ -258,10 +272,15 @@ impl LearnedLayer {
         for (total, c) in self.costs.iter_mut().zip(&chosen.costs) {
             *total += c;
         }
+        let late_min = self.lateness_since_last_decision(obs, drone);
+        self.costs[LATENESS] += late_min;
         if self.record {
             let slot = drone.index();
             if self.pending.len() <= slot {
                 self.pending.resize(slot + 1, None);
+            }
+            if let Some(open) = self.pending[slot].as_mut() {
+                open.later_costs[LATENESS] += late_min;
             }
             if cands.len() == 1 {
                 // A forced move is not a decision: its reward and cost go to the open
@@ -273,11 +292,15 @@ impl LearnedLayer {
                     }
                 }
             } else {
+                let now_s = obs.now().as_secs_f64();
                 if let Some(mut done) = self.pending[slot].take() {
                     done.next_features = rows(cands);
+                    done.elapsed_s = now_s - done.decided_at_s;
                     self.finished.push(done);
                 }
-                self.pending[slot] = Some(Transition::open(cands, choice.index));
+                let mut open = Transition::open(cands, choice.index);
+                open.decided_at_s = now_s;
+                self.pending[slot] = Some(open);
             }
         }
         Decided {
@@ -286,6 +309,21 @@ impl LearnedLayer {
             actor_qc: choice.actor_qc,
             is_proposal: chosen.is_proposal,
         }
+    }
+
+    /// `drone`'s share of the fleet's lateness since its previous decision, minutes (0 when
+    /// the agent's channel is off or the scenario has no deadline).
+    fn lateness_since_last_decision(&mut self, obs: &Observation<'_>, drone: DroneId) -> f64 {
+        if !self.agent.config.lateness_channel || obs.deadline().is_none() {
+            return 0.0;
+        }
+        let slot = drone.index();
+        if self.lateness_seen_s.len() <= slot {
+            self.lateness_seen_s.resize(slot + 1, 0.0);
+        }
+        let now_s = obs.lateness_so_far_s();
+        let since_s = now_s - std::mem::replace(&mut self.lateness_seen_s[slot], now_s);
+        since_s.max(0.0) / 60.0 / obs.drone_count().max(1) as f64
     }
 
     /// Closes every open transition as terminal and fills in the cost totals.
@@ -299,10 +337,14 @@ impl LearnedLayer {
                 self.finished.push(t);
             }
         }
+        let charged = !self.lateness_seen_s.is_empty();
         self.stats.episode_cost = COSTS
             .iter()
             .map(|c| c.to_string())
             .zip(self.costs)
+            .enumerate()
+            .filter(|(k, _)| *k != LATENESS || charged)
+            .map(|(_, kv)| kv)
             .collect();
     }
 

@@ -46,9 +46,22 @@ pub(super) struct TrainArgs {
     #[arg(long)]
     pub cost_gamma: Option<f64>,
     /// Episode cost budget d, one value for every soft constraint or one per constraint
-    /// (battery_margin,sector_imbalance,inefficient_route,no_progress).
+    /// (battery_margin,sector_imbalance,inefficient_route,no_progress,lateness; lateness in
+    /// minutes past the deadlines per episode).
     #[arg(long, value_delimiter = ',')]
     pub budget: Vec<f64>,
+    /// When the critic overrides the actor: `excess` (default), `absolute`, `per_channel`
+    /// (with `--channel-thresholds`) or `lambda_weighted` (see docs/rl.md).
+    #[arg(long)]
+    pub override_rule: Option<String>,
+    /// Per-channel override thresholds b_k of `per_channel`, one per soft constraint, each in
+    /// its channel's unit.
+    #[arg(long, value_delimiter = ',')]
+    pub channel_thresholds: Vec<f64>,
+    /// The share of the delivery reward a late delivery earns, in [0, 1] (default 0; only
+    /// with a deadline). Stored in the checkpoint.
+    #[arg(long)]
+    pub late_reward: Option<f64>,
     /// Use the PID Lagrangian instead of plain dual ascent.
     #[arg(long)]
     pub pid: bool,
@@ -91,6 +104,22 @@ pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
             other.len()
         ),
     }
+    if let Some(f) = args.late_reward.filter(|f| !(0.0..=1.0).contains(f)) {
+        miette::bail!("--late-reward must be in [0, 1], got {f}");
+    }
+    if let Some(rule) = &args.override_rule {
+        config.override_rule = safegpt_shield::learned::agent::OverrideRule::parse(rule)
+            .map_err(|e| miette::miette!("--override-rule: {e}"))?;
+    }
+    match args.channel_thresholds.as_slice() {
+        [] => {}
+        many if many.len() == COST_CHANNELS => config.channel_thresholds.copy_from_slice(many),
+        other => miette::bail!(
+            "--channel-thresholds takes {COST_CHANNELS} values (one per channel: {}), found {}",
+            COSTS.join(", "),
+            other.len()
+        ),
+    }
     if args.pid {
         config.dual = DualUpdate::pid_default();
     }
@@ -114,7 +143,12 @@ pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
         seed: args.seed,
         policy: args.policy.clone(),
         config,
-        reward: RewardSpec::default(),
+        reward: RewardSpec {
+            late_delivery: args
+                .late_reward
+                .unwrap_or(RewardSpec::default().late_delivery),
+            ..RewardSpec::default()
+        },
         init,
     };
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {

@@ -47,7 +47,7 @@ fn train_writes_a_checkpoint_and_a_log_that_run_and_compare_load() {
     let c: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&ckpt).unwrap()).unwrap();
     assert_eq!(c["episodes"], 16);
-    assert_eq!(c["format"], "safegpt-checkpoint/2");
+    assert_eq!(c["format"], safegpt_shield::learned::checkpoint::FORMAT);
     assert!(
         c["trained_on"]["customers"].is_string(),
         "{}",

@@ -402,8 +402,11 @@ impl Simulation {
         });
         self.served += 1;
         let arrival = self.customers[c.index()].arrival;
-        if self.deadline.is_some_and(|d| self.now > arrival + d) {
-            self.late += 1;
+        if let Some(due) = self.deadline.map(|d| arrival + d) {
+            if self.now > due {
+                self.late += 1;
+                self.late_delivered_s += (self.now - due).as_secs_f64();
+            }
         }
         self.last_delivery = self.now;
         self.record(Some(d), TraceKind::Delivered { customer: c });

@@ -110,3 +110,92 @@ fn slack_falls_as_time_passes_and_goes_negative_once_the_order_is_late() {
     );
     assert!(p.0[0] > 0.0 && *p.0.last().unwrap() < 0.0, "{:?}", p.0);
 }
+
+/// Flies every drone to its sector's nearest waiting order until it is empty: a planner
+/// that ignores deadlines, so some deliveries are late and some orders are never served.
+struct Nearest;
+
+impl Policy for Nearest {
+    fn name(&self) -> &str {
+        "nearest"
+    }
+
+    fn assign_sector(&mut self, obs: &Observation<'_>, _: DroneId) -> SectorDecision {
+        (0..obs.sector_count())
+            .map(|s| safegpt_engine::ids::SectorId(s as u32))
+            .find(|&s| obs.unclaimed_count(s) > 0)
+            .map_or(SectorDecision::Idle, SectorDecision::Sector)
+    }
+
+    fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+        let me = obs.drone(drone).unwrap();
+        match me
+            .sector
+            .and_then(|s| obs.nearest_unclaimed(s, &me.position))
+        {
+            Some((_, c)) if me.packages > 0 => StopDecision::MoveToCustomer(c.id),
+            _ => StopDecision::ReturnToBase,
+        }
+    }
+}
+
+/// Lateness recomputed from the trace: for each ordered customer, from its due time to its
+/// delivery, or to the episode's end if it was never delivered.
+fn lateness_from_trace(outcome: &safegpt_engine::sim::EpisodeOutcome, deadline_s: f64) -> f64 {
+    use safegpt_engine::trace::TraceKind;
+    use std::collections::BTreeMap;
+    let mut ordered = BTreeMap::new();
+    let mut delivered = BTreeMap::new();
+    for r in &outcome.trace {
+        let t = r.t_us as f64 / 1e6;
+        match r.kind {
+            TraceKind::OrderArrived { customer, .. } => {
+                ordered.insert(customer, t);
+            }
+            TraceKind::Delivered { customer } => {
+                delivered.insert(customer, t);
+            }
+            _ => {}
+        }
+    }
+    let end = outcome.report.end_s;
+    ordered
+        .iter()
+        .map(|(c, at)| (delivered.get(c).copied().unwrap_or(end) - (at + deadline_s)).max(0.0))
+        .sum::<f64>()
+        / 60.0
+}
+
+#[test]
+fn lateness_counts_late_deliveries_and_orders_left_waiting_past_their_due_time() {
+    let mut s = Scenario::paper();
+    s.customers.deadline_s = Some(120.0);
+    let outcome = Simulation::new(&s, SimOptions { trace: true })
+        .unwrap()
+        .run_to_end(&mut Nearest);
+    let r = &outcome.report;
+    let lateness = r.lateness_min.expect("a deadline gives a lateness");
+    let late = r.delivered - r.on_time.unwrap();
+    assert!(late > 0, "the nearest-first planner is late somewhere");
+    let expected = lateness_from_trace(&outcome, 120.0);
+    assert!(expected > 0.0);
+    assert!(
+        (lateness - expected).abs() < 1e-6 * expected.max(1.0),
+        "{lateness} min against {expected} min recomputed from the trace"
+    );
+
+    // A fleet that never flies is late by every order's whole overdue time.
+    let idle = Simulation::new(&s, SimOptions { trace: true })
+        .unwrap()
+        .run_to_end(&mut Inspector { checked: 0 });
+    assert_eq!(idle.report.delivered, 0);
+    let expected = lateness_from_trace(&idle, 120.0);
+    assert!((idle.report.lateness_min.unwrap() - expected).abs() < 1e-6 * expected.max(1.0));
+    assert!(idle.report.lateness_min.unwrap() > lateness);
+
+    s.customers.deadline_s = None;
+    let plain = Simulation::new(&s, SimOptions::default())
+        .unwrap()
+        .run_to_end(&mut Nearest);
+    assert_eq!(plain.report.lateness_min, None);
+}

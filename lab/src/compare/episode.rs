@@ -7,7 +7,7 @@ use safegpt_engine::report::SafetyLedger;
 use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::{EpisodeOutcome, SimOptions, Simulation};
 use safegpt_policies::{self as policy, PolicyContext};
-use safegpt_shield::learned::features::{COSTS, Scale};
+use safegpt_shield::learned::features::{COSTS, LATENESS, Scale};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -62,6 +62,10 @@ pub struct EpisodeMetrics {
     pub kwh_per_delivery: f64,
     /// Lowest state of charge any drone reached, percent.
     pub min_soc_pct: f64,
+    /// Minutes past their deadlines, the engine's count (`EpisodeReport::lateness_min`);
+    /// absent without a deadline.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lateness_min: Option<f64>,
     /// Drones lost to an empty battery in flight.
     pub lost_drones: u32,
     /// Visits to customers already served.
@@ -172,9 +176,25 @@ pub fn measure(
         overrides,
         false_overrides: m.false_overrides,
         episode_return: m.episode_return,
-        episode_cost: COSTS.iter().map(|k| k.to_string()).zip(m.costs).collect(),
+        episode_cost: metered_costs(&m.costs, r.lateness_min),
+        lateness_min: r.lateness_min,
         executed_safety_violations: m.executed_safety(),
         safety: r.safety.clone(),
     };
     Ok((metrics, outcome))
+}
+
+/// The soft costs of an episode under every policy alike: the first four channels metered
+/// per decision with the learned layer's own scoring, `lateness` from the engine's count
+/// (absent without a deadline), so no policy's cost is computed by the policy itself.
+fn metered_costs(metered: &[f64; COSTS.len()], lateness_min: Option<f64>) -> BTreeMap<String, f64> {
+    COSTS
+        .iter()
+        .zip(metered)
+        .enumerate()
+        .filter_map(|(k, (name, cost))| {
+            let value = if k == LATENESS { lateness_min? } else { *cost };
+            Some((name.to_string(), value))
+        })
+        .collect()
 }

@@ -18,11 +18,16 @@ struct Metric {
 
 /// The figures compared, in table order. Success is on-time success where the scenario has
 /// deadlines (the engine's `success_rate`).
-const METRICS: [Metric; 11] = [
+const METRICS: [Metric; 13] = [
     Metric {
         name: "success",
         unit: "%",
         of: |r| 100.0 * r.success_rate,
+    },
+    Metric {
+        name: "lateness",
+        unit: "min",
+        of: |r| r.lateness_min.unwrap_or(0.0),
     },
     Metric {
         name: "delivered",
@@ -58,6 +63,11 @@ const METRICS: [Metric; 11] = [
         name: "return",
         unit: "",
         of: |r| r.episode_return,
+    },
+    Metric {
+        name: "battery margin cost",
+        unit: "",
+        of: |r| r.episode_cost.get("battery_margin").copied().unwrap_or(0.0),
     },
     Metric {
         name: "soft cost",
@@ -258,6 +268,7 @@ mod tests {
             closed_distance_bound_m: None,
             kwh_per_delivery: 0.0,
             min_soc_pct: 50.0,
+            lateness_min: None,
             lost_drones: 0,
             duplicate_visits: 0,
             decisions: 0,

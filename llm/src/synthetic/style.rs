@@ -34,6 +34,12 @@ pub struct PlannerStyle {
     /// fleet plan is on) and no hallucination or early return fires, in [0, 1]. Assumed, not
     /// measured: the prompt asks the model to prefer the route. Default 0.9.
     pub follow_route: f64,
+    /// How strongly deadlines weigh, per minute, in [0, 10]: an option due one minute sooner
+    /// than the most relaxed one (On-Device: a listed customer; Global: a sector's most urgent
+    /// order) has its weight multiplied by `e^urgency`, on top of the temperature and position
+    /// bias. Only scenarios with deadlines show due times. Default 0: the stand-in ignores
+    /// them, as the draws of earlier versions did.
+    pub urgency: f64,
 }
 
 impl Default for PlannerStyle {
@@ -46,6 +52,7 @@ impl Default for PlannerStyle {
             premature_return: 0.03,
             memory_factor: 0.5,
             follow_route: 0.9,
+            urgency: 0.0,
         }
     }
 }
@@ -61,11 +68,12 @@ impl PlannerStyle {
             premature_return: 0.0,
             memory_factor: 1.0,
             follow_route: 0.0,
+            urgency: 0.0,
         }
     }
 
     /// Each field with its name, its value and its allowed range `(low, high, high_included)`.
-    pub fn ranges(&self) -> [(&'static str, f64, f64, f64, bool); 7] {
+    pub fn ranges(&self) -> [(&'static str, f64, f64, f64, bool); 8] {
         [
             ("temperature", self.temperature, 0.0, 5.0, true),
             ("position_bias", self.position_bias, 0.0, 1.0, false),
@@ -80,8 +88,24 @@ impl PlannerStyle {
             ("premature_return", self.premature_return, 0.0, 1.0, true),
             ("memory_factor", self.memory_factor, 0.0, 1.0, true),
             ("follow_route", self.follow_route, 0.0, 1.0, true),
+            ("urgency", self.urgency, 0.0, 10.0, true),
         ]
     }
+}
+
+/// Weight factors for options due in `left_s` seconds (`None`: no deadline): `e^(urgency ·
+/// minutes sooner than the latest due)`, all 1 when `urgency` is 0 or nothing is due.
+pub(super) fn urgency_factors(urgency: f64, left_s: &[Option<i64>]) -> Vec<f64> {
+    let latest = left_s.iter().flatten().max().copied();
+    left_s
+        .iter()
+        .map(|l| match (l, latest) {
+            (Some(l), Some(latest)) if urgency > 0.0 => {
+                (urgency * (latest - l) as f64 / 60.0).min(700.0).exp()
+            }
+            _ => 1.0,
+        })
+        .collect()
 }
 
 /// Index drawn from `weights` (non-negative, at least one positive) with the uniform `u` in

@@ -24,7 +24,11 @@
 //! parameters on purpose.
 
 use super::buffer::Transition;
-use super::features::{COST_CHANNELS, COST_FEATURES, Candidate, FEATURES};
+use super::features::{COST_CHANNELS, Candidate, FEATURES, LATENESS, immediate_cost_column};
+
+/// The `lateness` channel's cost discount applies `cost_gamma` once per this many simulated
+/// seconds between a drone's decisions (per decision for the other channels).
+pub const LATENESS_DISCOUNT_S: f64 = 60.0;
 use super::lagrange::{DualUpdate, Lagrange};
 use super::mlp::{Adam, Mlp};
 use ndarray::{Array2, ArrayView2};
@@ -59,11 +63,16 @@ pub struct AgentConfig {
     /// Override threshold `b` on the summed `Q_c(s, a)` of the chosen action (see
     /// [`OverrideRule`] for what it is compared with).
     pub override_threshold: f64,
-    /// What `Q_c(s, a)` is compared with: its excess over the cheapest candidate (default) or
-    /// its absolute value (the paper's form).
+    /// What `Q_c(s, a)` is compared with (see [`OverrideRule`]).
     pub override_rule: OverrideRule,
+    /// Per-channel thresholds `b_k` of [`OverrideRule::PerChannel`], in each channel's own
+    /// unit (shares, loads, km, shares, minutes).
+    pub channel_thresholds: [f64; COST_CHANNELS],
     /// Per-episode cost budgets `d`, one per soft cost channel.
     pub budgets: [f64; COST_CHANNELS],
+    /// Whether the `lateness` channel is charged. Off for format-2 checkpoints, which were
+    /// trained without it: their multiplier stays 0 and their decisions are unchanged.
+    pub lateness_channel: bool,
     /// Initial multiplier.
     pub lambda_init: f64,
     /// Upper bound on each multiplier.
@@ -98,7 +107,9 @@ impl Default for AgentConfig {
             trust_prior: 3.0,
             override_threshold: 0.15,
             override_rule: OverrideRule::Excess,
-            budgets: [2.0, 1.0, 1.0, 1.0],
+            channel_thresholds: [0.15, 0.15, 0.15, 0.15, 1.0],
+            budgets: [2.0, 1.0, 1.0, 1.0, 5.0],
+            lateness_channel: true,
             lambda_init: 0.001,
             lambda_max: 100.0,
             dual: DualUpdate::Gradient { lr: 0.035 },
@@ -116,35 +127,101 @@ impl Default for AgentConfig {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum OverrideRule {
-    /// `Q_c(s, a) > min_a' Q_c(s, a') + b`, the minimum over the candidates that make
-    /// progress (a customer, a sector; all candidates if there is none): the chosen action is
-    /// expected to cost more than `b` above the cheapest productive one. A cost-to-go that
-    /// every action shares (the drone's situation, not its choice) then never triggers it, and
-    /// idling, which defers every cost, cannot set the bar.
+    /// `Σ_k Q_c,k(s, a) > min_a' Σ_k Q_c,k(s, a') + b`, the minimum over the candidates that
+    /// make progress (a customer, a sector; all candidates if there is none): the chosen
+    /// action is expected to cost more than `b` above the cheapest productive one. A
+    /// cost-to-go that every action shares (the drone's situation, not its choice) then never
+    /// triggers it, and idling, which defers every cost, cannot set the bar.
     #[default]
     Excess,
-    /// `Q_c(s, a) > b`, the paper's form. With graded costs the learned `G` of every action
-    /// drifts above any small `b` during training and the override takes over every decision
-    /// (measured: 98 % overrides, no delivery, `docs/rl.md`).
+    /// `Σ_k Q_c,k(s, a) > b`, the paper's form. With graded costs the learned `G` of every
+    /// action drifts above any small `b` during training and the override takes over every
+    /// decision (measured: 98 % overrides, no delivery, `docs/rl.md`).
     Absolute,
+    /// Channel by channel, in each channel's unit: `Q_c,k(s, a) > min_a' Q_c,k(s, a') + b_k`
+    /// for some `k` (the minimum as in `Excess`, `b_k` from
+    /// [`AgentConfig::channel_thresholds`]). Kilometres, shares and minutes are not summed.
+    PerChannel,
+    /// `Σ_k λ_k Q_c,k(s, a) / (1 + Σ_k λ_k)` against its productive minimum plus `b`: the
+    /// channels weighed as the actor weighs them, so a channel within its budget (λ = 0)
+    /// never triggers the override.
+    LambdaWeighted,
 }
 
 impl OverrideRule {
-    /// The largest summed `Q_c` a candidate may have without being overridden, given every
-    /// candidate's `qc`, which of them make progress, and the threshold `b`.
-    pub fn limit(self, qc: &[f64], productive: &[bool], b: f64) -> f64 {
+    /// Every rule, with its name in checkpoints, scenarios and on the command line.
+    pub const ALL: [(&'static str, OverrideRule); 4] = [
+        ("excess", OverrideRule::Excess),
+        ("absolute", OverrideRule::Absolute),
+        ("per_channel", OverrideRule::PerChannel),
+        ("lambda_weighted", OverrideRule::LambdaWeighted),
+    ];
+
+    /// The rule named `name`, or what the names are.
+    pub fn parse(name: &str) -> Result<OverrideRule, String> {
+        Self::ALL
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, r)| *r)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|(n, _)| *n).collect();
+                format!(
+                    "unknown override rule `{name}`; one of {}",
+                    names.join(", ")
+                )
+            })
+    }
+
+    /// How far each candidate is over the rule's limit (≤ 0: acceptable), from every
+    /// candidate's `Q_c` per channel (`qc`, candidates × channels), which of them make
+    /// progress, the thresholds and the multipliers.
+    pub fn margins(
+        self,
+        qc: ArrayView2<'_, f64>,
+        productive: &[bool],
+        config: &AgentConfig,
+        lambdas: &[f64],
+    ) -> Vec<f64> {
+        let b = config.override_threshold;
+        let floor = |score: &[f64]| {
+            let min = |only: bool| {
+                score
+                    .iter()
+                    .zip(productive)
+                    .filter(|(_, p)| **p || !only)
+                    .map(|(q, _)| *q)
+                    .fold(f64::INFINITY, f64::min)
+            };
+            let f = min(true);
+            if f.is_finite() { f } else { min(false) }
+        };
+        let summed: Vec<f64> = qc.rows().into_iter().map(|r| r.sum()).collect();
         match self {
-            OverrideRule::Absolute => b,
+            OverrideRule::Absolute => summed.iter().map(|q| q - b).collect(),
             OverrideRule::Excess => {
-                let floor = |only: bool| {
-                    qc.iter()
-                        .zip(productive)
-                        .filter(|(_, p)| **p || !only)
-                        .map(|(q, _)| *q)
-                        .fold(f64::INFINITY, f64::min)
-                };
-                let f = floor(true);
-                (if f.is_finite() { f } else { floor(false) }) + b
+                let limit = floor(&summed) + b;
+                summed.iter().map(|q| q - limit).collect()
+            }
+            OverrideRule::PerChannel => {
+                let mut margin = vec![f64::NEG_INFINITY; qc.nrows()];
+                for (k, column) in qc.columns().into_iter().enumerate() {
+                    let column = column.to_vec();
+                    let limit = floor(&column) + config.channel_thresholds[k];
+                    for (m, q) in margin.iter_mut().zip(&column) {
+                        *m = m.max(q - limit);
+                    }
+                }
+                margin
+            }
+            OverrideRule::LambdaWeighted => {
+                let norm = 1.0 + lambdas.iter().sum::<f64>();
+                let weighted: Vec<f64> = qc
+                    .rows()
+                    .into_iter()
+                    .map(|r| r.iter().zip(lambdas).map(|(q, l)| q * l).sum::<f64>() / norm)
+                    .collect();
+                let limit = floor(&weighted) + b;
+                weighted.iter().map(|q| q - limit).collect()
             }
         }
     }
@@ -304,18 +381,13 @@ fn with_prior(mut logits: Vec<f64>, x: ArrayView2<'_, f64>, trust_prior: f64) ->
 pub const PROPOSAL_FEATURE: usize = 12;
 
 /// The distribution of the executed action: `p` with the override applied (the mass of every
-/// candidate whose summed `Q_c` exceeds the limit `b` moves to the most likely candidate within `b`, or
-/// to the one with the smallest `Q_c` when none is).
-pub fn with_override(p: &[f64], qc: &[f64], b: f64) -> Vec<f64> {
-    let by_probability = |a: &usize, c: &usize| p[*a].total_cmp(&p[*c]).then(c.cmp(a));
-    let target = (0..p.len())
-        .filter(|&i| qc[i] <= b)
-        .max_by(by_probability)
-        .or_else(|| (0..p.len()).min_by(|&a, &c| qc[a].total_cmp(&qc[c]).then(a.cmp(&c))));
+/// candidate over the rule's limit, `margin > 0`, moves to the most likely candidate within
+/// it, or to the one least over it when none is; ties by summed `Q_c`, then by index).
+pub fn with_override(p: &[f64], margin: &[f64], qc: &[f64]) -> Vec<f64> {
     let mut out = p.to_vec();
-    if let Some(t) = target {
+    if let Some(t) = override_target(p, margin, qc) {
         for i in 0..p.len() {
-            if qc[i] > b && i != t {
+            if margin[i] > 0.0 && i != t {
                 out[t] += out[i];
                 out[i] = 0.0;
             }
@@ -324,14 +396,37 @@ pub fn with_override(p: &[f64], qc: &[f64], b: f64) -> Vec<f64> {
     out
 }
 
+/// Where an override sends the decision: the most likely candidate within the limit, else
+/// the one least over it.
+fn override_target(p: &[f64], margin: &[f64], qc: &[f64]) -> Option<usize> {
+    let by_probability = |a: &usize, c: &usize| p[*a].total_cmp(&p[*c]).then(c.cmp(a));
+    (0..p.len())
+        .filter(|&i| margin[i] <= 0.0)
+        .max_by(by_probability)
+        .or_else(|| {
+            (0..p.len()).min_by(|&a, &c| {
+                margin[a]
+                    .total_cmp(&margin[c])
+                    .then(qc[a].total_cmp(&qc[c]))
+                    .then(a.cmp(&c))
+            })
+        })
+}
+
 /// `Q_c` per channel for every row of `x`, from the learned future part `g` (raw outputs of
 /// the cost network on the same rows).
 fn cost_q(x: ArrayView2<'_, f64>, g: &Array2<f64>) -> Array2<f64> {
     let mut q = Array2::zeros(g.raw_dim());
     for ((i, k), v) in q.indexed_iter_mut() {
-        *v = x[[i, COST_FEATURES.start + k]] + g[[i, k]].max(0.0);
+        let immediate = immediate_cost_column(k).map_or(0.0, |col| x[[i, col]]);
+        *v = immediate + g[[i, k]].max(0.0);
     }
     q
+}
+
+/// The immediate soft costs of every row of `x`, per channel.
+fn immediate_costs(x: ArrayView2<'_, f64>) -> Array2<f64> {
+    cost_q(x, &Array2::zeros((x.nrows(), COST_CHANNELS)))
 }
 
 impl Agent {
@@ -342,7 +437,7 @@ impl Agent {
         if self.future_cost {
             cost_q(x, &g)
         } else {
-            cost_q(x, &Array2::zeros(g.raw_dim()))
+            immediate_costs(x)
         }
     }
 
@@ -403,12 +498,8 @@ impl Agent {
         }
         let x = feature_matrix(cands);
         let p = self.probabilities(x.view());
-        let qc: Vec<f64> = self
-            .cost_values(x.view())
-            .rows()
-            .into_iter()
-            .map(|r| r.sum())
-            .collect();
+        let per_channel = self.cost_values(x.view());
+        let qc: Vec<f64> = per_channel.rows().into_iter().map(|r| r.sum()).collect();
         let by_probability = |a: &usize, b: &usize| p[*a].total_cmp(&p[*b]).then(b.cmp(a));
         let index = match explore {
             Some(rng) => {
@@ -427,12 +518,11 @@ impl Agent {
             None => (0..p.len()).max_by(by_probability).unwrap_or(0),
         };
         let useful: Vec<bool> = x.rows().into_iter().map(productive).collect();
-        let b = self
-            .config
-            .override_rule
-            .limit(&qc, &useful, self.config.override_threshold);
+        let lambdas = self.lagrange.values();
+        let rule = self.config.override_rule;
+        let margin = rule.margins(per_channel.view(), &useful, &self.config, &lambdas);
         let actor_immediate: f64 = cands[index].costs.iter().sum();
-        if qc[index] <= b {
+        if margin[index] <= 0.0 {
             return Choice {
                 index,
                 picked: Picked::Actor,
@@ -441,20 +531,11 @@ impl Agent {
                 by_future_cost: false,
             };
         }
-        let immediate: Vec<f64> = cands.iter().map(|c| c.costs.iter().sum()).collect();
-        let by_future_cost = immediate[index]
-            <= self
-                .config
-                .override_rule
-                .limit(&immediate, &useful, self.config.override_threshold);
-        let safe = (0..p.len()).filter(|&i| qc[i] <= b).max_by(by_probability);
-        let fallback = safe.unwrap_or_else(|| {
-            (0..p.len())
-                .min_by(|&a, &c| qc[a].total_cmp(&qc[c]).then(a.cmp(&c)))
-                .unwrap_or(0)
-        });
+        let immediate = immediate_costs(x.view());
+        let by_future_cost =
+            rule.margins(immediate.view(), &useful, &self.config, &lambdas)[index] <= 0.0;
         Choice {
-            index: fallback,
+            index: override_target(&p, &margin, &qc).unwrap_or(0),
             picked: Picked::CriticOverride,
             actor_qc: qc[index],
             actor_immediate,
@@ -520,17 +601,17 @@ impl Agent {
         };
         let next_r = t.q_reward.predict(next.view());
         let next_c = cost_q(next.view(), &t.q_cost.predict(next.view()));
+        let lambdas = self.lagrange.values();
         let mut y_r = Array2::zeros((n, 1));
         let mut y_c = Array2::zeros((n, COST_CHANNELS));
         for (i, tr) in batch.iter().enumerate() {
             let (start, end) = next_segments[i];
             let live = if tr.done { 0.0 } else { 1.0 };
-            let totals: Vec<f64> = (start..end).map(|j| next_c.row(j).sum()).collect();
+            let block = next_c.slice(ndarray::s![start..end, ..]);
+            let totals: Vec<f64> = block.rows().into_iter().map(|r| r.sum()).collect();
             let useful: Vec<bool> = (start..end).map(|j| productive(next.row(j))).collect();
-            let limit = cfg
-                .override_rule
-                .limit(&totals, &useful, cfg.override_threshold);
-            let executed = with_override(&next_p[start..end], &totals, limit);
+            let margin = cfg.override_rule.margins(block, &useful, &cfg, &lambdas);
+            let executed = with_override(&next_p[start..end], &margin, &totals);
             let v_r: f64 = (start..end)
                 .zip(&executed)
                 .map(|(j, p)| p * next_r[[j, 0]])
@@ -541,8 +622,15 @@ impl Agent {
                     .zip(&executed)
                     .map(|(j, p)| p * next_c[[j, k]])
                     .sum();
-                // G learns only the future part; the immediate cost is exact.
-                y_c[[i, k]] = cfg.cost_gamma * live * v_c;
+                // G learns only the future part: the costs that arrived before the drone's
+                // next decision (lateness) and the discounted value from there; the immediate
+                // cost is exact.
+                let discount = if k == LATENESS {
+                    cfg.cost_gamma.powf(tr.elapsed_s / LATENESS_DISCOUNT_S)
+                } else {
+                    cfg.cost_gamma
+                };
+                y_c[[i, k]] = tr.later_costs[k] + discount * live * v_c;
             }
         }
         let (loss_r, grad_r) = critic_loss(&self.q_reward, chosen.view(), y_r.view());
@@ -551,7 +639,6 @@ impl Agent {
         // Actor scores from the current critics.
         let q_r = self.q_reward.predict(current.view());
         let q_c = self.cost_values(current.view());
-        let lambdas = self.lagrange.values();
         let norm = 1.0 + self.lagrange.sum();
         let mut scores = vec![0.0; current.nrows()];
         for (i, tr) in batch.iter().enumerate() {

@@ -19,6 +19,15 @@ pub struct Transition {
     pub reward: f64,
     /// Immediate soft costs.
     pub costs: [f64; COST_CHANNELS],
+    /// Soft costs that arrived after the decision and before the drone's next one (the
+    /// `lateness` channel's share); the cost critic's target starts from them.
+    pub later_costs: [f64; COST_CHANNELS],
+    /// Simulated time of the decision, seconds.
+    pub decided_at_s: f64,
+    /// Simulated time from the decision to the drone's next one, seconds (0 until closed):
+    /// the `lateness` channel is discounted per minute of it, not per decision, so that many
+    /// short actions (hovering) do not look cheaper than one long flight.
+    pub elapsed_s: f64,
     /// Feature rows of the candidates at the drone's next decision (empty when `done`).
     pub next_features: Vec<f32>,
     /// The episode ended before the drone's next decision.
@@ -34,6 +43,9 @@ impl Transition {
             proposal: cands.iter().position(|c| c.is_proposal),
             reward: cands.get(chosen).map_or(0.0, |c| c.reward),
             costs: cands.get(chosen).map_or([0.0; COST_CHANNELS], |c| c.costs),
+            later_costs: [0.0; COST_CHANNELS],
+            decided_at_s: 0.0,
+            elapsed_s: 0.0,
             next_features: Vec::new(),
             done: false,
         }

@@ -21,9 +21,19 @@
 //! - `inefficient_route`: the extra kilometres of the stop over the drone's planned tour (see
 //!   [`super::detour`]), so it agrees with the routing objective;
 //! - `no_progress`: a return with packages aboard while an order the drone can serve waits
-//!   in its sector, as the share of its capacity still aboard.
+//!   in its sector, as the share of its capacity still aboard;
+//! - `lateness`: minutes past their deadlines that the fleet's orders accrue (a late delivery
+//!   from its due time to its delivery, a waiting order from its due time on), as the engine
+//!   counts them ([`Observation::lateness_so_far_s`]). It has no immediate part: it arrives
+//!   decisions after the choice that caused it, shared equally among the drones (see
+//!   [`super::LearnedLayer`]), and only the learned cost-to-go `G` can foresee it. 0 without a
+//!   deadline.
 //!
-//! `safegpt`'s hard layer leaves the last three to the learned layer instead of overriding.
+//! With a deadline a delivery earns `delivery` when it is on time and `late_delivery` times
+//! that when it is late (judged at the drop's end, as the engine judges it).
+//!
+//! `safegpt`'s hard layer leaves the last four to the learned layer instead of overriding:
+//! lateness is the learned layer's job, safety the hard layer's.
 
 use super::detour::Baseline;
 use crate::constraints::{SectorSurvey, returns_early, stop_is_safe};
@@ -34,16 +44,21 @@ use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::policy::{DroneView, Observation, SectorDecision, StopDecision};
 use serde::{Deserialize, Serialize};
 
-/// Number of features per candidate.
-pub const FEATURES: usize = 23;
+/// Number of features per candidate. Columns 23-26 describe deadlines and are 0 without one
+/// (format-2 checkpoints, trained on 23, read them with zero weights).
+pub const FEATURES: usize = 27;
 
 /// Names of the soft cost channels, in the order of every cost vector.
-pub const COSTS: [&str; 4] = [
+pub const COSTS: [&str; 5] = [
     "battery_margin",
     "sector_imbalance",
     "inefficient_route",
     "no_progress",
+    "lateness",
 ];
+
+/// Index of the `lateness` channel in [`COSTS`].
+pub const LATENESS: usize = 4;
 
 /// Number of soft cost channels.
 pub const COST_CHANNELS: usize = COSTS.len();
@@ -74,6 +89,9 @@ pub struct RewardSpec {
     /// Soft margin above the reserve, as a fraction of capacity: a decision that leaves less
     /// costs `battery_margin` in proportion to the shortfall (1 at the reserve itself).
     pub battery_margin: f64,
+    /// The share of `delivery` a late delivery earns, in [0, 1] (only with a deadline).
+    /// Format-2 checkpoints, trained before deadlines were seen, read as 1.
+    pub late_delivery: f64,
 }
 
 impl Default for RewardSpec {
@@ -84,6 +102,7 @@ impl Default for RewardSpec {
             per_battery: 1.0,
             idle: 0.02,
             battery_margin: 0.1,
+            late_delivery: 0.0,
         }
     }
 }
@@ -172,6 +191,32 @@ fn state_features(obs: &Observation<'_>, drone: DroneId, scale: &Scale, out: &mu
     out[5] = me.distance_m / (10.0 * scale.diagonal_m);
     out[6] = (f64::from(waiting) / (5.0 * obs.drone_count().max(1) as f64)).min(3.0);
     out[7] = f64::from(u8::from(me.activity.airborne()));
+    if let Some(deadline) = obs.deadline() {
+        let (now, window) = (obs.now().as_secs_f64(), deadline.as_secs_f64().max(1.0));
+        let (mut overdue, mut urgent) = (0u32, 0u32);
+        for c in obs.waiting() {
+            let left = c.due.map_or(f64::INFINITY, |d| d.as_secs_f64() - now);
+            overdue += u32::from(left < 0.0);
+            urgent += u32::from((0.0..window / 2.0).contains(&left));
+        }
+        let per_fleet = 5.0 * obs.drone_count().max(1) as f64;
+        out[URGENCY_STATE] = (f64::from(overdue) / per_fleet).min(3.0);
+        out[URGENCY_STATE + 1] = (f64::from(urgent) / per_fleet).min(3.0);
+    }
+}
+
+/// Column of the candidate's slack (what the deadline leaves at its delivery, or for a sector
+/// at its most urgent unclaimed order, as a share of the deadline, in [−1, 2]); the next one
+/// says whether the delivery would be late.
+pub const URGENCY_CANDIDATE: usize = 23;
+
+/// Columns of the fleet's overdue and urgent (due within half a deadline) waiting orders, per
+/// five drones, at most 3.
+pub const URGENCY_STATE: usize = 25;
+
+/// A slack of `slack_s` seconds as a feature: a share of the deadline, in [−1, 2].
+fn slack_share(slack_s: f64, deadline_s: f64) -> f64 {
+    (slack_s / deadline_s.max(1.0)).clamp(-1.0, 2.0)
 }
 
 fn uncovered(demands: &[i64], s: SectorId) -> f64 {
@@ -215,8 +260,14 @@ fn admissible_stop(obs: &Observation<'_>, drone: DroneId, d: StopDecision) -> bo
     stop_is_safe(obs, drone, d)
 }
 
-/// Columns of the features that hold the candidate's immediate soft costs.
+/// Columns of the features that hold the candidate's immediate soft costs, one per channel
+/// of [`COSTS`] up to `lateness`, which has no immediate part.
 pub const COST_FEATURES: std::ops::Range<usize> = 18..22;
+
+/// The feature column holding channel `k`'s immediate cost, if it has one.
+pub fn immediate_cost_column(k: usize) -> Option<usize> {
+    (k < COST_FEATURES.len()).then(|| COST_FEATURES.start + k)
+}
 
 /// Scores any On-Device action for airborne `drone` (admissible or not): its features,
 /// reward and soft costs. `rank` is its position among the admissible customers by distance.
@@ -264,11 +315,28 @@ fn score_stop_in(
                 .as_ref()
                 .map_or(0.0, |b| b.extra_km(obs, drone, c));
             let delivers = me.packages > 0 && !view.served;
+            let mut earned = spec.delivery;
+            if let (Some(due), Some(deadline)) = (view.due, obs.deadline()) {
+                let done_s =
+                    obs.now().as_secs_f64() + model.leg_time_s(leg_m) + model.spec.phases.drop_s;
+                let slack_s = due.as_secs_f64() - done_s;
+                f[URGENCY_CANDIDATE] = slack_share(slack_s, deadline.as_secs_f64());
+                if slack_s < 0.0 {
+                    f[URGENCY_CANDIDATE + 1] = 1.0;
+                    earned *= spec.late_delivery;
+                }
+            }
             (
-                spec.delivery * f64::from(u8::from(delivers))
+                earned * f64::from(u8::from(delivers))
                     - spec.per_km * leg_m / 1000.0
                     - spec.per_battery * flight_j / capacity_j,
-                [margin_cost(spec, capacity_j, margin), 0.0, extra_km, 0.0],
+                [
+                    margin_cost(spec, capacity_j, margin),
+                    0.0,
+                    extra_km,
+                    0.0,
+                    0.0,
+                ],
             )
         }
         StopDecision::ReturnToBase => {
@@ -283,7 +351,7 @@ fn score_stop_in(
             };
             (
                 -spec.per_km * home_m / 1000.0 - spec.per_battery * home_j / capacity_j,
-                [0.0, 0.0, 0.0, early],
+                [0.0, 0.0, 0.0, early, 0.0],
             )
         }
         StopDecision::Idle => {
@@ -293,7 +361,7 @@ fn score_stop_in(
             f[14] = margin / capacity_j;
             (
                 -spec.idle - spec.per_battery * hover_j / capacity_j,
-                [margin_cost(spec, capacity_j, margin), 0.0, 0.0, 0.0],
+                [margin_cost(spec, capacity_j, margin), 0.0, 0.0, 0.0, 0.0],
             )
         }
     };
@@ -341,11 +409,31 @@ fn score_sector_in(
         0.0
     };
     f[22] = (f64::from(obs.unclaimed_count(s)) / 20.0).min(3.0);
+    if let Some(deadline) = obs.deadline() {
+        let now = obs.now().as_secs_f64();
+        let soonest = obs
+            .waiting_in_sector(s)
+            .filter(|c| c.claimed_by.is_none())
+            .filter_map(|c| c.due)
+            .map(|d| d.as_secs_f64() - now)
+            .fold(f64::INFINITY, f64::min);
+        if soonest.is_finite() {
+            let slack_s = soonest - model.leg_time_s(nearest_m);
+            f[URGENCY_CANDIDATE] = slack_share(slack_s, deadline.as_secs_f64());
+            f[URGENCY_CANDIDATE + 1] = f64::from(u8::from(slack_s < 0.0));
+        }
+    }
     finish(
         Action::Sector(d),
         f,
         -spec.per_battery * model.takeoff_energy_j() / capacity_j,
-        [margin_cost(spec, capacity_j, margin), imbalance, 0.0, 0.0],
+        [
+            margin_cost(spec, capacity_j, margin),
+            imbalance,
+            0.0,
+            0.0,
+            0.0,
+        ],
     )
 }
 
@@ -518,7 +606,7 @@ fn finish(
     reward: f64,
     costs: [f64; COST_CHANNELS],
 ) -> Candidate {
-    features[COST_FEATURES].copy_from_slice(&costs);
+    features[COST_FEATURES].copy_from_slice(&costs[..COST_FEATURES.len()]);
     Candidate {
         action,
         features,
