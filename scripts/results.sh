@@ -67,6 +67,13 @@ DRAIN=(--checkpoint safegpt=checkpoints/drain_safegpt.json
        --checkpoint rl_only=checkpoints/drain_rl_only.json)
 cmp deadline_A scenarios/deadline.scn --seeds $SEEDS "${DEADLINE[@]}" --baseline gpt_rules
 cmp deadline_B scenarios/deadline.scn --seeds $SEEDS "${DEADLINE[@]}" "${NOISY[@]}" --baseline gpt_rules
+DEADLINE_ABL=(--variant "safegpt_unpriced=safegpt,checkpoint=$PWD/checkpoints/deadline_safegpt_unpriced.json"
+              --variant "safegpt_blind=safegpt,checkpoint=$PWD/checkpoints/deadline_safegpt_blind.json"
+              --variant safegpt_g_off=safegpt,future_cost=false)
+cmp ablation_lateness_deadline_A scenarios/deadline.scn --seeds $SEEDS "${DEADLINE[@]}" \
+    --policies gpt_rules,safegpt "${DEADLINE_ABL[@]}" --baseline safegpt
+cmp ablation_lateness_deadline_B scenarios/deadline.scn --seeds $SEEDS "${DEADLINE[@]}" "${NOISY[@]}" \
+    --policies gpt_rules,safegpt "${DEADLINE_ABL[@]}" --baseline safegpt
 cmp deadline_urgent_A scenarios/deadline.scn --seeds $SEEDS "${DEADLINE[@]}" \
     --set policy.stand_in.urgency=1 --policies greedy,gpt_rules,safegpt --baseline gpt_rules
 for rate in 2.8 5.2; do

@@ -31,17 +31,20 @@ noisy=(--set policy.hallucination.duplicate_visit=0.05 --set policy.hallucinatio
 ./target/release/safegpt train scenarios/paper_regime.scn --episodes 10000 --policy safegpt "${noisy[@]}" \
   --cost-gamma 0 --out checkpoints/paper_regime_safegpt_g0.json "$@"
 # Issue 30's scenarios, in format 3 (deadline features, lateness channel), at the paper's
-# rates. deadline.scn: the lateness channel out of the override (per_channel with its
-# threshold at 1e9) and a budget above what an untrained fleet reaches, the one setting that
-# did not collapse into hovering (docs/rl.md, "Lateness"); drain.scn: the defaults, and the
-# G-off ablation of training.
-DEADLINE=(--budget 2,1,1,1,300 --late-reward 1 --override-rule per_channel
-          --channel-thresholds 0.15,0.15,0.15,0.15,1e9)
+# rates and the defaults (per_channel override with lateness out of it, lateness budget 30 min,
+# hovering withheld while a customer is admissible); then the ablations of training:
+# deadline.scn with the lateness channel never priced (budget 1e9) and with the deadline
+# features hidden, drain.scn with the cost discount at 0 (G = 0). docs/rl.md, "Deadlines and
+# lateness".
 for p in safegpt rl_only; do
-  ./target/release/safegpt train scenarios/deadline.scn --episodes 5000 --policy $p "${DEADLINE[@]}" \
+  ./target/release/safegpt train scenarios/deadline.scn --episodes 5000 --policy $p \
     --out checkpoints/deadline_$p.json --log checkpoints/deadline_$p.log.jsonl "$@"
   ./target/release/safegpt train scenarios/drain.scn --episodes 5000 --policy $p \
     --out checkpoints/drain_$p.json --log checkpoints/drain_$p.log.jsonl "$@"
 done
+./target/release/safegpt train scenarios/deadline.scn --episodes 5000 --policy safegpt --budget 2,1,1,1,1e9 \
+  --out checkpoints/deadline_safegpt_unpriced.json "$@"
+./target/release/safegpt train scenarios/deadline.scn --episodes 5000 --policy safegpt --blind-to-deadlines \
+  --out checkpoints/deadline_safegpt_blind.json "$@"
 ./target/release/safegpt train scenarios/drain.scn --episodes 5000 --policy safegpt --cost-gamma 0 \
   --out checkpoints/drain_safegpt_g0.json "$@"

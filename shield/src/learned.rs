@@ -179,6 +179,7 @@ impl LearnedLayer {
         proposal: Option<SectorDecision>,
     ) -> Decided {
         let cands = sector_candidates(obs, drone, proposal, &self.reward, &self.scale, self.screen);
+        let cands = self.agent_view(cands);
         let d = self.decide(obs, drone, DecisionKind::Sector, &cands);
         if let Action::Sector(a) = d.action {
             let unsafe_action = check_sector(obs, drone, a)
@@ -217,6 +218,7 @@ impl LearnedLayer {
             &self.scale,
             self.screen,
         );
+        let cands = self.agent_view(cands);
         let d = self.decide(obs, drone, DecisionKind::Stop, &cands);
         if let Action::Stop(a) = d.action {
             let unsafe_action = match a {
@@ -228,6 +230,24 @@ impl LearnedLayer {
             self.stats.executed_safety_violations += u64::from(unsafe_action);
         }
         d
+    }
+
+    /// `cands` as this agent sees them. Without hovering when the agent is work-conserving
+    /// ([`AgentConfig::work_conserving`]) and a customer is admissible: the layer may not keep
+    /// a drone in the air doing nothing while the hard layer lets it serve a waiting order.
+    /// Staying on the ground stays offered: waiting for orders to gather is a plan, and on
+    /// `drain.scn` the one that saves the batteries. With the deadline features zeroed when
+    /// the agent is blind to them ([`AgentConfig::observe_deadlines`]).
+    fn agent_view(&self, mut cands: Vec<Candidate>) -> Vec<Candidate> {
+        if self.agent.config.work_conserving && cands.iter().any(Candidate::is_productive) {
+            cands.retain(|c| !c.is_hover());
+        }
+        if !self.agent.config.observe_deadlines {
+            for c in &mut cands {
+                c.features[features::DEADLINE_FEATURES].fill(0.0);
+            }
+        }
+        cands
     }
 
     fn decide(
@@ -300,6 +320,7 @@ impl LearnedLayer {
                 }
                 let mut open = Transition::open(cands, choice.index);
                 open.decided_at_s = now_s;
+                open.drone = drone.0;
                 self.pending[slot] = Some(open);
             }
         }
@@ -338,6 +359,9 @@ impl LearnedLayer {
             }
         }
         let charged = !self.lateness_seen_s.is_empty();
+        if charged {
+            lateness_to_go(&mut self.finished, self.agent.config.cost_gamma);
+        }
         self.stats.episode_cost = COSTS
             .iter()
             .map(|c| c.to_string())
@@ -361,5 +385,23 @@ impl LearnedLayer {
     /// The override threshold `b` in use.
     pub fn threshold(&self) -> f64 {
         self.agent.config.override_threshold
+    }
+}
+
+/// Fills in each transition's Monte Carlo `lateness_to_go` along its drone's trajectory, from
+/// the episode's end backwards: its own later lateness plus the next one's, discounted by
+/// `cost_gamma` per [`agent::LATENESS_DISCOUNT_S`] of the time between them.
+fn lateness_to_go(transitions: &mut [Transition], cost_gamma: f64) {
+    let mut ahead: BTreeMap<u32, f64> = BTreeMap::new();
+    for t in transitions.iter_mut().rev() {
+        let next = if t.done {
+            0.0
+        } else {
+            ahead.get(&t.drone).copied().unwrap_or(0.0)
+        };
+        let discount = cost_gamma.powf(t.elapsed_s / agent::LATENESS_DISCOUNT_S);
+        let to_go = t.later_costs[LATENESS] + discount * next;
+        t.lateness_to_go = Some(to_go);
+        ahead.insert(t.drone, to_go);
     }
 }

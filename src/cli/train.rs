@@ -62,6 +62,10 @@ pub(super) struct TrainArgs {
     /// with a deadline). Stored in the checkpoint.
     #[arg(long)]
     pub late_reward: Option<f64>,
+    /// Hide the deadline features from the networks (they read 0): the ablation of a layer
+    /// blind to due times.
+    #[arg(long)]
+    pub blind_to_deadlines: bool,
     /// Use the PID Lagrangian instead of plain dual ascent.
     #[arg(long)]
     pub pid: bool,
@@ -123,6 +127,7 @@ pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
     if args.pid {
         config.dual = DualUpdate::pid_default();
     }
+    config.observe_deadlines = !args.blind_to_deadlines;
     let init = match &args.from {
         Some(p) => Some(safegpt_policies::checkpoint_file::load(p).into_diagnostic()?),
         None => None,

@@ -370,18 +370,17 @@ fn small_deadline() -> Scenario {
     s
 }
 
-/// Training on deadlines: the lateness channel's multiplier moves off zero while the fleet is
-/// over its lateness budget, and the learned agent ends later iterations less late than its
-/// untrained start (measured: 122 → 90 min per episode). Broken on purpose, it goes red: with
-/// the channel off (`lateness_channel = false`) the multiplier never moves; with the deadline
-/// features zeroed (the observation without deadlines) lateness doubles (88 → 175 min).
-fn lateness_training(channel: bool) -> (f64, f64, f64) {
+/// Training on deadlines, at the defaults: the lateness channel's multiplier moves off zero
+/// while the fleet is over its lateness budget, and the learned agent ends less than a third
+/// as late as its untrained start (measured: 122 → 21 min per episode). Broken on purpose, it
+/// goes red: with the channel off (`lateness_channel = false`) the multiplier never moves; with
+/// hovering allowed (`work_conserving = false`) lateness only halves (122 → 67 min). With the
+/// deadline features hidden (`observe_deadlines = false`) it does not go red: lateness still
+/// falls, 87 → 23 min (docs/rl.md says what that shows).
+fn lateness_training(config: impl Fn(&mut AgentConfig)) -> (f64, f64, f64) {
     let mut o = options(480, "safegpt");
     o.config.budgets = [10.0, 10.0, 10.0, 10.0, 20.0];
-    o.config.override_rule = safegpt_shield::learned::agent::OverrideRule::PerChannel;
-    o.config.channel_thresholds = [0.15, 0.15, 0.15, 0.15, 1e9];
-    o.config.lateness_channel = channel;
-    o.reward.late_delivery = 1.0;
+    config(&mut o.config);
     let (_, logs) = train(&small_deadline(), &ctx(0.1), &o, |_| {}).unwrap();
     let lateness = |l: &safegpt_lab::train::IterationLog| l.mean_cost[LATENESS];
     let start = lateness(&logs[0]);
@@ -393,10 +392,10 @@ fn lateness_training(channel: bool) -> (f64, f64, f64) {
 
 #[test]
 fn training_on_deadlines_moves_the_lateness_multiplier_and_lowers_lateness() {
-    let (start, end, moved) = lateness_training(true);
+    let (start, end, moved) = lateness_training(|_| {});
     assert!(moved > 0.1, "λ_lateness never left 0 (max {moved})");
     assert!(
-        end < start,
+        end < start / 3.0,
         "lateness per episode {start:.1} min untrained, {end:.1} min over the last iterations"
     );
 }

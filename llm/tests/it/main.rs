@@ -8,3 +8,4 @@ mod client;
 mod deadline_prompts;
 mod faults;
 mod parse_fuzz;
+mod urgency;

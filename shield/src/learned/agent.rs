@@ -26,6 +26,12 @@
 use super::buffer::Transition;
 use super::features::{COST_CHANNELS, Candidate, FEATURES, LATENESS, immediate_cost_column};
 
+/// The default per-channel threshold of `lateness`, minutes: so large that lateness never
+/// fires the override. Its `G` is learned from the whole fleet's charges and is too noisy to
+/// veto one drone's action (measured on `deadline.scn`, `docs/rl.md`); it acts through the
+/// actor's `λ·Q_c` objective instead.
+pub const LATENESS_NEVER_OVERRIDES: f64 = 1e9;
+
 /// The `lateness` channel's cost discount applies `cost_gamma` once per this many simulated
 /// seconds between a drone's decisions (per decision for the other channels).
 pub const LATENESS_DISCOUNT_S: f64 = 60.0;
@@ -73,6 +79,17 @@ pub struct AgentConfig {
     /// Whether the `lateness` channel is charged. Off for format-2 checkpoints, which were
     /// trained without it: their multiplier stays 0 and their decisions are unchanged.
     pub lateness_channel: bool,
+    /// Whether `G_lateness` learns from the Monte Carlo lateness still to come along the
+    /// drone's trajectory (default) instead of a bootstrapped one-step target.
+    pub lateness_monte_carlo: bool,
+    /// Whether hovering is withheld while the hard layer admits a customer for the drone:
+    /// without it, a multiplier on a cost that hovering defers (lateness) drove the actor to
+    /// hover every drone (`docs/rl.md`). On for new agents, off for upgraded format-2
+    /// checkpoints, whose decisions stay unchanged.
+    pub work_conserving: bool,
+    /// Whether the deadline features (`features::DEADLINE_FEATURES`) are shown to the
+    /// networks; off, they read 0, the ablation of a layer blind to due times.
+    pub observe_deadlines: bool,
     /// Initial multiplier.
     pub lambda_init: f64,
     /// Upper bound on each multiplier.
@@ -106,10 +123,13 @@ impl Default for AgentConfig {
             eta: 1.0,
             trust_prior: 3.0,
             override_threshold: 0.15,
-            override_rule: OverrideRule::Excess,
-            channel_thresholds: [0.15, 0.15, 0.15, 0.15, 1.0],
-            budgets: [2.0, 1.0, 1.0, 1.0, 5.0],
+            override_rule: OverrideRule::PerChannel,
+            channel_thresholds: [0.15, 0.15, 0.15, 0.15, LATENESS_NEVER_OVERRIDES],
+            budgets: [2.0, 1.0, 1.0, 1.0, 30.0],
             lateness_channel: true,
+            lateness_monte_carlo: true,
+            work_conserving: true,
+            observe_deadlines: true,
             lambda_init: 0.001,
             lambda_max: 100.0,
             dual: DualUpdate::Gradient { lr: 0.035 },
@@ -132,7 +152,6 @@ pub enum OverrideRule {
     /// action is expected to cost more than `b` above the cheapest productive one. A
     /// cost-to-go that every action shares (the drone's situation, not its choice) then never
     /// triggers it, and idling, which defers every cost, cannot set the bar.
-    #[default]
     Excess,
     /// `Σ_k Q_c,k(s, a) > b`, the paper's form. With graded costs the learned `G` of every
     /// action drifts above any small `b` during training and the override takes over every
@@ -141,6 +160,8 @@ pub enum OverrideRule {
     /// Channel by channel, in each channel's unit: `Q_c,k(s, a) > min_a' Q_c,k(s, a') + b_k`
     /// for some `k` (the minimum as in `Excess`, `b_k` from
     /// [`AgentConfig::channel_thresholds`]). Kilometres, shares and minutes are not summed.
+    /// The default since issue 30 (every checkpoint before it stores `excess`).
+    #[default]
     PerChannel,
     /// `Σ_k λ_k Q_c,k(s, a) / (1 + Σ_k λ_k)` against its productive minimum plus `b`: the
     /// channels weighed as the actor weighs them, so a channel within its budget (λ = 0)
@@ -625,12 +646,20 @@ impl Agent {
                 // G learns only the future part: the costs that arrived before the drone's
                 // next decision (lateness) and the discounted value from there; the immediate
                 // cost is exact.
-                let discount = if k == LATENESS {
-                    cfg.cost_gamma.powf(tr.elapsed_s / LATENESS_DISCOUNT_S)
-                } else {
-                    cfg.cost_gamma
+                y_c[[i, k]] = match tr.lateness_to_go {
+                    // Lateness is fleet-wide and arrives over many short decisions: its
+                    // bootstrapped target under-estimated hovering, which the actor then
+                    // chose; the Monte Carlo return along the drone's trajectory does not.
+                    Some(to_go) if k == LATENESS && cfg.lateness_monte_carlo => to_go,
+                    _ => {
+                        let discount = if k == LATENESS {
+                            cfg.cost_gamma.powf(tr.elapsed_s / LATENESS_DISCOUNT_S)
+                        } else {
+                            cfg.cost_gamma
+                        };
+                        tr.later_costs[k] + discount * live * v_c
+                    }
                 };
-                y_c[[i, k]] = tr.later_costs[k] + discount * live * v_c;
             }
         }
         let (loss_r, grad_r) = critic_loss(&self.q_reward, chosen.view(), y_r.view());

@@ -28,6 +28,13 @@ pub struct Transition {
     /// the `lateness` channel is discounted per minute of it, not per decision, so that many
     /// short actions (hovering) do not look cheaper than one long flight.
     pub elapsed_s: f64,
+    /// The drone whose decision it was.
+    pub drone: u32,
+    /// The discounted `lateness` still to come from this decision to the episode's end along
+    /// the drone's own trajectory (Monte Carlo, filled in when the episode ends); the cost
+    /// critic learns `G_lateness` from it instead of bootstrapping (see
+    /// [`super::agent::Agent::update`]).
+    pub lateness_to_go: Option<f64>,
     /// Feature rows of the candidates at the drone's next decision (empty when `done`).
     pub next_features: Vec<f32>,
     /// The episode ended before the drone's next decision.
@@ -46,6 +53,8 @@ impl Transition {
             later_costs: [0.0; COST_CHANNELS],
             decided_at_s: 0.0,
             elapsed_s: 0.0,
+            drone: 0,
+            lateness_to_go: None,
             next_features: Vec::new(),
             done: false,
         }

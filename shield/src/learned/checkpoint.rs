@@ -148,6 +148,7 @@ fn upgrade_from_2(c: &mut serde_json::Value) -> Result<(), String> {
     let budget = super::agent::AgentConfig::default().budgets[LATENESS];
     let config = agent.get_mut("config").ok_or("no `agent.config`")?;
     config["lateness_channel"] = Value::Bool(false);
+    config["work_conserving"] = Value::Bool(false);
     if let Some(b) = config.get_mut("budgets").and_then(Value::as_array_mut) {
         b.push(json!(budget));
     }

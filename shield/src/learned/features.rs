@@ -144,6 +144,22 @@ pub struct Candidate {
     pub is_proposal: bool,
 }
 
+impl Candidate {
+    /// Whether it makes progress: a flight to a customer or a dispatch to a sector.
+    pub fn is_productive(&self) -> bool {
+        matches!(
+            self.action,
+            Action::Stop(StopDecision::MoveToCustomer(_))
+                | Action::Sector(SectorDecision::Sector(_))
+        )
+    }
+
+    /// Whether it hovers in place.
+    pub fn is_hover(&self) -> bool {
+        self.action == Action::Stop(StopDecision::Idle)
+    }
+}
+
 /// Static facts the features are normalised by.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scale {
@@ -209,6 +225,9 @@ fn state_features(obs: &Observation<'_>, drone: DroneId, scale: &Scale, out: &mu
 /// at its most urgent unclaimed order, as a share of the deadline, in [−1, 2]); the next one
 /// says whether the delivery would be late.
 pub const URGENCY_CANDIDATE: usize = 23;
+
+/// Every column that describes deadlines (0 without one).
+pub const DEADLINE_FEATURES: std::ops::Range<usize> = URGENCY_CANDIDATE..FEATURES;
 
 /// Columns of the fleet's overdue and urgent (due within half a deadline) waiting orders, per
 /// five drones, at most 3.
