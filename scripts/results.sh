@@ -69,6 +69,7 @@ cmp deadline_A scenarios/deadline.scn --seeds $SEEDS "${DEADLINE[@]}" --baseline
 cmp deadline_B scenarios/deadline.scn --seeds $SEEDS "${DEADLINE[@]}" "${NOISY[@]}" --baseline gpt_rules
 DEADLINE_ABL=(--variant "safegpt_unpriced=safegpt,checkpoint=$PWD/checkpoints/deadline_safegpt_unpriced.json"
               --variant "safegpt_blind=safegpt,checkpoint=$PWD/checkpoints/deadline_safegpt_blind.json"
+              --variant "safegpt_hovering=safegpt,checkpoint=$PWD/checkpoints/deadline_safegpt_hovering.json"
               --variant safegpt_g_off=safegpt,future_cost=false)
 cmp ablation_lateness_deadline_A scenarios/deadline.scn --seeds $SEEDS "${DEADLINE[@]}" \
     --policies gpt_rules,safegpt "${DEADLINE_ABL[@]}" --baseline safegpt

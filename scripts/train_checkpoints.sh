@@ -33,8 +33,8 @@ noisy=(--set policy.hallucination.duplicate_visit=0.05 --set policy.hallucinatio
 # Issue 30's scenarios, in format 3 (deadline features, lateness channel), at the paper's
 # rates and the defaults (per_channel override with lateness out of it, lateness budget 30 min,
 # hovering withheld while a customer is admissible); then the ablations of training:
-# deadline.scn with the lateness channel never priced (budget 1e9) and with the deadline
-# features hidden, drain.scn with the cost discount at 0 (G = 0). docs/rl.md, "Deadlines and
+# deadline.scn with the lateness channel never priced (budget 1e9), with the deadline
+# features hidden and with hovering allowed, drain.scn with the cost discount at 0 (G = 0). docs/rl.md, "Deadlines and
 # lateness".
 for p in safegpt rl_only; do
   ./target/release/safegpt train scenarios/deadline.scn --episodes 5000 --policy $p \
@@ -46,5 +46,7 @@ done
   --out checkpoints/deadline_safegpt_unpriced.json "$@"
 ./target/release/safegpt train scenarios/deadline.scn --episodes 5000 --policy safegpt --blind-to-deadlines \
   --out checkpoints/deadline_safegpt_blind.json "$@"
+./target/release/safegpt train scenarios/deadline.scn --episodes 5000 --policy safegpt --allow-hover \
+  --out checkpoints/deadline_safegpt_hovering.json "$@"
 ./target/release/safegpt train scenarios/drain.scn --episodes 5000 --policy safegpt --cost-gamma 0 \
   --out checkpoints/drain_safegpt_g0.json "$@"

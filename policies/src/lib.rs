@@ -203,6 +203,12 @@ fn checked(
     Ok((descriptor, params))
 }
 
+/// The learned-layer parameters of `scenario`'s policy, checked (empty for a policy without a
+/// learned layer); `safegpt train` reads `late_reward` from them.
+pub fn learned_params(scenario: &Scenario) -> Result<params::LearnedParams, PolicyError> {
+    Ok(checked(scenario)?.1.learned)
+}
+
 /// The parameters of `scenario`'s policy, typed; a name outside the registry (a test's or a
 /// tool's own scenario) is parsed as taking `fallback`.
 fn typed_params(

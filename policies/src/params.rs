@@ -20,21 +20,41 @@ pub struct LearnedParams {
     /// `false` makes it the immediate cost alone, the ablation that shows what `G` changes in
     /// a trained checkpoint's decisions. Default: true.
     pub future_cost: Option<bool>,
+    /// The share of the delivery reward a late delivery earns, in [0, 1] (only with a
+    /// deadline). `safegpt train` trains with it; in a run it only changes the reported return.
+    /// Default: 0 for training, the checkpoint's in a run.
+    pub late_reward: Option<f64>,
 }
 
 /// The keys of [`LearnedParams`].
-pub const LEARNED_KEYS: [&str; 3] = ["checkpoint", "override_threshold", "future_cost"];
+pub const LEARNED_KEYS: [&str; 4] = [
+    "checkpoint",
+    "override_threshold",
+    "future_cost",
+    "late_reward",
+];
 
 impl LearnedParams {
     fn range_problems(&self) -> Vec<ParamProblem> {
-        match self.override_threshold {
-            Some(b) if !(b.is_finite() && b >= 0.0) => vec![invalid(
+        let mut out = Vec::new();
+        if let Some(b) = self
+            .override_threshold
+            .filter(|b| !(b.is_finite() && *b >= 0.0))
+        {
+            out.push(invalid(
                 &["override_threshold"],
                 format!("threshold {b} is not a finite number ≥ 0"),
                 "the override fires when the critic's cost-to-go exceeds it",
-            )],
-            _ => Vec::new(),
+            ));
         }
+        if let Some(f) = self.late_reward.filter(|f| !(0.0..=1.0).contains(f)) {
+            out.push(invalid(
+                &["late_reward"],
+                format!("{f} is not a share in [0, 1]"),
+                "a late delivery earns this share of an on-time one; 0 is the default",
+            ));
+        }
+        out
     }
 }
 

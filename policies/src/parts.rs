@@ -59,6 +59,9 @@ pub(crate) fn learned_layer(b: &Build<'_>) -> Result<LearnedLayer, PolicyError> 
     if let Some(on) = typed.future_cost {
         checkpoint.agent.set_future_cost(on);
     }
+    if let Some(share) = typed.late_reward {
+        checkpoint.reward.late_delivery = share;
+    }
     let differs = checkpoint
         .trained_on
         .differences(&safegpt_engine::scenario::Fingerprint::of(b.scenario))

@@ -58,10 +58,15 @@ pub(super) struct TrainArgs {
     /// its channel's unit.
     #[arg(long, value_delimiter = ',')]
     pub channel_thresholds: Vec<f64>,
-    /// The share of the delivery reward a late delivery earns, in [0, 1] (default 0; only
-    /// with a deadline). Stored in the checkpoint.
+    /// The share of the delivery reward a late delivery earns, in [0, 1] (only with a
+    /// deadline; default: the scenario's `policy { late_reward }`, else 0). Stored in the
+    /// checkpoint.
     #[arg(long)]
     pub late_reward: Option<f64>,
+    /// Let the learned layer hover a drone while a customer is admissible (the ablation of
+    /// `work_conserving`, docs/rl.md).
+    #[arg(long)]
+    pub allow_hover: bool,
     /// Hide the deadline features from the networks (they read 0): the ablation of a layer
     /// blind to due times.
     #[arg(long)]
@@ -111,6 +116,15 @@ pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
     if let Some(f) = args.late_reward.filter(|f| !(0.0..=1.0).contains(f)) {
         miette::bail!("--late-reward must be in [0, 1], got {f}");
     }
+    let mut trained = scenario.clone();
+    trained.policy.name = args.policy.clone();
+    let scenario_share = safegpt_policies::learned_params(&trained)
+        .map(|p| p.late_reward)
+        .unwrap_or_default();
+    let late_reward = args
+        .late_reward
+        .or(scenario_share)
+        .unwrap_or(RewardSpec::default().late_delivery);
     if let Some(rule) = &args.override_rule {
         config.override_rule = safegpt_shield::learned::agent::OverrideRule::parse(rule)
             .map_err(|e| miette::miette!("--override-rule: {e}"))?;
@@ -128,6 +142,7 @@ pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
         config.dual = DualUpdate::pid_default();
     }
     config.observe_deadlines = !args.blind_to_deadlines;
+    config.work_conserving = !args.allow_hover;
     let init = match &args.from {
         Some(p) => Some(safegpt_policies::checkpoint_file::load(p).into_diagnostic()?),
         None => None,
@@ -149,9 +164,7 @@ pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
         policy: args.policy.clone(),
         config,
         reward: RewardSpec {
-            late_delivery: args
-                .late_reward
-                .unwrap_or(RewardSpec::default().late_delivery),
+            late_delivery: late_reward,
             ..RewardSpec::default()
         },
         init,

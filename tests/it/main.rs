@@ -25,6 +25,7 @@ mod follow_route;
 mod golden_episodes;
 mod gpt_stand_in;
 mod invariants;
+mod learned_layer_rules;
 mod learned_seat;
 mod liveness;
 mod llm_calibrate;

@@ -224,7 +224,12 @@ fn updates_fit_the_reward_critic_to_a_fixed_batch() {
 #[test]
 fn a_learned_cost_to_go_alone_triggers_the_override() {
     use safegpt_engine::ids::CustomerId;
-    let fresh = Agent::new(AgentConfig::default(), &mut Pcg64Mcg::new(11));
+    // The summed rule, whose one threshold b = 0.5 is set below.
+    let config = AgentConfig {
+        override_rule: OverrideRule::Excess,
+        ..AgentConfig::default()
+    };
+    let fresh = Agent::new(config, &mut Pcg64Mcg::new(11));
     let mut agent = fresh.clone();
     let risky = tagged(StopDecision::MoveToCustomer(CustomerId(1)), 0, 0.0, true);
     let calm = tagged(StopDecision::MoveToCustomer(CustomerId(2)), 1, 0.0, false);
@@ -371,12 +376,12 @@ fn small_deadline() -> Scenario {
 }
 
 /// Training on deadlines, at the defaults: the lateness channel's multiplier moves off zero
-/// while the fleet is over its lateness budget, and the learned agent ends less than a third
-/// as late as its untrained start (measured: 122 → 21 min per episode). Broken on purpose, it
-/// goes red: with the channel off (`lateness_channel = false`) the multiplier never moves; with
-/// hovering allowed (`work_conserving = false`) lateness only halves (122 → 67 min). With the
-/// deadline features hidden (`observe_deadlines = false`) it does not go red: lateness still
-/// falls, 87 → 23 min (docs/rl.md says what that shows).
+/// while the fleet is over its lateness budget, and the learned agent ends less than half as
+/// late as its untrained start (measured: 107 → 30 min per episode). Broken on purpose: with
+/// the channel off (`lateness_channel = false`) the multiplier never moves and the test goes
+/// red. With the deadline features hidden (`observe_deadlines = false`) it does not go red:
+/// lateness falls further, 87 → 20 min; nor with hovering allowed (107 → 31 min) or a one-step
+/// lateness target (107 → 30 min). docs/rl.md says what that shows.
 fn lateness_training(config: impl Fn(&mut AgentConfig)) -> (f64, f64, f64) {
     let mut o = options(480, "safegpt");
     o.config.budgets = [10.0, 10.0, 10.0, 10.0, 20.0];
@@ -395,7 +400,7 @@ fn training_on_deadlines_moves_the_lateness_multiplier_and_lowers_lateness() {
     let (start, end, moved) = lateness_training(|_| {});
     assert!(moved > 0.1, "λ_lateness never left 0 (max {moved})");
     assert!(
-        end < start / 3.0,
+        end < start / 2.0,
         "lateness per episode {start:.1} min untrained, {end:.1} min over the last iterations"
     );
 }

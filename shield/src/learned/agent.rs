@@ -159,7 +159,10 @@ pub enum OverrideRule {
     Absolute,
     /// Channel by channel, in each channel's unit: `Q_c,k(s, a) > min_a' Q_c,k(s, a') + b_k`
     /// for some `k` (the minimum as in `Excess`, `b_k` from
-    /// [`AgentConfig::channel_thresholds`]). Kilometres, shares and minutes are not summed.
+    /// [`AgentConfig::channel_thresholds`]). Kilometres, shares and minutes are compared each
+    /// against their own threshold. The channel minima may come from different candidates, so
+    /// every productive candidate can be over; then the least-over one stays acceptable (see
+    /// [`with_override`]).
     /// The default since issue 30 (every checkpoint before it stores `excess`).
     #[default]
     PerChannel,
@@ -216,6 +219,9 @@ impl OverrideRule {
             let f = min(true);
             if f.is_finite() { f } else { min(false) }
         };
+        if qc.nrows() == 0 {
+            return Vec::new();
+        }
         let summed: Vec<f64> = qc.rows().into_iter().map(|r| r.sum()).collect();
         match self {
             OverrideRule::Absolute => summed.iter().map(|q| q - b).collect(),
@@ -401,14 +407,15 @@ fn with_prior(mut logits: Vec<f64>, x: ArrayView2<'_, f64>, trust_prior: f64) ->
 /// Index of the feature that marks the GPT's proposal.
 pub const PROPOSAL_FEATURE: usize = 12;
 
-/// The distribution of the executed action: `p` with the override applied (the mass of every
-/// candidate over the rule's limit, `margin > 0`, moves to the most likely candidate within
-/// it, or to the one least over it when none is; ties by summed `Q_c`, then by index).
-pub fn with_override(p: &[f64], margin: &[f64], qc: &[f64]) -> Vec<f64> {
+/// The distribution of the executed action: `p` with the override applied. The mass of
+/// every candidate that is not acceptable ([`acceptable`]) moves to the most likely acceptable
+/// one; ties by summed `Q_c`, then by index.
+pub fn with_override(p: &[f64], margin: &[f64], qc: &[f64], productive: &[bool]) -> Vec<f64> {
+    let ok = acceptable(margin, qc, productive);
     let mut out = p.to_vec();
-    if let Some(t) = override_target(p, margin, qc) {
+    if let Some(t) = override_target(p, margin, qc, &ok) {
         for i in 0..p.len() {
-            if margin[i] > 0.0 && i != t {
+            if !ok[i] && i != t {
                 out[t] += out[i];
                 out[i] = 0.0;
             }
@@ -417,12 +424,34 @@ pub fn with_override(p: &[f64], margin: &[f64], qc: &[f64]) -> Vec<f64> {
     out
 }
 
-/// Where an override sends the decision: the most likely candidate within the limit, else
-/// the one least over it.
-fn override_target(p: &[f64], margin: &[f64], qc: &[f64]) -> Option<usize> {
+/// Which candidates an override accepts: those within the rule's limit (`margin ≤ 0`), and,
+/// when no productive candidate (a customer, a sector) is within it, the least-over productive
+/// one, so that the critic alone never keeps a drone from work (issue 31's starvation: with
+/// noisy critics every productive candidate was over some channel and the override sent the
+/// drone to wait).
+pub fn acceptable(margin: &[f64], qc: &[f64], productive: &[bool]) -> Vec<bool> {
+    let mut ok: Vec<bool> = margin.iter().map(|m| *m <= 0.0).collect();
+    let any_productive_ok = (0..ok.len()).any(|i| ok[i] && productive[i]);
+    if !any_productive_ok {
+        let rescue = (0..ok.len()).filter(|&i| productive[i]).min_by(|&a, &c| {
+            margin[a]
+                .total_cmp(&margin[c])
+                .then(qc[a].total_cmp(&qc[c]))
+                .then(a.cmp(&c))
+        });
+        if let Some(r) = rescue {
+            ok[r] = true;
+        }
+    }
+    ok
+}
+
+/// Where an override sends the decision: the most likely acceptable candidate, else the one
+/// least over the limit.
+fn override_target(p: &[f64], margin: &[f64], qc: &[f64], ok: &[bool]) -> Option<usize> {
     let by_probability = |a: &usize, c: &usize| p[*a].total_cmp(&p[*c]).then(c.cmp(a));
     (0..p.len())
-        .filter(|&i| margin[i] <= 0.0)
+        .filter(|&i| ok[i])
         .max_by(by_probability)
         .or_else(|| {
             (0..p.len()).min_by(|&a, &c| {
@@ -543,7 +572,8 @@ impl Agent {
         let rule = self.config.override_rule;
         let margin = rule.margins(per_channel.view(), &useful, &self.config, &lambdas);
         let actor_immediate: f64 = cands[index].costs.iter().sum();
-        if margin[index] <= 0.0 {
+        let ok = acceptable(&margin, &qc, &useful);
+        if ok[index] {
             return Choice {
                 index,
                 picked: Picked::Actor,
@@ -553,10 +583,11 @@ impl Agent {
             };
         }
         let immediate = immediate_costs(x.view());
-        let by_future_cost =
-            rule.margins(immediate.view(), &useful, &self.config, &lambdas)[index] <= 0.0;
+        let immediate_margin = rule.margins(immediate.view(), &useful, &self.config, &lambdas);
+        let immediate_qc: Vec<f64> = immediate.rows().into_iter().map(|r| r.sum()).collect();
+        let by_future_cost = acceptable(&immediate_margin, &immediate_qc, &useful)[index];
         Choice {
-            index: override_target(&p, &margin, &qc).unwrap_or(0),
+            index: override_target(&p, &margin, &qc, &ok).unwrap_or(0),
             picked: Picked::CriticOverride,
             actor_qc: qc[index],
             actor_immediate,
@@ -632,7 +663,7 @@ impl Agent {
             let totals: Vec<f64> = block.rows().into_iter().map(|r| r.sum()).collect();
             let useful: Vec<bool> = (start..end).map(|j| productive(next.row(j))).collect();
             let margin = cfg.override_rule.margins(block, &useful, &cfg, &lambdas);
-            let executed = with_override(&next_p[start..end], &margin, &totals);
+            let executed = with_override(&next_p[start..end], &margin, &totals, &useful);
             let v_r: f64 = (start..end)
                 .zip(&executed)
                 .map(|(j, p)| p * next_r[[j, 0]])

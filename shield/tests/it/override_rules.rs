@@ -2,7 +2,7 @@
 //! one compares, in which units, and where it sends an overridden decision.
 
 use ndarray::{Array2, array};
-use safegpt_shield::learned::agent::{AgentConfig, OverrideRule, with_override};
+use safegpt_shield::learned::agent::{AgentConfig, OverrideRule, acceptable, with_override};
 
 fn config() -> AgentConfig {
     AgentConfig {
@@ -66,8 +66,36 @@ fn lambda_weighted_ignores_channels_within_their_budgets() {
 fn an_overridden_choice_goes_to_the_likeliest_acceptable_candidate() {
     let margins = OverrideRule::Excess.margins(qc().view(), &[true; 3], &config(), &[0.0; 5]);
     let totals: Vec<f64> = qc().rows().into_iter().map(|r| r.sum()).collect();
-    let p = with_override(&[0.5, 0.3, 0.2], &margins, &totals);
+    let p = with_override(&[0.5, 0.3, 0.2], &margins, &totals, &[true; 3]);
     assert_eq!(p, vec![0.0, 0.0, 1.0]);
+}
+
+/// When every productive candidate is over the limit, the least-over one stays acceptable:
+/// the override does not send the drone to wait. Broken on purpose (no rescue), the waiting
+/// candidate takes the mass.
+#[test]
+fn the_override_never_leaves_only_waiting() {
+    // Two customers, each over on a different channel; hovering is over on none.
+    let qc = array![
+        [0.0, 0.0, 0.8, 0.0, 0.0],
+        [0.4, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 0.0],
+    ];
+    let productive = [true, true, false];
+    let margins = OverrideRule::PerChannel.margins(qc.view(), &productive, &config(), &[0.0; 5]);
+    assert!(
+        margins[0] > 0.0 && margins[1] > 0.0 && margins[2] <= 0.0,
+        "{margins:?}"
+    );
+    let totals: Vec<f64> = qc.rows().into_iter().map(|r| r.sum()).collect();
+    let ok = acceptable(&margins, &totals, &productive);
+    assert_eq!(
+        ok,
+        vec![false, true, true],
+        "the least-over customer is rescued"
+    );
+    let p = with_override(&[0.5, 0.25, 0.25], &margins, &totals, &productive);
+    assert_eq!(p, vec![0.0, 0.75, 0.25]);
 }
 
 #[test]
