@@ -82,6 +82,8 @@ for rate in 2.8 5.2; do
       --set "customers.generate.arrivals=poisson(rate = $rate /min, from = 0 min, until = 30 min)" \
       --policies gpt_rules,safegpt --baseline gpt_rules
 done
+cmp deadline_seeds_21_40_A scenarios/deadline.scn --seeds 21..40 "${DEADLINE[@]}" \
+    --policies gpt_rules,safegpt --baseline gpt_rules
 cmp deadline_fleet_5_A scenarios/deadline.scn --seeds $SEEDS "${DEADLINE[@]}" --set fleet.size=5 \
     --policies gpt_rules,safegpt --baseline gpt_rules
 cmp drain_A scenarios/drain.scn --seeds $SEEDS "${DRAIN[@]}" --baseline gpt_rules

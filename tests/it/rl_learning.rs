@@ -377,11 +377,14 @@ fn small_deadline() -> Scenario {
 
 /// Training on deadlines, at the defaults: the lateness channel's multiplier moves off zero
 /// while the fleet is over its lateness budget, and the learned agent ends less than half as
-/// late as its untrained start (measured: 107 → 30 min per episode). Broken on purpose: with
-/// the channel off (`lateness_channel = false`) the multiplier never moves and the test goes
-/// red. With the deadline features hidden (`observe_deadlines = false`) it does not go red:
-/// lateness falls further, 87 → 20 min; nor with hovering allowed (107 → 31 min) or a one-step
-/// lateness target (107 → 30 min). docs/rl.md says what that shows.
+/// late as its untrained start (measured: 107 → 30 min per episode). Broken on purpose, it
+/// goes red: with the channel off (`lateness_channel = false`) the multiplier never moves;
+/// with the deadlines taken out of the observation (`Simulation::observation` passing no
+/// deadline, so `CustomerView::due` is `None`) the layer can charge no lateness and the
+/// multiplier never moves either. With only the deadline features hidden from the networks
+/// (`observe_deadlines = false`) it does not go red: lateness falls further, 87 → 20 min; nor
+/// with hovering allowed (107 → 31 min) or a one-step lateness target (107 → 30 min).
+/// docs/rl.md says what that shows.
 fn lateness_training(config: impl Fn(&mut AgentConfig)) -> (f64, f64, f64) {
     let mut o = options(480, "safegpt");
     o.config.budgets = [10.0, 10.0, 10.0, 10.0, 20.0];
