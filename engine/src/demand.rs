@@ -118,7 +118,53 @@ fn place(
 ) -> Point {
     let mut last = world.warehouse;
     for _ in 0..MAX_REDRAWS {
-        let p = match placement {
+        let p = draw(rng, world, placement);
+        if allowed(world, &p, paths) {
+            return p;
+        }
+        last = p;
+    }
+    last
+}
+
+/// Why a generated group cannot be placed (see [`unplaceable`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Unplaceable {
+    /// The no-fly zone holding most of the rejected draws, when it holds more than half of
+    /// them; `None` when they were rejected mostly for another reason (outside the bounds,
+    /// walled in).
+    pub zone: Option<String>,
+}
+
+/// Whether `placement` can put a customer where one may stand (inside the bounds, outside
+/// every zone, reachable from the warehouse): `None` when one of [`MAX_REDRAWS`] draws from a
+/// fixed stream can, else which zone took the draws. The same test the generator's redraws
+/// make, so a group that fails here would be placed at its last rejected point.
+pub fn unplaceable(world: &WorldSpec, placement: &Placement) -> Option<Unplaceable> {
+    let mut rng = rng::stream(0, "placement_check", 0);
+    let mut paths = None;
+    let mut hits = vec![0u32; world.no_fly_zones.len()];
+    for _ in 0..MAX_REDRAWS {
+        let p = draw(&mut rng, world, placement);
+        if allowed(world, &p, &mut paths) {
+            return None;
+        }
+        if let Some(i) = world.no_fly_zones.iter().position(|z| z.zone.contains(&p)) {
+            hits[i] += 1;
+        }
+    }
+    let busiest = (0..hits.len())
+        .filter(|&i| 2 * hits[i] > MAX_REDRAWS)
+        .max_by_key(|&i| (hits[i], std::cmp::Reverse(i)));
+    Some(Unplaceable {
+        zone: busiest.map(|i| world.no_fly_zones[i].name.clone()),
+    })
+}
+
+/// One draw of `placement`, before any test of where it fell.
+fn draw(rng: &mut StreamRng, world: &WorldSpec, placement: &Placement) -> Point {
+    {
+        match placement {
             Placement::Uniform { sector: None } => uniform_in(rng, &world.bounds),
             Placement::Uniform {
                 sector: Some(sector),
@@ -146,13 +192,8 @@ fn place(
                 }
                 uniform_in_sector(rng, world, sector)
             }
-        };
-        if allowed(world, &p, paths) {
-            return p;
         }
-        last = p;
     }
-    last
 }
 
 /// Rejection sampling over the bounds until the point lies in `sector`.

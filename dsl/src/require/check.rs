@@ -22,11 +22,17 @@ pub(crate) enum Check {
     Reachable,
     /// No point of the bounds lies in two sectors.
     SectorsDisjoint,
+    /// Every aircraft of the fleet can take off, drop a package and land on a full battery
+    /// without touching its reserve: the least any sortie uses (issue 31).
+    Flyable,
+    /// Every generated customer group can be placed where a customer may stand: inside the
+    /// bounds, outside every no-fly zone, reachable from the warehouse (issue 31).
+    CustomersPlaceable,
 }
 
 impl Check {
     /// Every check, in the order the always-on ones run and help text lists them.
-    pub(crate) const ALL: [Check; 8] = [
+    pub(crate) const ALL: [Check; 10] = [
         Check::WarehouseInBounds,
         Check::WarehouseClear,
         Check::SectorsCoverBounds,
@@ -35,6 +41,8 @@ impl Check {
         Check::CustomersReachable,
         Check::Reachable,
         Check::SectorsDisjoint,
+        Check::Flyable,
+        Check::CustomersPlaceable,
     ];
 
     /// The name a file writes after `require`.
@@ -48,6 +56,8 @@ impl Check {
             Check::CustomersReachable => "customers_reachable",
             Check::Reachable => "reachable",
             Check::SectorsDisjoint => "sectors_disjoint",
+            Check::Flyable => "flyable",
+            Check::CustomersPlaceable => "customers_placeable",
         }
     }
 

@@ -26,6 +26,8 @@ impl Checker<'_> {
             Check::CustomersReachable => self.customers_reachable(user),
             Check::Reachable => self.reachable(user),
             Check::SectorsDisjoint => self.sectors_disjoint(user),
+            Check::Flyable => self.flyable(user),
+            Check::CustomersPlaceable => self.customers_placeable(user),
         }
     }
 
@@ -228,6 +230,70 @@ impl Checker<'_> {
                 "open a gap between the zones, or move the customer".into(),
                 user,
             );
+        }
+    }
+
+    fn customers_placeable(&mut self, user: &Request) {
+        let s = self.scenario;
+        if s.world
+            .no_fly_zones
+            .iter()
+            .any(|z| z.zone.contains(&s.world.warehouse))
+        {
+            // Nothing is reachable; `warehouse_clear` already says why.
+            return;
+        }
+        for (i, g) in s.customers.generated.iter().enumerate() {
+            let Some(why) = safegpt_engine::demand::unplaceable(&s.world, &g.placement) else {
+                continue;
+            };
+            let sp = self.span(&format!("customers.generated[{i}]"));
+            let inside = match &why.zone {
+                Some(z) => format!("they fall inside no-fly zone `{z}`"),
+                None => "they fall outside the bounds, in zones or where no path from the warehouse reaches".into(),
+            };
+            self.fail(
+                "scn::geometry::group_unplaceable",
+                sp,
+                format!(
+                    "the customers of generated group {} (the block marked here) cannot be placed: none of 1000 draws lands where a customer may stand; {inside}",
+                    i + 1
+                ),
+                "cannot be placed",
+                "move the group's centres or sector out of the zone, or shrink the zone".into(),
+                user,
+            );
+        }
+    }
+
+    fn flyable(&mut self, user: &Request) {
+        let s = self.scenario;
+        let mut used: Vec<usize> = s.fleet.iter().map(|g| g.aircraft).collect();
+        used.sort_unstable();
+        used.dedup();
+        for i in used {
+            let Some(a) = s.aircraft.get(i) else {
+                continue;
+            };
+            let hover_s = a.phases.takeoff_s + a.phases.drop_s + a.phases.landing_s;
+            let needed = a.rotor.hover_power_w() * hover_s;
+            let usable = a.battery.capacity_j * (1.0 - a.battery.reserve_fraction);
+            if needed > usable {
+                let sp = self.span(&format!("aircraft[{i}]"));
+                self.fail(
+                    "scn::aircraft::cannot_fly",
+                    sp,
+                    format!(
+                        "aircraft `{}` cannot fly a sortie: taking off, dropping one package and landing ({hover_s:.0} s of hover) takes {:.3} kWh, and a full battery above its reserve holds {:.3} kWh",
+                        a.name,
+                        needed / 3.6e6,
+                        usable / 3.6e6
+                    ),
+                    "cannot fly",
+                    "enlarge the battery, lower the reserve, or shorten the take-off, drop and landing phases".into(),
+                    user,
+                );
+            }
         }
     }
 
