@@ -41,7 +41,10 @@ struct Case {
 /// seed and policy.
 fn case() -> impl Strategy<Value = Case> {
     let world = (400u32..2500, any::<bool>());
-    let aircraft = (20u32..90, 1u32..5, 8u32..160, 5u32..40, 50u32..=100);
+    // At least 20 kWh: with a 40 % reserve a full battery still holds the 10.6 kWh that the
+    // paper aircraft's take-off, drop and landing hovers need (smaller ones are a `check`
+    // error since issue 31, `flyable`).
+    let aircraft = (20u32..90, 1u32..5, 20u32..160, 5u32..40, 50u32..=100);
     let fleet = (1u32..6, 1u32..4, 20u32..400);
     let customers = (0usize..3, 0u32..40, any::<bool>(), any::<bool>());
     let run = (
