@@ -219,13 +219,24 @@ pub fn invalid(path: &[&str], message: String, help: &str) -> ParamProblem {
 pub fn parse_all<T: DeserializeOwned>(
     params: &BTreeMap<String, serde_json::Value>,
 ) -> Result<T, Vec<ParamProblem>> {
+    match parse_each(params) {
+        (Some(t), problems) if problems.is_empty() => Ok(t),
+        (_, problems) => Err(problems),
+    }
+}
+
+/// Like [`parse_all`], but also returns what parses once every problem's entry is removed, so
+/// that the caller can check the ranges of the rest in the same run (a misspelt key and a rate
+/// out of range are then both reported). `None` when even that does not parse.
+pub fn parse_each<T: DeserializeOwned>(
+    params: &BTreeMap<String, serde_json::Value>,
+) -> (Option<T>, Vec<ParamProblem>) {
     let mut json = serde_json::Value::Object(params.clone().into_iter().collect());
     let mut problems = Vec::new();
     // Each round removes one entry, so this ends; the bound is a guard.
     for _ in 0..=count_entries(&json) {
         match serde_path_to_error::deserialize::<_, T>(&json) {
-            Ok(t) if problems.is_empty() => return Ok(t),
-            Ok(_) => return Err(problems),
+            Ok(t) => return (Some(t), problems),
             Err(e) => {
                 let path = path_of(e.path());
                 let message = e.inner().to_string();
@@ -250,13 +261,13 @@ pub fn parse_all<T: DeserializeOwned>(
                 };
                 if !remove(&mut json, &problem.path) {
                     problems.push(problem);
-                    return Err(problems);
+                    return (None, problems);
                 }
                 problems.push(problem);
             }
         }
     }
-    Err(problems)
+    (None, problems)
 }
 
 /// serde's type names in words: "expected u32" becomes "expected a whole number".

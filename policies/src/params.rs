@@ -2,7 +2,7 @@
 //! their units, ranges and defaults, and the check `safegpt check` runs on them.
 
 use safegpt_engine::scenario::{ParamProblem, PolicySpec};
-use safegpt_llm::params::{LlmParams, invalid, parse_all};
+use safegpt_llm::params::{LlmParams, invalid, parse_all, parse_each};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -207,41 +207,36 @@ fn parse_with(
             #[serde(default)]
             dispatch: DispatchParams,
         }
-        match parse_all::<Nested>(&nested) {
-            Ok(n) => {
-                problems.extend(n.dispatch.range_problems());
-                out.shield = n.shield;
-                out.dispatch = n.dispatch;
-            }
-            Err(p) => problems.extend(p),
+        let (parsed, p) = parse_each::<Nested>(&nested);
+        problems.extend(p);
+        if let Some(n) = parsed {
+            problems.extend(n.dispatch.range_problems());
+            out.shield = n.shield;
+            out.dispatch = n.dispatch;
         }
     }
     if families.learned() {
-        match parse_all::<LearnedParams>(&learned_map) {
-            Ok(p) => {
-                problems.extend(p.range_problems());
-                out.learned = p;
-            }
-            Err(p) => problems.extend(p),
+        let (parsed, p) = parse_each::<LearnedParams>(&learned_map);
+        problems.extend(p);
+        if let Some(p) = parsed {
+            problems.extend(p.range_problems());
+            out.learned = p;
         }
     }
     if families.llm() {
-        match parse_all::<LlmParams>(&llm_map) {
-            Ok(p) => {
-                problems.extend(p.range_problems());
-                out.llm = p;
+        let (parsed, mut p) = parse_each::<LlmParams>(&llm_map);
+        for x in &mut p {
+            if x.unknown_key && x.path.len() == 1 && families.learned() {
+                x.expected.extend(LEARNED_KEYS.map(String::from));
             }
-            Err(mut p) => {
-                for x in &mut p {
-                    if x.unknown_key && x.path.len() == 1 && families.learned() {
-                        x.expected.extend(LEARNED_KEYS.map(String::from));
-                    }
-                    if x.unknown_key && x.path.len() == 1 && hard_layer {
-                        x.expected.push("shield".to_string());
-                    }
-                }
-                problems.extend(p)
+            if x.unknown_key && x.path.len() == 1 && hard_layer {
+                x.expected.push("shield".to_string());
             }
+        }
+        problems.extend(p);
+        if let Some(p) = parsed {
+            problems.extend(p.range_problems());
+            out.llm = p;
         }
     } else if let Err(mut p) = parse_all::<NoParams>(&llm_map) {
         for x in &mut p {
