@@ -390,7 +390,7 @@ impl LearnedLayer {
 
 /// Fills in each transition's Monte Carlo `lateness_to_go` along its drone's trajectory, from
 /// the episode's end backwards: its own later lateness plus the next one's, discounted by
-/// `cost_gamma` per [`agent::LATENESS_DISCOUNT_S`] of the time between them.
+/// [`agent::lateness_discount`] over the time between them.
 fn lateness_to_go(transitions: &mut [Transition], cost_gamma: f64) {
     let mut ahead: BTreeMap<u32, f64> = BTreeMap::new();
     for t in transitions.iter_mut().rev() {
@@ -399,8 +399,8 @@ fn lateness_to_go(transitions: &mut [Transition], cost_gamma: f64) {
         } else {
             ahead.get(&t.drone).copied().unwrap_or(0.0)
         };
-        let discount = cost_gamma.powf(t.elapsed_s / agent::LATENESS_DISCOUNT_S);
-        let to_go = t.later_costs[LATENESS] + discount * next;
+        let to_go =
+            t.later_costs[LATENESS] + agent::lateness_discount(cost_gamma, t.elapsed_s) * next;
         t.lateness_to_go = Some(to_go);
         ahead.insert(t.drone, to_go);
     }

@@ -35,6 +35,11 @@ pub const LATENESS_NEVER_OVERRIDES: f64 = 1e9;
 /// The `lateness` channel's cost discount applies `cost_gamma` once per this many simulated
 /// seconds between a drone's decisions (per decision for the other channels).
 pub const LATENESS_DISCOUNT_S: f64 = 60.0;
+
+/// The `lateness` channel's discount over `elapsed_s` seconds between two decisions.
+pub fn lateness_discount(cost_gamma: f64, elapsed_s: f64) -> f64 {
+    cost_gamma.powf(elapsed_s / LATENESS_DISCOUNT_S)
+}
 use super::lagrange::{DualUpdate, Lagrange};
 use super::mlp::{Adam, Mlp};
 use ndarray::{Array2, ArrayView2};
@@ -684,7 +689,7 @@ impl Agent {
                     Some(to_go) if k == LATENESS && cfg.lateness_monte_carlo => to_go,
                     _ => {
                         let discount = if k == LATENESS {
-                            cfg.cost_gamma.powf(tr.elapsed_s / LATENESS_DISCOUNT_S)
+                            lateness_discount(cfg.cost_gamma, tr.elapsed_s)
                         } else {
                             cfg.cost_gamma
                         };
