@@ -78,6 +78,19 @@ impl World {
         }
     }
 
+    /// Flown lengths between every pair of `points`, metres, as a symmetric cost matrix (the
+    /// same lengths as [`Self::reachable_leg_m`], to rounding), or `None` when some pair has no
+    /// path. Around zones this sees each point's waypoints once, about `O(n V² + n² V)` for
+    /// `n` points and `V` zone corners instead of `n²` separate searches.
+    pub fn leg_lengths_m(&self, points: &[Point]) -> Option<crate::routing::MatrixCosts> {
+        match &self.paths {
+            Some(paths) => paths.distance_matrix(points).ok(),
+            None => Some(crate::routing::MatrixCosts::from_fn(points.len(), |i, j| {
+                distance(&points[i], &points[j])
+            })),
+        }
+    }
+
     /// The leg from `a` to `b` as it would be flown: its way around the zones and its length
     /// (the same length as [`Self::reachable_leg_m`]), or `None` when no path exists. The
     /// engine flies only legs this returns.

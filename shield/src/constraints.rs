@@ -182,12 +182,28 @@ pub fn path_energy_j(
 ) -> f64 {
     let home = world.warehouse();
     let mut at = from;
-    let mut energy = 0.0;
-    for p in stops {
-        energy += model.leg_energy_j(world.leg_length_m(&at, p)) + model.drop_energy_j();
+    let legs = stops.iter().map(|p| {
+        let leg = world.leg_length_m(&at, p);
         at = *p;
+        leg
+    });
+    let to_stops: Vec<f64> = legs.collect();
+    open_path_energy_j(model, &to_stops, world.leg_length_m(&at, &home))
+}
+
+/// Energy of an open path given its legs, joules: each leg in `to_stops_m` (metres) ends in
+/// one drop, then `home_m` metres to the warehouse and a landing. The arithmetic of
+/// [`path_energy_j`], for callers that already hold the leg lengths.
+pub fn open_path_energy_j(
+    model: &safegpt_engine::fleet::AircraftModel,
+    to_stops_m: &[f64],
+    home_m: f64,
+) -> f64 {
+    let mut energy = 0.0;
+    for &leg in to_stops_m {
+        energy += model.leg_energy_j(leg) + model.drop_energy_j();
     }
-    energy + model.leg_energy_j(world.leg_length_m(&at, &home)) + model.landing_energy_j()
+    energy + model.leg_energy_j(home_m) + model.landing_energy_j()
 }
 
 /// Whether a drone holding `battery_j` joules can fly `stops` from `from` (see

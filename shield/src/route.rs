@@ -4,17 +4,29 @@
 //! The tour runs from the drone through the customers it can still serve on this trip (the
 //! ones it has claimed, then its sector's unclaimed ones, nearest first, up to its packages)
 //! and home, ordered by the routing module's open-path solver over the flown leg lengths
-//! (paths around no-fly zones on the visibility graph): exact for up to 12 stops, the 2-opt
-//! family beyond. Customers are dropped, farthest first, until the whole tour keeps the
-//! reserve, so the tour is battery-feasible by construction. Tours are cached per drone and
-//! rebuilt when the drone's set of customers changes.
+//! (paths around no-fly zones on the visibility graph): exact for up to [`EXACT_STOPS`]
+//! stops, the 2-opt family beyond. Customers are dropped, farthest first, until the whole
+//! tour keeps the reserve, so the tour is battery-feasible by construction. Tours are cached
+//! per drone and rebuilt when the drone's set of customers changes.
+//!
+//! Cost: the leg lengths are computed once per plan ([`StopLegs`], one matrix for the whole
+//! set), and every smaller tour is solved over that matrix. Up to [`EXACT_STOPS`] stops the
+//! customers are dropped one at a time; beyond, the number kept is found by bisection, so a
+//! drone with hundreds of packages needs a logarithmic number of solves, not one per package.
 
-use crate::constraints::path_keeps_reserve;
+use crate::constraints::open_path_energy_j;
+use safegpt_engine::fleet::AircraftModel;
 use safegpt_engine::geometry::Point;
 use safegpt_engine::ids::{CustomerId, DroneId};
 use safegpt_engine::policy::Observation;
-use safegpt_engine::routing::{MatrixCosts, SolverOptions, solve_open};
+use safegpt_engine::routing::{Costs, MatrixCosts, SolverOptions, solve_open};
 use std::collections::BTreeMap;
+
+/// Largest number of stops whose open path is solved exactly (the solver's default exact
+/// limit less the start and the warehouse). Larger sets are solved by the 2-opt family, and
+/// their feasibility and detours are found by the cheaper rules above and in
+/// [`crate::learned`]'s route cost.
+pub(crate) const EXACT_STOPS: usize = 10;
 
 /// Planned tours, one per drone.
 #[derive(Clone, Debug, Default)]
@@ -36,7 +48,7 @@ impl Routes {
             }
         }
         self.solved += 1;
-        let order = plan(obs, drone, set);
+        let order = plan(obs, drone, &set);
         self.cache.insert(drone, (key, order.clone()));
         order
     }
@@ -75,42 +87,79 @@ pub(crate) fn candidates(obs: &Observation<'_>, drone: DroneId) -> Vec<CustomerI
 
 /// The shortest open path from the drone through `set` to the warehouse that keeps the
 /// reserve, dropping the last-chosen customers until one does.
-fn plan(obs: &Observation<'_>, drone: DroneId, mut set: Vec<CustomerId>) -> Vec<CustomerId> {
+fn plan(obs: &Observation<'_>, drone: DroneId, set: &[CustomerId]) -> Vec<CustomerId> {
     let (Some(me), Some(model)) = (obs.drone(drone), obs.aircraft(drone)) else {
         return Vec::new();
     };
-    while !set.is_empty() {
-        let Some(path) = OpenPath::solve(obs, me.position, &set) else {
-            return Vec::new();
-        };
-        let corners: Vec<_> = path.stops.iter().map(|&i| path.points[i + 1]).collect();
-        if path_keeps_reserve(obs.world(), model, me.battery_j, me.position, &corners) {
-            return path.stops.into_iter().map(|i| set[i]).collect();
-        }
-        set.pop();
-    }
-    Vec::new()
+    let Some(legs) = StopLegs::of(obs, me.position, set) else {
+        return Vec::new();
+    };
+    // The tour over the first `k` customers of `set`, when it keeps the reserve.
+    let keeps = |k: usize| -> Option<Vec<usize>> {
+        let through: Vec<usize> = (1..=k).collect();
+        let path = legs.open_path(0, &through, None)?;
+        legs.keeps_reserve(model, me.battery_j, 0, &path.stops)
+            .then_some(path.stops)
+    };
+    let found = if set.len() > EXACT_STOPS {
+        largest_feasible(set.len(), keeps)
+    } else {
+        None
+    };
+    let stops = found.or_else(|| (1..=set.len().min(EXACT_STOPS)).rev().find_map(keeps));
+    stops
+        .unwrap_or_default()
+        .into_iter()
+        .map(|node| set[node - 1])
+        .collect()
 }
 
-/// The shortest open path from a point through some customers to the warehouse, over the
-/// flown leg lengths (paths around no-fly zones), by the routing module's open-path solver.
+/// The largest `k` in `EXACT_STOPS + 1..=n` for which `keeps(k)` gives a tour, by bisection
+/// (feasibility shrinks as customers are added, exactly for exact solves and nearly so for
+/// the heuristic); `None` when even `EXACT_STOPS + 1` fails.
+fn largest_feasible(
+    n: usize,
+    keeps: impl Fn(usize) -> Option<Vec<usize>>,
+) -> Option<Vec<usize>> {
+    if let Some(tour) = keeps(n) {
+        return Some(tour);
+    }
+    // Invariant: `keeps(hi)` fails; `best` is the tour of `lo` when `lo` was feasible.
+    let (mut lo, mut hi, mut best) = (EXACT_STOPS, n, None);
+    while hi - lo > 1 {
+        let mid = lo + (hi - lo) / 2;
+        match keeps(mid) {
+            Some(tour) => {
+                lo = mid;
+                best = Some(tour);
+            }
+            None => hi = mid,
+        }
+    }
+    best
+}
+
+/// A solved open path over [`StopLegs`] nodes.
 pub(crate) struct OpenPath {
-    /// The start, the customers in the order given, the warehouse; metres.
-    pub points: Vec<Point>,
-    /// Indexes into the given customers, in visiting order.
+    /// The nodes visited between the start and the warehouse, in order.
     pub stops: Vec<usize>,
-    /// Length of the whole path, metres.
+    /// Length of the whole path, start to warehouse, metres.
     pub length_m: f64,
 }
 
-impl OpenPath {
-    /// The path from `start` through `stops` to the warehouse; `None` when a customer is
-    /// unknown or no path can be solved.
-    pub(crate) fn solve(
-        obs: &Observation<'_>,
-        start: Point,
-        stops: &[CustomerId],
-    ) -> Option<OpenPath> {
+/// Flown leg lengths among a start point, some customers and the warehouse, computed once
+/// ([`safegpt_engine::world::World::leg_lengths_m`]). Node 0 is the start, nodes `1..=n` the
+/// customers in the order given, node `n + 1` the warehouse.
+pub(crate) struct StopLegs {
+    /// The nodes' positions, metres.
+    pub points: Vec<Point>,
+    legs: MatrixCosts,
+}
+
+impl StopLegs {
+    /// The legs among `start`, `stops` and the warehouse; `None` when a customer is unknown or
+    /// some pair has no path around the zones.
+    pub(crate) fn of(obs: &Observation<'_>, start: Point, stops: &[CustomerId]) -> Option<Self> {
         let world = obs.world();
         let points: Vec<Point> = std::iter::once(start)
             .chain(
@@ -123,23 +172,95 @@ impl OpenPath {
         if points.len() != stops.len() + 2 {
             return None;
         }
-        let n = points.len();
-        let cells: Vec<f64> = (0..n * n)
-            .map(|k| world.leg_length_m(&points[k / n], &points[k % n]))
-            .collect();
-        let costs = MatrixCosts::new(cells).ok()?;
-        let tour = solve_open(&costs, 0, Some(n - 1), &SolverOptions::default()).ok()?;
-        let order: Vec<usize> = tour
+        let legs = world.leg_lengths_m(&points)?;
+        Some(StopLegs { points, legs })
+    }
+
+    /// The warehouse's node.
+    pub(crate) fn home(&self) -> usize {
+        self.points.len() - 1
+    }
+
+    /// The flown length between two nodes, metres.
+    pub(crate) fn leg_m(&self, a: usize, b: usize) -> f64 {
+        self.legs.cost(a, b)
+    }
+
+    /// The shortest open path from node `from` through the nodes `through` to the warehouse.
+    /// `from_row`, when given, replaces `from`'s legs: its length to each of `through`, then
+    /// to the warehouse, metres (for a start that is not a node).
+    pub(crate) fn open_path(
+        &self,
+        from: usize,
+        through: &[usize],
+        from_row: Option<&[f64]>,
+    ) -> Option<OpenPath> {
+        let sub = SubPath {
+            legs: self,
+            nodes: std::iter::once(from)
+                .chain(through.iter().copied())
+                .chain(std::iter::once(self.home()))
+                .collect(),
+            from_row,
+        };
+        let n = sub.nodes.len();
+        let tour = solve_open(&sub, 0, Some(n - 1), &SolverOptions::default()).ok()?;
+        let stops = tour
             .order()
             .iter()
             .copied()
             .filter(|&i| i != 0 && i != n - 1)
-            .map(|i| i - 1)
+            .map(|i| sub.nodes[i])
             .collect();
         Some(OpenPath {
-            points,
-            stops: order,
+            stops,
             length_m: tour.length(),
         })
+    }
+
+    /// Whether a drone at node `from` holding `battery_j` joules can fly through `stops` in
+    /// order and land with the reserve kept (the energy of
+    /// [`crate::constraints::path_energy_j`], over these legs).
+    pub(crate) fn keeps_reserve(
+        &self,
+        model: &AircraftModel,
+        battery_j: f64,
+        from: usize,
+        stops: &[usize],
+    ) -> bool {
+        let mut at = from;
+        let to_stops: Vec<f64> = stops
+            .iter()
+            .map(|&s| {
+                let leg = self.leg_m(at, s);
+                at = s;
+                leg
+            })
+            .collect();
+        let energy = open_path_energy_j(model, &to_stops, self.leg_m(at, self.home()));
+        battery_j - energy >= model.reserve_j()
+    }
+}
+
+/// Some nodes of [`StopLegs`] as a cost matrix for the solver, the first with an optional
+/// replacement row.
+struct SubPath<'a> {
+    legs: &'a StopLegs,
+    nodes: Vec<usize>,
+    from_row: Option<&'a [f64]>,
+}
+
+impl Costs for SubPath<'_> {
+    fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    fn cost(&self, i: usize, j: usize) -> f64 {
+        match (self.from_row, i, j) {
+            (_, i, j) if i == j => 0.0,
+            (Some(row), 0, j) => row[j - 1],
+            (Some(row), i, 0) => row[i - 1],
+            _ => self.legs.leg_m(self.nodes[i], self.nodes[j]),
+        }
     }
 }

@@ -9,27 +9,29 @@
 //! promised) and home. The cost is the excess over the tour, in kilometres, never negative:
 //! the tour's own next stop costs 0, the nearest customer may cost something, and `classical`,
 //! which flies tours, pays little.
+//!
+//! The leg lengths are computed once per decision ([`StopLegs`]). For sets of more than
+//! [`EXACT_STOPS`] customers the path after `c` is not solved again: it is the planned tour
+//! with `c` (or the dropped customer) taken out, flown from `c`, an upper bound on the
+//! shortest path found in `O(n)` per candidate.
 
-use crate::route::{self, OpenPath};
+use crate::route::{EXACT_STOPS, StopLegs, candidates};
 use safegpt_engine::ids::{CustomerId, DroneId};
 use safegpt_engine::policy::Observation;
 
-/// The drone's planned set and the length of its tour, metres.
+/// The drone's planned set, its legs and its tour.
 pub(crate) struct Baseline {
     set: Vec<CustomerId>,
+    legs: StopLegs,
+    /// The tour's nodes in visiting order ([`StopLegs`] numbering).
+    tour: Vec<usize>,
     tour_m: f64,
 }
 
 impl Baseline {
     /// The planned set and tour of airborne `drone`; `None` when it has nothing to serve.
     pub(crate) fn of(obs: &Observation<'_>, drone: DroneId) -> Option<Baseline> {
-        let me = obs.drone(drone)?;
-        let set = route::candidates(obs, drone);
-        if set.is_empty() {
-            return None;
-        }
-        let tour_m = OpenPath::solve(obs, me.position, &set)?.length_m;
-        Some(Baseline { set, tour_m })
+        Baseline::over(obs, drone, candidates(obs, drone))
     }
 
     /// The planned set and tour of airborne `drone` when the fleet plan routes its trip: what
@@ -54,8 +56,23 @@ impl Baseline {
         if set.is_empty() {
             return Baseline::of(obs, drone);
         }
-        let tour_m = OpenPath::solve(obs, me.position, &set)?.length_m;
-        Some(Baseline { set, tour_m })
+        Baseline::over(obs, drone, set)
+    }
+
+    fn over(obs: &Observation<'_>, drone: DroneId, set: Vec<CustomerId>) -> Option<Baseline> {
+        let me = obs.drone(drone)?;
+        if set.is_empty() {
+            return None;
+        }
+        let legs = StopLegs::of(obs, me.position, &set)?;
+        let all: Vec<usize> = (1..=set.len()).collect();
+        let path = legs.open_path(0, &all, None)?;
+        Some(Baseline {
+            set,
+            legs,
+            tour: path.stops,
+            tour_m: path.length_m,
+        })
     }
 
     /// Extra kilometres of flying to `c` next, over the planned tour (0 when it cannot be
@@ -64,12 +81,43 @@ impl Baseline {
         let (Some(me), Some(target)) = (obs.drone(drone), obs.customer(c)) else {
             return 0.0;
         };
-        let mut rest: Vec<CustomerId> = self.set.iter().copied().filter(|&x| x != c).collect();
-        if rest.len() == self.set.len() && rest.len() >= me.packages as usize {
-            rest.pop();
-        }
-        let leg = obs.world().leg_length_m(&me.position, &target.position);
-        let Some(after) = OpenPath::solve(obs, target.position, &rest).map(|p| p.length_m) else {
+        let world = obs.world();
+        // The nodes still to visit after `c`: the set less `c`, or less its last customer.
+        let own = self.set.iter().position(|&x| x == c).map(|i| i + 1);
+        let dropped = match own {
+            Some(node) => Some(node),
+            None if self.set.len() >= me.packages as usize => Some(self.set.len()),
+            None => None,
+        };
+        let rest: Vec<usize> = (1..=self.set.len())
+            .filter(|&n| Some(n) != dropped)
+            .collect();
+        let leg = world.leg_length_m(&me.position, &target.position);
+        let after = match own {
+            Some(node) if self.set.len() <= EXACT_STOPS => {
+                self.legs.open_path(node, &rest, None).map(|p| p.length_m)
+            }
+            Some(node) => Some(self.along_tour(node, dropped, |n| self.legs.leg_m(node, n))),
+            None => {
+                let row: Vec<f64> = rest
+                    .iter()
+                    .chain(std::iter::once(&self.legs.home()))
+                    .map(|&n| world.leg_length_m(&target.position, &self.legs.points[n]))
+                    .collect();
+                if row.iter().any(|x| !x.is_finite()) {
+                    None
+                } else if self.set.len() <= EXACT_STOPS {
+                    self.legs.open_path(0, &rest, Some(&row)).map(|p| p.length_m)
+                } else {
+                    let from_c = |n: usize| {
+                        let at = rest.iter().position(|&r| r == n).unwrap_or(rest.len());
+                        row[at]
+                    };
+                    Some(self.along_tour(0, dropped, from_c))
+                }
+            }
+        };
+        let Some(after) = after else {
             return 0.0;
         };
         let extra = leg + after - self.tour_m;
@@ -78,5 +126,22 @@ impl Baseline {
         } else {
             0.0
         }
+    }
+
+    /// The length of the planned tour less `skip`, flown from a start whose leg to a node is
+    /// `first_leg`, metres.
+    fn along_tour(&self, start: usize, skip: Option<usize>, first_leg: impl Fn(usize) -> f64) -> f64 {
+        let mut order = self.tour.iter().copied().filter(|&n| Some(n) != skip && n != start);
+        let home = self.legs.home();
+        let Some(first) = order.next() else {
+            return first_leg(home);
+        };
+        let mut length = first_leg(first);
+        let mut at = first;
+        for n in order {
+            length += self.legs.leg_m(at, n);
+            at = n;
+        }
+        length + self.legs.leg_m(at, home)
     }
 }
