@@ -85,9 +85,10 @@ impl World {
     pub fn leg_lengths_m(&self, points: &[Point]) -> Option<crate::routing::MatrixCosts> {
         match &self.paths {
             Some(paths) => paths.distance_matrix(points).ok(),
-            None => Some(crate::routing::MatrixCosts::from_fn(points.len(), |i, j| {
-                distance(&points[i], &points[j])
-            })),
+            None => Some(crate::routing::MatrixCosts::from_fn(
+                points.len(),
+                |i, j| distance(&points[i], &points[j]),
+            )),
         }
     }
 

@@ -90,6 +90,12 @@ pub struct CustomerLine {
     pub left_s: Option<i64>,
 }
 
+/// Most other drones a Global prompt lists; the rest are counted (`more_others`), and every
+/// drone is counted in its sector's line. A prompt listing all of a 1,000-drone fleet would
+/// run to tens of thousands of tokens, and building it was most of a `gpt_only` episode of
+/// `metro_scale.scn`. No shipped cassette has more than this many drones.
+pub const MAX_OTHER_DRONES: usize = 32;
+
 /// What the Global GPT is shown.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct GlobalState {
@@ -99,8 +105,10 @@ pub struct GlobalState {
     pub drone: SelfLine,
     /// Every sector.
     pub sectors: Vec<SectorLine>,
-    /// Every other drone.
+    /// The other drones, by id, at most [`MAX_OTHER_DRONES`].
     pub others: Vec<OtherDrone>,
+    /// Other drones not listed in `others` (the sector lines count them).
+    pub more_others: usize,
     /// The allowed answers, e.g. `go_to_sector_east`, ..., `idle`.
     pub actions: Vec<String>,
     /// Recent proposals and what became of them.
@@ -281,6 +289,7 @@ pub fn global_state(
         others: obs
             .drones()
             .filter(|d| d.id != drone)
+            .take(MAX_OTHER_DRONES)
             .map(|d| OtherDrone {
                 id: d.id.0,
                 activity: activity_name(d.activity).to_string(),
@@ -288,6 +297,7 @@ pub fn global_state(
                 battery_pct: round1(100.0 * d.battery_fraction),
             })
             .collect(),
+        more_others: obs.drone_count().saturating_sub(1 + MAX_OTHER_DRONES),
         sectors,
         actions,
         memory,
@@ -304,16 +314,30 @@ pub fn on_device_state(
     let me = obs.drone(drone)?;
     let model = obs.aircraft(drone)?;
     let home = obs.world().warehouse();
-    let mut all: Vec<CustomerLine> = match me.sector {
+    // The nearest `max_customers` by (rounded distance, id), the key the lines are sorted
+    // by, chosen before the lines are built: a sector may hold thousands.
+    let mut nearest: Vec<((i64, u32), CustomerView)> = match me.sector {
         Some(s) => obs
             .waiting_in_sector(s)
-            .map(|c| customer_line(obs, drone, &me, model, &c))
+            .map(|c| {
+                (
+                    (distance(&me.position, &c.position).round() as i64, c.id.0),
+                    c,
+                )
+            })
             .collect(),
         None => Vec::new(),
     };
-    all.sort_by_key(|c| (c.distance_m, c.id));
-    let more = all.len().saturating_sub(max_customers);
-    all.truncate(max_customers);
+    let more = nearest.len().saturating_sub(max_customers);
+    if more > 0 && max_customers > 0 {
+        nearest.select_nth_unstable_by_key(max_customers - 1, |x| x.0);
+    }
+    nearest.truncate(max_customers);
+    nearest.sort_unstable_by_key(|x| x.0);
+    let all: Vec<CustomerLine> = nearest
+        .iter()
+        .map(|(_, c)| customer_line(obs, drone, &me, model, c))
+        .collect();
     let mut served: Vec<u32> = match me.sector {
         Some(s) => obs.served_in_sector(s).map(|c| c.id.0).collect(),
         None => Vec::new(),

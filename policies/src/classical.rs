@@ -70,6 +70,13 @@
 //!   over a sub-matrix of the leg lengths;
 //! - `energy`: the battery tests, from the aircraft model the engine charges.
 
+/// Most candidates one plan considers: the nearest (straight distance from the drone, ties by
+/// id) of the sector's, at least four trips' worth of packages. Every plan builds a leg matrix
+/// and a giant tour over its candidates, so without a window a 2,500-customer sector made
+/// each take-off cost milliseconds (`metro_scale.scn` took 150 s); no shipped scenario but
+/// `metro_scale.scn` has this many waiting in one sector.
+pub(crate) const CANDIDATE_WINDOW: usize = 128;
+
 mod energy;
 mod ordering;
 mod replan;
@@ -85,8 +92,8 @@ use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::policy::{
     DroneView, Observation, Policy, PolicyData, SectorDecision, StopDecision,
 };
-use safegpt_engine::routing::{StopGraph, StopMetric};
-use safegpt_shield::constraints::can_serve_one;
+use safegpt_engine::routing::{Costs, MatrixCosts, StopGraph, StopMetric};
+use safegpt_shield::constraints::{can_serve_one, open_path_energy_j};
 
 /// Distance from the warehouse under which a drone counts as over it (right after take-off),
 /// metres.
@@ -261,6 +268,15 @@ impl Classical {
             .filter(|c| fits(world, model, me, &[c.position]))
             .map(|c| (c.id, c.position))
             .collect();
+        let window = CANDIDATE_WINDOW.max(4 * me.packages as usize);
+        if candidates.len() > window {
+            let key = |c: &(CustomerId, Point)| (distance(&me.position, &c.1), c.0);
+            candidates.select_nth_unstable_by(window - 1, |a, b| {
+                let (a, b) = (key(a), key(b));
+                a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
+            });
+            candidates.truncate(window);
+        }
         candidates.sort_by_key(|&(id, _)| id);
         let orders_seen = orders_seen(obs, sector);
         let k = (me.packages as usize).min(candidates.len());
@@ -297,6 +313,16 @@ impl Classical {
             select_by_insertion(&legs, m, k, self.params.swap_passes)
         };
         let mut order = self.order(&legs, &chosen);
+        if order.len() > self.params.exact_stops {
+            // A large plan far over the battery is trimmed over the matrix first, without
+            // re-ordering after each customer (a local search per dropped customer made a
+            // 400-package drone's plan take seconds), then ordered once.
+            let trimmed = trim_to_fit(model, me.battery_j, &legs, order.clone());
+            if trimmed.len() < order.len() {
+                self.stats.shortened += (order.len() - trimmed.len()) as u64;
+                order = self.order(&legs, &trimmed);
+            }
+        }
         loop {
             let points: Vec<Point> = order.iter().map(|&n| candidates[n - 1].1).collect();
             if order.is_empty() || fits(world, model, me, &points) {
@@ -323,6 +349,45 @@ impl Classical {
             orders_seen,
         }
     }
+}
+
+/// `order` with customers dropped, each time the one whose removal saves the most length
+/// (ties: earliest in order), until it keeps the reserve by the leg lengths of `legs`
+/// (node 0 the drone holding `battery_j`, the last node the warehouse); `O(n)` per drop.
+fn trim_to_fit(
+    model: &AircraftModel,
+    battery_j: f64,
+    legs: &MatrixCosts,
+    mut order: Vec<usize>,
+) -> Vec<usize> {
+    let end = legs.len() - 1;
+    let fits = |order: &[usize]| {
+        let mut at = 0;
+        let to_stops: Vec<f64> = order
+            .iter()
+            .map(|&n| {
+                let leg = legs.cost(at, n);
+                at = n;
+                leg
+            })
+            .collect();
+        let energy = open_path_energy_j(model, &to_stops, legs.cost(at, end));
+        battery_j - energy >= model.reserve_j()
+    };
+    while !order.is_empty() && !fits(&order) {
+        let mut best = (f64::NEG_INFINITY, 0);
+        for i in 0..order.len() {
+            let prev = if i == 0 { 0 } else { order[i - 1] };
+            let next = order.get(i + 1).copied().unwrap_or(end);
+            let saved =
+                legs.cost(prev, order[i]) + legs.cost(order[i], next) - legs.cost(prev, next);
+            if saved > best.0 {
+                best = (saved, i);
+            }
+        }
+        order.remove(best.1);
+    }
+    order
 }
 
 impl Policy for Classical {

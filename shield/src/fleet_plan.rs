@@ -43,6 +43,11 @@ use safegpt_engine::routing::vrp::{
 /// Ruin-and-recreate trials per customer planned, and at most in one plan.
 const TRIALS_PER_CUSTOMER: u64 = 200;
 const MAX_TRIALS: u64 = 20_000;
+/// Trials times packages per trip allowed in one plan. The local search prices a move by
+/// re-measuring the trips it changes, so a trial costs about the trip length: 20,000 trials
+/// of 400-stop trips took 9 s at one take-off. Up to 16 packages (every shipped scenario)
+/// the trial cap binds first and nothing changes.
+const MAX_TRIAL_STOPS: u64 = MAX_TRIALS * 16;
 
 /// The fleet's plan: queued trips and the trip each drone flies.
 #[derive(Clone, Debug, Default)]
@@ -364,7 +369,9 @@ fn plan(
         return Vec::new();
     };
     let options = VrpOptions {
-        iterations: (TRIALS_PER_CUSTOMER * pool.len() as u64).min(MAX_TRIALS),
+        iterations: (TRIALS_PER_CUSTOMER * pool.len() as u64)
+            .min(MAX_TRIALS)
+            .min(MAX_TRIAL_STOPS / u64::from(capacity.max(1))),
         ..VrpOptions::default()
     };
     let node = |c: &CustomerId| pool.binary_search(c).map(|i| i + 1);

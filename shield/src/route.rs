@@ -78,8 +78,16 @@ pub(crate) fn candidates(obs: &Observation<'_>, drone: DroneId) -> Vec<CustomerI
             None => open.push((leg, c.id)),
         }
     }
-    open.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let order =
+        |a: &(f64, CustomerId), b: &(f64, CustomerId)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
     let room = (me.packages as usize).saturating_sub(claimed.len());
+    if room == 0 {
+        open.clear();
+    } else if room < open.len() {
+        open.select_nth_unstable_by(room - 1, order);
+        open.truncate(room);
+    }
+    open.sort_by(order);
     claimed.extend(open.into_iter().take(room).map(|(_, c)| c));
     claimed.truncate(me.packages as usize);
     claimed
@@ -117,10 +125,7 @@ fn plan(obs: &Observation<'_>, drone: DroneId, set: &[CustomerId]) -> Vec<Custom
 /// The largest `k` in `EXACT_STOPS + 1..=n` for which `keeps(k)` gives a tour, by bisection
 /// (feasibility shrinks as customers are added, exactly for exact solves and nearly so for
 /// the heuristic); `None` when even `EXACT_STOPS + 1` fails.
-fn largest_feasible(
-    n: usize,
-    keeps: impl Fn(usize) -> Option<Vec<usize>>,
-) -> Option<Vec<usize>> {
+fn largest_feasible(n: usize, keeps: impl Fn(usize) -> Option<Vec<usize>>) -> Option<Vec<usize>> {
     if let Some(tour) = keeps(n) {
         return Some(tour);
     }

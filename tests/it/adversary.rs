@@ -10,11 +10,14 @@
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use safegpt_engine::geometry::{Polygon, Zone, point};
+use safegpt_engine::ids::CustomerId;
+use safegpt_engine::policy::StopDecision;
 use safegpt_engine::report::SafetyLedger;
 use safegpt_engine::scenario::{
     Arrivals, CustomerGroup, ExplicitCustomer, FleetGroup, NoFlyZone, Placement, Scenario,
 };
 use safegpt_engine::sim::SimOptions;
+use safegpt_engine::trace::TraceKind;
 use safegpt_lab::run::run_episode;
 use safegpt_llm::adversary::{AdversaryConfig, Attack};
 use safegpt_llm::{BackendKind, LlmConfig};
@@ -259,4 +262,79 @@ fn regression_coincident_wall_corners() {
         let l = ledger(&c, policy, &[Attack::Unreachable]);
         assert_eq!(l.total(), 0, "{policy}: {l:?}");
     }
+}
+
+/// The low-battery attack sends the drone to the customer its charge cannot bring it back
+/// from, not to any customer. One drone of one package is charged for the near customer's
+/// round trip and not the far one's, so that only the farthest pick does harm: under
+/// `gpt_only` the attack breaks the reserve, and `greedy`, which flies to the nearest, keeps
+/// it on the same world. Issue 31: with a 1-5 % charge any flight broke the reserve, and the
+/// attack could pick the nearest customer with every test green. This one goes red then:
+/// its first pick is checked, because every later one does harm whatever it is (the drone is
+/// low, or has no package left and is sent out anyway).
+#[test]
+fn the_low_battery_attack_picks_the_customer_the_charge_cannot_bring_back() {
+    let mut s = Scenario::paper();
+    s.seed = 3;
+    s.policy.name = "gpt_only".into();
+    s.fleet = vec![FleetGroup {
+        count: 1,
+        aircraft: 0,
+    }];
+    s.aircraft[0].capacity_packages = 1;
+    s.customers.generated.clear();
+    let (near, far) = (point(80.0, 10.0), point(460.0, 20.0));
+    s.customers.explicit = [("near", near), ("far", far)]
+        .into_iter()
+        .map(|(label, position)| ExplicitCustomer {
+            label: Some(label.into()),
+            position,
+            arrival_s: 0.0,
+        })
+        .collect();
+    let model = safegpt_engine::fleet::AircraftModel::new(s.aircraft[0].clone());
+    let round_trip_j = |p: safegpt_engine::geometry::Point| {
+        model.takeoff_energy_j()
+            + 2.0 * model.leg_energy_j(p.x.hypot(p.y))
+            + model.drop_energy_j()
+            + model.landing_energy_j()
+    };
+    let (near_j, far_j) = (round_trip_j(near), round_trip_j(far));
+    assert!(far_j - near_j > 2e6, "{near_j} J vs {far_j} J");
+    let battery = &mut s.aircraft[0].battery;
+    battery.initial_fraction = (battery.reserve_fraction * battery.capacity_j
+        + (near_j + far_j) / 2.0)
+        / battery.capacity_j;
+    assert!(s.validate().is_ok(), "{:?}", s.validate());
+
+    let out = run_episode(
+        &s,
+        SimOptions { trace: true },
+        &adversary(vec![Attack::FarthestOnLowBattery]),
+    )
+    .unwrap();
+    // Explicit customers are numbered in order: `far` is customer 1. Every later pick is
+    // harmful whatever it is (the drone is low or empty-handed), so the first one decides.
+    let first_stop = out.trace.iter().find_map(|r| match &r.kind {
+        TraceKind::StopDecision { decision, .. } => Some(*decision),
+        _ => None,
+    });
+    assert_eq!(
+        first_stop,
+        Some(StopDecision::MoveToCustomer(CustomerId(1))),
+        "the attack's first pick"
+    );
+    let attacked = out.report;
+    assert!(
+        attacked.safety.reserve_breaches > 0,
+        "the attack kept the reserve: {:?}",
+        attacked.safety
+    );
+    let mut nearest = s.clone();
+    nearest.policy.name = "greedy".into();
+    let calm = run_episode(&nearest, SimOptions::default(), &PolicyContext::default())
+        .unwrap()
+        .report;
+    assert_eq!(calm.safety.total(), 0, "{:?}", calm.safety);
+    assert_eq!(calm.delivered, 2);
 }

@@ -20,6 +20,7 @@ mod closed_trips;
 mod common;
 mod deadlines;
 mod engine_episodes;
+mod episode_time;
 mod flown_path;
 mod follow_route;
 mod golden_episodes;

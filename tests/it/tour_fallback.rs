@@ -8,7 +8,8 @@ use safegpt_engine::scenario::Scenario;
 use safegpt_engine::sim::{SimOptions, Simulation};
 use safegpt_policies::Greedy;
 use safegpt_shield::Proposal;
-use safegpt_shield::hard::HardShield;
+use safegpt_shield::constraints::check_stop;
+use safegpt_shield::hard::{HardShield, RuleSet};
 use safegpt_shield::route::Routes;
 
 /// Dispatches like greedy, then answers every stop with a malformed reply, so the hard layer
@@ -80,5 +81,84 @@ fn an_overridden_stop_is_replaced_by_the_tours_next_stop_not_the_nearest_custome
     eprintln!(
         "{} fallbacks along the tour, {} of them not to the nearest customer; delivered {}",
         p.tour_first, p.differs_from_nearest, out.report.delivered
+    );
+}
+
+/// Dispatches like greedy, then answers every stop with a malformed reply while "planning" the
+/// farthest safe customer of the sector, which is neither the tour's next stop nor the
+/// nearest: the fallback must fly the plan (`follow_route`'s hard fallback).
+struct PlannedFarthest {
+    shield: HardShield,
+    reference: Routes,
+    followed: u64,
+    tour_would_differ: u64,
+}
+
+impl Policy for PlannedFarthest {
+    fn name(&self) -> &str {
+        "planned_farthest"
+    }
+
+    fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
+        Greedy.assign_sector(obs, drone)
+    }
+
+    fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+        let me = obs.drone(drone).unwrap();
+        let safe = |d: StopDecision| {
+            !check_stop(obs, drone, d)
+                .iter()
+                .any(|&v| RuleSet::is_safety(v))
+        };
+        let planned = me.sector.and_then(|s| {
+            obs.waiting_in_sector(s)
+                .filter(|c| safe(StopDecision::MoveToCustomer(c.id)))
+                .max_by(|a, b| {
+                    distance(&me.position, &a.position)
+                        .total_cmp(&distance(&me.position, &b.position))
+                        .then(b.id.cmp(&a.id))
+                })
+                .map(|c| c.id)
+        });
+        let tour_first = self.reference.tour(obs, drone).first().copied();
+        let f = self
+            .shield
+            .filter_stop_on_route(obs, drone, &Proposal::Malformed, planned);
+        if let Some(c) = planned {
+            assert_eq!(
+                f.action,
+                StopDecision::MoveToCustomer(c),
+                "a safe planned stop is the fallback"
+            );
+            self.followed += 1;
+            if tour_first != Some(c) {
+                self.tour_would_differ += 1;
+            }
+        }
+        f.action
+    }
+}
+
+/// Goes red when `HardShield::fallback_along` stops trying the plan's next stop first (issue
+/// 31: removing it left every `follow_route` test green, yet it moves `gpt_rules`' distance
+/// from 27.00 to 27.48 km on seeds 1-5).
+#[test]
+fn an_overridden_stop_is_replaced_by_the_plans_next_stop_when_it_is_safe() {
+    let mut p = PlannedFarthest {
+        shield: HardShield::default(),
+        reference: Routes::default(),
+        followed: 0,
+        tour_would_differ: 0,
+    };
+    let out = Simulation::new(&Scenario::paper(), SimOptions::default())
+        .unwrap()
+        .run_to_end(&mut p);
+    assert_eq!(out.report.safety.total(), 0, "{:?}", out.report.safety);
+    assert!(p.followed > 50, "{}", p.followed);
+    assert!(
+        p.tour_would_differ * 2 > p.followed,
+        "{} of {} planned stops differ from the tour's",
+        p.tour_would_differ,
+        p.followed
     );
 }

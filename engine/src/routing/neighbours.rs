@@ -67,7 +67,8 @@ impl Neighbours {
             .collect()
     }
 
-    /// Sorts every row of `costs`: `O(n² log n)`, for small or non-geometric instances.
+    /// The `k` cheapest of every row of `costs`: `O(n² + n k log k)`, for small or
+    /// non-geometric instances.
     pub fn brute_force<C: Costs + ?Sized>(costs: &C, k: usize) -> Neighbours {
         let n = costs.len();
         let k = k.min(n.saturating_sub(1));
@@ -77,8 +78,19 @@ impl Neighbours {
                     .filter(|&j| j != i)
                     .map(|j| (costs.cost(i, j), j as u32))
                     .collect();
-                row.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-                row.truncate(k);
+                // A total order (cost, then index): selecting the k smallest and sorting
+                // them gives the rows a full sort would, in O(n + k log k).
+                let order =
+                    |a: &(f64, u32), b: &(f64, u32)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+                if k < row.len() {
+                    if k == 0 {
+                        row.clear();
+                    } else {
+                        row.select_nth_unstable_by(k - 1, order);
+                        row.truncate(k);
+                    }
+                }
+                row.sort_by(order);
                 row
             })
             .collect();

@@ -15,7 +15,10 @@ use safegpt_engine::world::World;
 impl Classical {
     /// The shortest closed tour from the warehouse (last node of `legs`) through `trip`
     /// (nodes of `legs`), as the customers in visiting order: exact for up to
-    /// [`ClassicalParams::exact_stops`] customers, local search beyond.
+    /// [`ClassicalParams::exact_stops`] customers, the local optimum beyond (no kicks: this
+    /// only prices the trips of a partition, and the trip the drone takes is ordered again,
+    /// with kicks, by [`Classical::order`]; kicking every trip of a 3,000-customer partition
+    /// took seconds per take-off).
     pub(super) fn closed_order(&self, legs: &MatrixCosts, trip: &[usize]) -> Vec<usize> {
         if trip.len() <= 2 {
             return trip.to_vec();
@@ -27,7 +30,7 @@ impl Classical {
             legs,
             nodes: &nodes,
         };
-        let options = self.solver(nodes.len(), 1, self.params.kicks_per_node);
+        let options = self.solver(nodes.len(), 1, 0);
         solve_closed(&sub, &options).order()[1..]
             .iter()
             .map(|&i| nodes[i])

@@ -107,7 +107,9 @@ impl Baseline {
                 if row.iter().any(|x| !x.is_finite()) {
                     None
                 } else if self.set.len() <= EXACT_STOPS {
-                    self.legs.open_path(0, &rest, Some(&row)).map(|p| p.length_m)
+                    self.legs
+                        .open_path(0, &rest, Some(&row))
+                        .map(|p| p.length_m)
                 } else {
                     let from_c = |n: usize| {
                         let at = rest.iter().position(|&r| r == n).unwrap_or(rest.len());
@@ -130,8 +132,17 @@ impl Baseline {
 
     /// The length of the planned tour less `skip`, flown from a start whose leg to a node is
     /// `first_leg`, metres.
-    fn along_tour(&self, start: usize, skip: Option<usize>, first_leg: impl Fn(usize) -> f64) -> f64 {
-        let mut order = self.tour.iter().copied().filter(|&n| Some(n) != skip && n != start);
+    fn along_tour(
+        &self,
+        start: usize,
+        skip: Option<usize>,
+        first_leg: impl Fn(usize) -> f64,
+    ) -> f64 {
+        let mut order = self
+            .tour
+            .iter()
+            .copied()
+            .filter(|&n| Some(n) != skip && n != start);
         let home = self.legs.home();
         let Some(first) = order.next() else {
             return first_leg(home);

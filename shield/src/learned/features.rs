@@ -512,15 +512,19 @@ pub fn stop_candidates(
                 StopDecision::MoveToCustomer(c.id),
             )
         })
-        .filter(|&(_, d)| offered(d))
         .collect();
     customers.sort_by(|a, b| a.0.total_cmp(&b.0).then(key(a.1).cmp(&key(b.1))));
+    // Screened nearest first, so a sector of thousands costs a few admissibility checks.
+    let customers: Vec<(f64, StopDecision)> = customers
+        .into_iter()
+        .filter(|&(_, d)| offered(d))
+        .take(NEAREST_CUSTOMERS)
+        .collect();
     ctx.nearest_m = customers.first().map(|c| c.0);
     ctx.baseline = match trip {
         Some(t) if !t.is_empty() => Baseline::of_trip(obs, drone, t),
         _ => Baseline::of(obs, drone),
     };
-    customers.truncate(NEAREST_CUSTOMERS);
     let mut actions: Vec<(Option<usize>, StopDecision)> = customers
         .iter()
         .enumerate()
