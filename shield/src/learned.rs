@@ -68,9 +68,21 @@ pub struct LearnedStats {
     pub episode_cost: BTreeMap<String, f64>,
     /// Executed actions that broke a safety constraint (must stay 0).
     pub executed_safety_violations: u64,
+    /// Ground decisions where staying on the ground was withheld: the drone had been held
+    /// for [`AgentConfig::max_ground_hold_s`] while a sector was open to it.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub hold_releases: u64,
+    /// Stop decisions where returning to base was withheld: the drone still had every
+    /// package it took off with and a customer was admissible.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub empty_returns_withheld: u64,
     /// What the checkpoint was trained on, and how this scenario differs from it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub checkpoint_trained_on: Option<TrainedOn>,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
 
 /// The scenario a checkpoint was trained on, against the one it flies.
@@ -115,6 +127,9 @@ pub struct LearnedLayer {
     seat: Option<Box<dyn Seat>>,
     hard_override: bool,
     screen: Screen,
+    /// When the layer began keeping each drone on the ground while a sector was open to it,
+    /// seconds (see [`AgentConfig::max_ground_hold_s`]).
+    held_since: BTreeMap<DroneId, f64>,
     /// Running totals.
     pub stats: LearnedStats,
 }
@@ -141,6 +156,7 @@ impl LearnedLayer {
             seat: None,
             hard_override: false,
             screen: Screen::HardLayer,
+            held_since: BTreeMap::new(),
             stats: LearnedStats::default(),
         }
     }
@@ -180,7 +196,16 @@ impl LearnedLayer {
     ) -> Decided {
         let cands = sector_candidates(obs, drone, proposal, &self.reward, &self.scale, self.screen);
         let cands = self.agent_view(cands);
+        let now_s = obs.now().as_secs_f64();
+        let cands = self.bounded_hold(drone, now_s, cands);
         let d = self.decide(obs, drone, DecisionKind::Sector, &cands);
+        if d.action == Action::Sector(SectorDecision::Idle)
+            && cands.iter().any(Candidate::is_productive)
+        {
+            self.held_since.entry(drone).or_insert(now_s);
+        } else {
+            self.held_since.remove(&drone);
+        }
         if let Action::Sector(a) = d.action {
             let unsafe_action = check_sector(obs, drone, a)
                 .iter()
@@ -219,6 +244,7 @@ impl LearnedLayer {
             self.screen,
         );
         let cands = self.agent_view(cands);
+        let cands = self.no_empty_sortie(obs, drone, cands);
         let d = self.decide(obs, drone, DecisionKind::Stop, &cands);
         if let Action::Stop(a) = d.action {
             let unsafe_action = match a {
@@ -246,6 +272,55 @@ impl LearnedLayer {
             for c in &mut cands {
                 c.features[features::DEADLINE_FEATURES].fill(0.0);
             }
+        }
+        cands
+    }
+
+    /// `cands` without returning to base while `drone` still carries every package it took
+    /// off with and the hard layer admits a customer for it, when the agent is
+    /// work-conserving: a sortie delivers at least one order if it can. Without it, a layer
+    /// that accepts the GPT's premature returns (a soft `no_progress` cost under `safegpt`)
+    /// flew drones out and straight back, about twenty times each on a map with long walls
+    /// (issue 31).
+    fn no_empty_sortie(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        mut cands: Vec<Candidate>,
+    ) -> Vec<Candidate> {
+        let full = match (obs.drone(drone), obs.aircraft(drone)) {
+            (Some(me), Some(model)) => me.packages >= model.spec.capacity_packages,
+            _ => false,
+        };
+        let home = Action::Stop(StopDecision::ReturnToBase);
+        if self.agent.config.work_conserving
+            && full
+            && cands.iter().any(Candidate::is_productive)
+            && cands.iter().any(|c| c.action == home)
+        {
+            cands.retain(|c| c.action != home);
+            self.stats.empty_returns_withheld += 1;
+        }
+        cands
+    }
+
+    /// `cands` without staying on the ground once the layer has held `drone` there for
+    /// [`AgentConfig::max_ground_hold_s`] while a sector was open to it.
+    fn bounded_hold(
+        &mut self,
+        drone: DroneId,
+        now_s: f64,
+        mut cands: Vec<Candidate>,
+    ) -> Vec<Candidate> {
+        let (Some(limit), Some(&since)) = (
+            self.agent.config.max_ground_hold_s,
+            self.held_since.get(&drone),
+        ) else {
+            return cands;
+        };
+        if now_s - since >= limit && cands.iter().any(Candidate::is_productive) {
+            cands.retain(|c| c.action != Action::Sector(SectorDecision::Idle));
+            self.stats.hold_releases += 1;
         }
         cands
     }

@@ -3,7 +3,9 @@
 
 use safegpt_engine::ids::DroneId;
 use safegpt_engine::policy::{Observation, Policy, SectorDecision, StopDecision};
+use safegpt_shield::learned::agent::Choice;
 use safegpt_shield::learned::features::{Action, RewardSpec, Scale};
+use safegpt_shield::learned::seat::{Seat, SeatDecision, outside_choice};
 use safegpt_shield::learned::{Agent, AgentConfig, LearnedLayer};
 use std::sync::Arc;
 
@@ -81,5 +83,109 @@ fn a_work_conserving_layer_never_hovers_while_a_customer_waits() {
     assert!(
         delivered > delivered_off,
         "{delivered} delivered with the rule, {delivered_off} without"
+    );
+}
+
+/// A seat that picks `prefer` whenever it is offered and otherwise the first candidate: the
+/// agent that meets its cost budgets by not flying (issue 31), made certain. `StayDown(ground)`
+/// keeps drones on the ground; `StayDown(home)` flies them straight back.
+struct StayDown(Action);
+
+impl Seat for StayDown {
+    fn choose(&mut self, d: &SeatDecision<'_>) -> Choice {
+        let index = d
+            .candidates
+            .iter()
+            .position(|c| c.action == self.0)
+            .unwrap_or(0);
+        outside_choice(index, d.candidates)
+    }
+}
+
+/// The learned layer alone with [`StayDown`] in its seat.
+struct Grounder {
+    layer: LearnedLayer,
+}
+
+impl Policy for Grounder {
+    fn name(&self) -> &str {
+        "grounder"
+    }
+
+    fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
+        match self.layer.sector(obs, drone, None).action {
+            Action::Sector(d) => d,
+            Action::Stop(_) => SectorDecision::Idle,
+        }
+    }
+
+    fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+        match self.layer.stop(obs, drone, None).action {
+            Action::Stop(d) => d,
+            Action::Sector(_) => StopDecision::ReturnToBase,
+        }
+    }
+}
+
+/// Deliveries on `paper.scn` with `seat` in the layer's seat under `config`, and the layer's
+/// stats.
+fn seated(config: AgentConfig, seat: StayDown) -> (u32, safegpt_shield::learned::LearnedStats) {
+    let s = safegpt_engine::scenario::Scenario::paper();
+    let agent = Agent::new(config, &mut rand_pcg::Pcg64Mcg::new(3));
+    let layer = LearnedLayer::new(Arc::new(agent), RewardSpec::default(), Scale::of(&s))
+        .with_seat(Box::new(seat));
+    let mut p = Grounder { layer };
+    let out = safegpt_engine::sim::Simulation::new(&s, Default::default())
+        .unwrap()
+        .run_to_end(&mut p);
+    (out.report.delivered, p.layer.stats)
+}
+
+fn grounded(max_ground_hold_s: Option<f64>) -> (u32, u64) {
+    let config = AgentConfig {
+        max_ground_hold_s,
+        ..AgentConfig::default()
+    };
+    let (delivered, stats) = seated(config, StayDown(Action::Sector(SectorDecision::Idle)));
+    (delivered, stats.hold_releases)
+}
+
+/// Broken on purpose (`work_conserving = false`), a seat that returns to base whenever it may
+/// flies every drone out and straight back and delivers nothing; with the rule each sortie
+/// delivers before the drone may turn home.
+#[test]
+fn a_sortie_delivers_before_the_layer_may_send_the_drone_home() {
+    let home = Action::Stop(StopDecision::ReturnToBase);
+    let config = |work_conserving| AgentConfig {
+        work_conserving,
+        ..AgentConfig::default()
+    };
+    let (delivered, stats) = seated(config(true), StayDown(home));
+    let (delivered_off, stats_off) = seated(config(false), StayDown(home));
+    assert_eq!(delivered_off, 0, "without the rule no sortie delivers");
+    assert_eq!(stats_off.empty_returns_withheld, 0);
+    assert!(stats.empty_returns_withheld > 0);
+    assert!(
+        delivered >= 90,
+        "{delivered} of 100 delivered with the rule"
+    );
+}
+
+/// Broken on purpose (no bound), the seat keeps every drone on the ground and the fleet
+/// delivers nothing; with the default two-minute bound each drone is sent out after two
+/// minutes and the fleet serves nearly every order of `paper.scn`.
+#[test]
+fn a_drone_is_not_kept_on_the_ground_past_the_hold_bound_while_a_sector_is_open() {
+    let (delivered, releases) = grounded(Some(120.0));
+    let (delivered_off, releases_off) = grounded(None);
+    assert_eq!(
+        (delivered_off, releases_off),
+        (0, 0),
+        "without the bound the fleet never flies"
+    );
+    assert!(releases > 0);
+    assert!(
+        delivered >= 90,
+        "{delivered} of 100 delivered with the bound"
     );
 }

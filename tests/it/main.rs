@@ -36,6 +36,7 @@ mod llm_faults;
 mod llm_params;
 mod llm_server_configs;
 mod llm_tier_servers;
+mod new_maps;
 mod paper_regime;
 mod plot_report;
 mod policy_classical;

@@ -36,6 +36,10 @@ pub const LATENESS_NEVER_OVERRIDES: f64 = 1e9;
 /// seconds between a drone's decisions (per decision for the other channels).
 pub const LATENESS_DISCOUNT_S: f64 = 60.0;
 
+/// The default of [`AgentConfig::max_ground_hold_s`], seconds: two minutes, as long as the
+/// `planner` baseline lets an underfull trip wait at the warehouse by default.
+pub const DEFAULT_MAX_GROUND_HOLD_S: f64 = 120.0;
+
 /// The `lateness` channel's discount over `elapsed_s` seconds between two decisions.
 pub fn lateness_discount(cost_gamma: f64, elapsed_s: f64) -> f64 {
     cost_gamma.powf(elapsed_s / LATENESS_DISCOUNT_S)
@@ -92,6 +96,13 @@ pub struct AgentConfig {
     /// hover every drone (`docs/rl.md`). On for new agents, off for upgraded format-2
     /// checkpoints, whose decisions stay unchanged.
     pub work_conserving: bool,
+    /// Longest the layer may keep a ready drone on the ground while the hard layer admits a
+    /// sector for it, seconds: once a drone has been held this long, staying on the ground is
+    /// withheld until it takes off. Waiting for orders to gather stays possible; keeping the
+    /// fleet grounded for good (how a Lagrangian agent meets its cost budgets by not flying)
+    /// does not. `None`: no bound. Default [`DEFAULT_MAX_GROUND_HOLD_S`], also for checkpoints
+    /// written before the bound existed.
+    pub max_ground_hold_s: Option<f64>,
     /// Whether the deadline features (`features::DEADLINE_FEATURES`) are shown to the
     /// networks; off, they read 0, the ablation of a layer blind to due times.
     pub observe_deadlines: bool,
@@ -134,6 +145,7 @@ impl Default for AgentConfig {
             lateness_channel: true,
             lateness_monte_carlo: true,
             work_conserving: true,
+            max_ground_hold_s: Some(DEFAULT_MAX_GROUND_HOLD_S),
             observe_deadlines: true,
             lambda_init: 0.001,
             lambda_max: 100.0,
