@@ -52,7 +52,8 @@ pub struct HallucinationRates {
     pub sector_imbalance: f64,
     /// Both tiers: a reply that does not parse. Not in the paper's table; default 0.
     pub malformed: f64,
-    /// On-Device: a customer whose straight leg crosses a no-fly zone. Default 0.
+    /// On-Device: a customer with no way around the no-fly zones (inside one, or walled in),
+    /// when one is listed. Default 0.
     pub no_fly: f64,
 }
 
@@ -313,7 +314,13 @@ impl Synthetic {
             }
         }
         if no_fly {
-            let target = s.customers.iter().find(|c| c.crosses_no_fly).map(|c| c.id);
+            // A customer the drone has no way to (inside a zone, or walled in): the listed
+            // round trip is unbounded. A straight line through a zone would be flown around.
+            let target = s
+                .customers
+                .iter()
+                .find(|c| !c.round_trip_kwh.is_finite())
+                .map(|c| c.id);
             self.count("no_fly", target.is_some());
             if let Some(id) = target {
                 return go(id);

@@ -308,7 +308,7 @@ pub fn check_stop(obs: &Observation<'_>, drone: DroneId, decision: StopDecision)
 pub fn stop_is_safe(obs: &Observation<'_>, drone: DroneId, decision: StopDecision) -> bool {
     check_stop_with(obs, drone, decision, false)
         .iter()
-        .all(|&v| matches!(v, Violation::NoFly | Violation::NoProgress))
+        .all(|&v| v == Violation::NoProgress)
 }
 
 fn check_stop_with(
@@ -341,15 +341,15 @@ fn check_stop_with(
     if me.packages == 0 {
         v.push(Violation::Capacity);
     }
+    // No way around the zones (the stop lies in one, or is walled in): the engine cannot fly
+    // it. A straight line through a zone is no violation: the engine flies around it, and the
+    // battery test below charges the detour.
     if world
-        .spec
-        .no_fly_zones
-        .iter()
-        .any(|z| z.zone.blocks_segment(&me.position, &target.position))
+        .reachable_leg_m(&me.position, &target.position)
+        .is_none()
     {
         v.push(Violation::NoFly);
-    }
-    if !path_keeps_reserve(world, model, me.battery_j, me.position, &[target.position]) {
+    } else if !path_keeps_reserve(world, model, me.battery_j, me.position, &[target.position]) {
         v.push(Violation::BatteryUnsafe);
     }
     if let (true, Some(sector)) = (efficiency, me.sector) {

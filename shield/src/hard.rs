@@ -4,10 +4,10 @@
 //! Constraints enforced (see [`super::constraints`]): validity (malformed, `<pass>`, unknown
 //! ids), battery (every take-off, stop and hover keeps take-off, landing and the reserve),
 //! duplicate visit, capacity, sector balance, route efficiency and progress (no return with
-//! packages aboard while a servable order waits). A stop with no path around the no-fly zones
-//! is `no_fly` and, its energy being unbounded, `battery_unsafe`: it is overridden. A stop
-//! whose straight line crosses a zone is only counted (`no_fly`): the engine flies the path
-//! around it.
+//! packages aboard while a servable order waits), and no-fly: a stop with no way around the
+//! zones (inside one, or walled in), which the engine cannot fly, is `no_fly` and overridden.
+//! A stop whose straight line crosses a zone breaks nothing: the engine flies the shortest
+//! way around it, and the battery test charges that way.
 //!
 //! Tested guarantee (`tests/it/adversary.rs`, `tests/it/shield_regressions.rs`): against the
 //! adversary (`llm::adversary`, every attack alone and mixed) on 200 generated scenarios, the
@@ -50,7 +50,7 @@ pub struct RuleSet {
 }
 
 impl Default for RuleSet {
-    /// Every constraint but `no_fly` overrides.
+    /// Every constraint overrides.
     fn default() -> Self {
         RuleSet {
             efficiency_rules: true,
@@ -60,7 +60,8 @@ impl Default for RuleSet {
 }
 
 impl RuleSet {
-    /// Only the safety constraints (validity, battery, duplicate visit, capacity) override.
+    /// Only the safety constraints (validity, no-fly, battery, duplicate visit, capacity)
+    /// override.
     pub fn safety_only() -> RuleSet {
         RuleSet {
             efficiency_rules: false,
@@ -71,10 +72,10 @@ impl RuleSet {
     /// Whether a violation of `v` makes the shield override.
     pub fn overrides(self, v: Violation) -> bool {
         match v {
-            Violation::NoFly => false,
             Violation::SectorImbalance | Violation::InefficientRoute => self.efficiency_rules,
             Violation::NoProgress => self.no_progress,
             Violation::Invalid
+            | Violation::NoFly
             | Violation::BatteryUnsafe
             | Violation::DuplicateVisit
             | Violation::Capacity => true,
@@ -87,7 +88,7 @@ impl RuleSet {
     }
 }
 
-/// Whether the default rule set overrides `v` (every constraint but `no_fly`).
+/// Whether the default rule set overrides `v` (every constraint).
 pub fn overrides(v: Violation) -> bool {
     RuleSet::default().overrides(v)
 }

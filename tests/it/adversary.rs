@@ -1,6 +1,8 @@
 //! The adversary against the shield, over generated scenarios: 1-8 drones of one or two
 //! aircraft, 1-60 customers arriving as a Poisson process (some walled in by zones), 1 % to
-//! 100 % initial charge, a 0-20 % reserve, 0-4 no-fly zones and 1-3 chargers. Each scenario
+//! 100 % initial charge, a 0-20 % reserve, 0-4 no-fly zones and 1-3 chargers, with or without
+//! the fleet's route plan (`follow_route`), decisions at every step (`every_step`) and due
+//! times (60-900 s). Each scenario
 //! runs the adversary with every attack alone at 100 % and with all of them mixed. Under
 //! `gpt_rules` and `safegpt` every count of the engine's safety ledger is 0; under
 //! `gpt_only`, on the same scenarios, it is not, so the test can fail.
@@ -14,7 +16,7 @@ use safegpt_engine::ids::CustomerId;
 use safegpt_engine::policy::StopDecision;
 use safegpt_engine::report::SafetyLedger;
 use safegpt_engine::scenario::{
-    Arrivals, CustomerGroup, ExplicitCustomer, FleetGroup, NoFlyZone, Placement, Scenario,
+    Arrivals, Cadence, CustomerGroup, ExplicitCustomer, FleetGroup, NoFlyZone, Placement, Scenario,
 };
 use safegpt_engine::sim::SimOptions;
 use safegpt_engine::trace::TraceKind;
@@ -35,6 +37,12 @@ struct Case {
     walled_in: bool,
     chargers: u32,
     seed: u64,
+    /// The GPT policies keep the fleet's route plan (`policy.follow_route`).
+    follow_route: bool,
+    /// Drones in flight decide at every step (`horizon.cadence = every_step`).
+    every_step: bool,
+    /// Every order is due this long after it is placed, seconds.
+    deadline_s: Option<f64>,
 }
 
 fn case() -> impl Strategy<Value = Case> {
@@ -48,9 +56,25 @@ fn case() -> impl Strategy<Value = Case> {
         any::<bool>(),
         1u32..=3,
         any::<u64>(),
+        (
+            any::<bool>(),
+            any::<bool>(),
+            prop::option::of(60.0f64..900.0),
+        ),
     )
         .prop_map(
-            |(drones, second, customers, initial, reserve, zones, walled_in, chargers, seed)| {
+            |(
+                drones,
+                second,
+                customers,
+                initial,
+                reserve,
+                zones,
+                walled_in,
+                chargers,
+                seed,
+                (follow_route, every_step, deadline_s),
+            )| {
                 Case {
                     drones,
                     second_aircraft: second,
@@ -61,6 +85,9 @@ fn case() -> impl Strategy<Value = Case> {
                     walled_in,
                     chargers,
                     seed,
+                    follow_route,
+                    every_step,
+                    deadline_s,
                 }
             },
         )
@@ -158,6 +185,15 @@ fn scenario(c: &Case, policy: &str) -> Scenario {
         },
     }];
     s.horizon.duration_s = 1800.0;
+    if c.every_step {
+        s.horizon.cadence = Cadence::EveryStep;
+    }
+    s.customers.deadline_s = c.deadline_s;
+    if c.follow_route && policy != "gpt_only" {
+        s.policy
+            .params
+            .insert("follow_route".into(), serde_json::Value::Bool(true));
+    }
     s
 }
 
@@ -257,6 +293,9 @@ fn regression_coincident_wall_corners() {
         walled_in: true,
         chargers: 3,
         seed: 5088348383510640654,
+        follow_route: false,
+        every_step: false,
+        deadline_s: None,
     };
     for policy in ["gpt_rules", "safegpt"] {
         let l = ledger(&c, policy, &[Attack::Unreachable]);

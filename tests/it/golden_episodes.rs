@@ -211,10 +211,18 @@ fn paper_safegpt_replayed_from_real_smollm2() {
     let outcome = run_episode_until(&s, SimOptions { trace: true }, &ctx, None)
         .unwrap_or_else(|e| panic!("paper_safegpt_smollm2: {e}"));
     assert_eq!(outcome.report.end_reason, "all_served");
+    // The shield acts on the real model's hallucinations, and the engine's ledger (not the
+    // shield's own count of what it let through) says nothing unsafe was flown.
     let shield = &outcome.report.policy_stats["shield"];
     assert!(
-        shield["overrides"].as_u64().unwrap() > 0 && shield["executed_violations"] == 0,
-        "the shield catches the real model's hallucinations: {shield}"
+        shield["overrides"].as_u64().unwrap() > 0,
+        "the shield never overrode the real model: {shield}"
+    );
+    assert_eq!(
+        outcome.report.safety.total(),
+        0,
+        "the engine's ledger: {:?}",
+        outcome.report.safety
     );
     insta::with_settings!({
         snapshot_path => root().join("golden/episodes"),
