@@ -93,7 +93,7 @@ use safegpt_engine::policy::{
     DroneView, Observation, Policy, PolicyData, SectorDecision, StopDecision,
 };
 use safegpt_engine::routing::{Costs, MatrixCosts, StopGraph, StopMetric};
-use safegpt_shield::constraints::{can_serve_one, open_path_energy_j};
+use safegpt_shield::constraints::{can_serve_one, nodes_keep_reserve};
 
 /// Distance from the warehouse under which a drone counts as over it (right after take-off),
 /// metres.
@@ -362,17 +362,7 @@ fn trim_to_fit(
 ) -> Vec<usize> {
     let end = legs.len() - 1;
     let fits = |order: &[usize]| {
-        let mut at = 0;
-        let to_stops: Vec<f64> = order
-            .iter()
-            .map(|&n| {
-                let leg = legs.cost(at, n);
-                at = n;
-                leg
-            })
-            .collect();
-        let energy = open_path_energy_j(model, &to_stops, legs.cost(at, end));
-        battery_j - energy >= model.reserve_j()
+        nodes_keep_reserve(model, battery_j, 0, order, end, |a, b| legs.cost(a, b))
     };
     while !order.is_empty() && !fits(&order) {
         let mut best = (f64::NEG_INFINITY, 0);

@@ -206,6 +206,30 @@ pub fn open_path_energy_j(
     energy + model.leg_energy_j(home_m) + model.landing_energy_j()
 }
 
+/// Whether a drone holding `battery_j` joules at node `from` can fly through the nodes `stops`
+/// in order to node `home` and land with the reserve kept, the leg between two nodes being
+/// `leg_m(a, b)` metres (the energy of [`open_path_energy_j`]; for callers holding a leg
+/// matrix).
+pub fn nodes_keep_reserve(
+    model: &safegpt_engine::fleet::AircraftModel,
+    battery_j: f64,
+    from: usize,
+    stops: &[usize],
+    home: usize,
+    leg_m: impl Fn(usize, usize) -> f64,
+) -> bool {
+    let mut at = from;
+    let to_stops: Vec<f64> = stops
+        .iter()
+        .map(|&s| {
+            let leg = leg_m(at, s);
+            at = s;
+            leg
+        })
+        .collect();
+    battery_j - open_path_energy_j(model, &to_stops, leg_m(at, home)) >= model.reserve_j()
+}
+
 /// Whether a drone holding `battery_j` joules can fly `stops` from `from` (see
 /// [`path_energy_j`]) and land with its reserve kept.
 pub fn path_keeps_reserve(

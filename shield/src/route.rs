@@ -14,7 +14,7 @@
 //! customers are dropped one at a time; beyond, the number kept is found by bisection, so a
 //! drone with hundreds of packages needs a logarithmic number of solves, not one per package.
 
-use crate::constraints::open_path_energy_j;
+use crate::constraints::nodes_keep_reserve;
 use safegpt_engine::fleet::AircraftModel;
 use safegpt_engine::geometry::Point;
 use safegpt_engine::ids::{CustomerId, DroneId};
@@ -233,17 +233,9 @@ impl StopLegs {
         from: usize,
         stops: &[usize],
     ) -> bool {
-        let mut at = from;
-        let to_stops: Vec<f64> = stops
-            .iter()
-            .map(|&s| {
-                let leg = self.leg_m(at, s);
-                at = s;
-                leg
-            })
-            .collect();
-        let energy = open_path_energy_j(model, &to_stops, self.leg_m(at, self.home()));
-        battery_j - energy >= model.reserve_j()
+        nodes_keep_reserve(model, battery_j, from, stops, self.home(), |a, b| {
+            self.leg_m(a, b)
+        })
     }
 }
 

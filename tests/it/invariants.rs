@@ -144,7 +144,12 @@ fn assert_shield_held(policy: &str, report: &EpisodeReport) {
     assert_eq!(i.duplicate_visits, 0, "{policy}: {i:?}");
     assert_eq!(i.no_package_visits, 0, "{policy}: {i:?}");
     assert_eq!(i.invalid_actions, 0, "{policy}: {i:?}");
-    assert_eq!(report.safety.total(), 0, "{policy}: the engine's ledger {:?}", report.safety);
+    assert_eq!(
+        report.safety.total(),
+        0,
+        "{policy}: the engine's ledger {:?}",
+        report.safety
+    );
     let stats = &report.policy_stats;
     assert_eq!(
         stats["shield"]["executed_violations"],

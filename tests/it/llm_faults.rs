@@ -104,7 +104,12 @@ fn with_fallback_a_flaky_server_gives_a_finished_safe_run_with_the_failures_coun
             "{policy}: {i:?}"
         );
         if policy != "gpt_only" {
-            assert_eq!(out.report.safety.total(), 0, "{policy}: {:?}", out.report.safety);
+            assert_eq!(
+                out.report.safety.total(),
+                0,
+                "{policy}: {:?}",
+                out.report.safety
+            );
             assert_eq!(stats["shield"]["executed_violations"], 0, "{policy}");
             assert_eq!(i.duplicate_visits, 0, "{policy}");
         }
