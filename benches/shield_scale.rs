@@ -4,13 +4,15 @@
 //! 1. **Per decision.** One drone of `P` packages (4 to 512) among `2P` customers, all
 //!    ordered at the start, in a 4 km square with `Z` no-fly zones (0, 3 or 12), for 100
 //!    steps of 10 s. Every On-Device decision of `gpt_only`, `gpt_rules` and `safegpt` (the
-//!    stand-in model) is timed on its own, with the packages aboard when it was asked. The
+//!    stand-in model) is timed on its own, with the packages aboard when it was asked (the
+//!    fastest of three identical runs is kept). The
 //!    shield's cost is a shielded policy's mean time per decision less `gpt_only`'s on the
 //!    same world (the same stand-in model behind both). The table prints it with the growth
 //!    exponent between neighbouring sizes, `log(t2 / t1) / log(P2 / P1)`; the issue asks for
 //!    at most 2 (quadratic).
-//! 2. **Per episode.** Issue 31's two large worlds and every shipped scenario under every
-//!    policy, against `greedy` on the same world in the same process: the issue's bound is
+//! 2. **Per episode.** Issue 31's two large worlds (as filed, `benches/worlds/`, and as
+//!    variants with the paper's 150 kWh battery and zones on a ring), every shipped scenario
+//!    and the new maps under every policy, against `greedy` on the same world in the same process: the issue's bound is
 //!    `max(20 x greedy, 2 s)`. A policy that needs what the bench does not have (a cassette,
 //!    a server) is listed as skipped with the reason.
 
@@ -120,8 +122,16 @@ fn world(drones: u32, packages: u32, customers: u64, zones: Vec<NoFlyZone>) -> S
     s
 }
 
-/// Every On-Device decision of `policy` on `s`: (packages aboard, seconds).
+/// The On-Device decisions of the fastest of three runs of `policy` on `s` (the same
+/// decisions each time: only the clock differs): (packages aboard, seconds).
 fn decisions(s: &Scenario, policy: &str) -> Vec<(u32, f64)> {
+    (0..3)
+        .map(|_| decisions_once(s, policy))
+        .min_by(|a, b| mean_us(a).total_cmp(&mean_us(b)))
+        .unwrap_or_default()
+}
+
+fn decisions_once(s: &Scenario, policy: &str) -> Vec<(u32, f64)> {
     let s = safegpt_lab::compare::for_policy(s, policy, &BTreeMap::new());
     let inner = safegpt_policies::build(&s, &PolicyContext::default()).expect("policy builds");
     let mut timed = Timed {
@@ -143,7 +153,11 @@ fn mean_aboard(xs: &[(u32, f64)]) -> f64 {
 }
 
 fn per_decision() {
-    println!("== 1. shield cost per On-Device decision (us), one drone, 2P customers");
+    // Warm the allocator and the caches on one world before timing.
+    decisions_once(&world(1, 64, 128, zones(3)), "safegpt");
+    println!(
+        "== 1. shield cost per On-Device decision (us), one drone, 2P customers, fastest of 3 runs"
+    );
     println!(
         "{:>5} {:>3} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8} {:>10} {:>8}",
         "P", "Z", "aboard", "gpt_only", "gpt_rules", "safegpt", "hard", "exp", "learned", "exp"
@@ -209,25 +223,29 @@ fn per_episode() {
     );
     let mut worlds: Vec<(String, Scenario)> = vec![
         (
-            "issue 31: 1 x 300 packages, 1,000 customers, 1 zone".into(),
+            "variant: 1 x 300 packages, 1,000 customers, 1 zone".into(),
             world(1, 300, 1000, zones(1)),
         ),
         (
-            "issue 31: 2 x 400 packages, 3,000 customers, 2 zones".into(),
+            "variant: 2 x 400 packages, 3,000 customers, 2 zones".into(),
             world(2, 400, 3000, zones(2)),
         ),
     ];
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
-    let mut files: Vec<_> = std::fs::read_dir(&root)
-        .expect("scenarios/")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "scn"))
-        .collect();
-    files.sort();
+    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    for dir in ["benches/worlds", "scenarios", "scenarios/new_maps"] {
+        let mut found: Vec<_> = std::fs::read_dir(here.join(dir))
+            .expect("a scenario folder")
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "scn"))
+            .collect();
+        found.sort();
+        files.extend(found);
+    }
     for f in files {
         match safegpt_dsl::load_file(&f, &[]) {
             Ok(l) => worlds.push((
-                format!("scenarios/{}", f.file_name().unwrap().to_string_lossy()),
+                f.strip_prefix(here).unwrap_or(&f).display().to_string(),
                 l.scenario,
             )),
             Err(e) => println!("{}: does not load: {}", f.display(), e.render_human()),
