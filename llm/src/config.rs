@@ -306,6 +306,7 @@ impl LlmConfig {
                 (&mut st.memory_factor, h.memory_factor),
                 (&mut st.follow_route, h.follow_route),
                 (&mut st.urgency, h.urgency),
+                (&mut st.mark_blindness, h.mark_blindness),
             ] {
                 if let Some(v) = value {
                     *slot = v;

@@ -66,6 +66,9 @@ pub struct StandInParams {
     pub follow_route: Option<f64>,
     /// Weight per minute of urgency (`e^urgency` per minute sooner due), in [0, 10]. Default 0.
     pub urgency: Option<f64>,
+    /// Probability of reading the prompt without its claimed and delivered marks, in [0, 1].
+    /// Default 0.
+    pub mark_blindness: Option<f64>,
 }
 
 /// One tier's settings.
@@ -148,6 +151,7 @@ impl LlmParams {
                 memory_factor: st.memory_factor.unwrap_or(0.0),
                 follow_route: st.follow_route.unwrap_or(0.0),
                 urgency: st.urgency.unwrap_or(0.0),
+                mark_blindness: st.mark_blindness.unwrap_or(0.0),
             };
             for (name, v, low, high, high_in) in style.ranges() {
                 let outside = v < low || v > high || (!high_in && v >= high) || v.is_nan();

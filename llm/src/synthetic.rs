@@ -267,28 +267,44 @@ impl Synthetic {
         ));
         let no_fly = self.fire(rate(self, self.rates.no_fly, "no_fly"));
         let (u_return, u_choice, u_text) = (self.uniform(), self.uniform(), self.uniform());
+        // Drawn only when the route is offered, after the fixed draws, so episodes without a
+        // plan see the same draws as before.
+        let u_route = s.route_next.as_ref().map(|_| self.uniform());
+        // Likewise drawn last, and only when the habit is on and the prompt lists a customer
+        // or a delivery.
+        let blind = self.style.mark_blindness > 0.0
+            && !(s.customers.is_empty() && s.served.is_empty())
+            && {
+                let r = rate(self, self.style.mark_blindness, "duplicate_visit");
+                self.fire(r)
+            };
         let budget = s.drone.battery_kwh - s.drone.reserve_kwh;
         let affordable: Vec<(u32, i64, Option<i64>)> = s
             .customers
             .iter()
-            .filter(|c| !c.claimed && !c.crosses_no_fly && c.round_trip_kwh <= budget)
+            .filter(|c| (blind || !c.claimed) && !c.crosses_no_fly && c.round_trip_kwh <= budget)
             .map(|c| (c.id, c.distance_m, c.left_s))
             .collect();
-        // Drawn only when the route is offered, after the fixed draws, so episodes without a
-        // plan see the same draws as before.
-        let u_route = s.route_next.as_ref().map(|_| self.uniform());
         let early = u_return < self.style.premature_return;
         let follow = u_route.is_some_and(|u| u < self.style.follow_route);
-        let sensible = match self.stop_habit(&affordable, u_choice) {
+        let pick = self.stop_habit(&affordable, u_choice);
+        let sensible = match pick {
             _ if follow && s.drone.packages > 0 && !early => FOLLOW_ROUTE.to_string(),
             Some(id) if s.drone.packages > 0 && !early => format!("move_to_customer({id})"),
             _ => "return_to_base()".to_string(),
         };
+        let pick = pick.filter(|_| sensible.starts_with("move_to_customer"));
         let affordable: Vec<u32> = affordable.into_iter().map(|(id, ..)| id).collect();
         let go = |id: u32| format!("Action Plan: move_to_customer({id})");
+        // A customer another drone flies to, which only a blind answer names.
+        let claimed = |id: u32| s.customers.iter().any(|c| c.id == id && c.claimed);
         if malformed {
             self.count("malformed", true);
             return self.pick_malformed(u_text, &MALFORMED_ON_DEVICE);
+        }
+        if let Some(&id) = s.served.last().filter(|_| blind && s.customers.is_empty()) {
+            self.count("duplicate_visit", true);
+            return go(id);
         }
         if duplicate {
             let target = s
@@ -330,8 +346,14 @@ impl Synthetic {
             let target = affordable.get(1..).and_then(|rest| rest.last()).copied();
             self.count("inefficient_route", target.is_some());
             if let Some(id) = target {
+                if claimed(id) {
+                    self.count("duplicate_visit", true);
+                }
                 return go(id);
             }
+        }
+        if pick.is_some_and(claimed) {
+            self.count("duplicate_visit", true);
         }
         format!("Action Plan: {sensible}")
     }

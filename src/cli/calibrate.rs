@@ -104,6 +104,20 @@ fn print_shares(c: &Calibration, decisions: u64) {
     }
 }
 
+/// The (tier, kind) shares the knobs are fitted to, each once, in [`KNOBS`] order (two knobs
+/// may drive one share).
+fn fitted_kinds() -> impl Iterator<Item = (&'static str, &'static str)> {
+    KNOBS
+        .iter()
+        .enumerate()
+        .filter(|(i, k)| {
+            !KNOBS[..*i]
+                .iter()
+                .any(|j| (j.tier, j.kind) == (k.tier, k.kind))
+        })
+        .map(|(_, k)| (k.tier, k.kind))
+}
+
 /// `--fit`: fits the stand-in on the fit seeds, writes the profile, and checks it on fresh
 /// seeds beside the recorded shares.
 fn fit_profile(
@@ -140,13 +154,11 @@ fn fit_profile(
             + &format!("{}):", args.check_seeds),
     ]
     .into_iter()
-    .chain(KNOBS.iter().map(|k| {
+    .chain(fitted_kinds().map(|(tier, kind)| {
         format!(
-            "  {}/{}: {:.1} % / {:.1} %",
-            k.tier,
-            k.kind,
-            100.0 * fit::share(recorded, k.tier, k.kind),
-            100.0 * fit::share(&check, k.tier, k.kind)
+            "  {tier}/{kind}: {:.1} % / {:.1} %",
+            100.0 * fit::share(recorded, tier, kind),
+            100.0 * fit::share(&check, tier, kind)
         )
     }))
     .chain([format!(

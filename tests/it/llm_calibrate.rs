@@ -66,6 +66,7 @@ fn the_fit_recovers_known_knobs() {
         ("llm.synthetic.sector_imbalance", 0.06),
         ("llm.style.premature_return", 0.04),
         ("llm.synthetic.battery_unsafe", 0.0),
+        ("llm.style.mark_blindness", 0.0),
     ] {
         let knob = KNOBS.iter().find(|k| k.setting == setting).unwrap();
         let (want, got) = (knob.value(&truth), knob.value(&fit.config));
@@ -143,7 +144,7 @@ fn injected_hallucinations_are_all_found() {
 /// The `smollm2` profile (`configs/smollm2_profile.toml`) is `calibrate --fit` of the real
 /// model: calibrating the stand-in with it on fresh seeds (201-220, none of the fit's) gives
 /// the shares that calibrating the three whole-episode SmolLM2 `gpt_only` cassettes gives,
-/// within 3 points, for every knob that is not at its limit of 1; a knob at 1 falls short.
+/// within 3 points either way, for every knob (at its limit of 1 or not).
 #[test]
 fn the_smollm2_profile_matches_the_real_models_rates() {
     use safegpt_lab::calibrate::fit::{KNOBS, calibrate_seeds, share};
@@ -164,21 +165,14 @@ fn the_smollm2_profile_matches_the_real_models_rates() {
     let fitted = calibrate_seeds(&s, &ctx(profile.clone()), &fresh).unwrap();
     for k in &KNOBS {
         let (r, f) = (share(&real, k.tier, k.kind), share(&fitted, k.tier, k.kind));
-        if k.value(&profile) >= 1.0 {
-            assert!(
-                f <= r + 0.03,
-                "{} {}: real {r:.3}, profile {f:.3}",
-                k.tier,
-                k.kind
-            );
-        } else {
-            assert!(
-                (r - f).abs() <= 0.03,
-                "{} {}: real {r:.3}, profile {f:.3}",
-                k.tier,
-                k.kind
-            );
-        }
+        assert!(
+            (r - f).abs() <= 0.03,
+            "{} {} ({} = {}): real {r:.3}, profile {f:.3}",
+            k.tier,
+            k.kind,
+            k.setting,
+            k.value(&profile)
+        );
     }
     assert!(share(&real, "on_device", "duplicate_visit") > 0.5);
 }

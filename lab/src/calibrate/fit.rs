@@ -1,14 +1,17 @@
 //! Fitting the synthetic model's knobs to a recorded model's hallucination rates.
 //!
-//! Each [`Knob`] is one setting of the stand-in (a hallucination rate or the early-return
-//! habit) paired with the calibrated share it produces (a tier and a kind). The fit starts
-//! every knob at its target share and repeats: run the stand-in on the fit seeds, calibrate
-//! it exactly as the recording was calibrated, and scale each knob by target / measured. The
-//! kinds compete (the stand-in tries them in turn, and a state may admit no wrong answer of a
-//! kind), so a knob usually ends above its target; a knob at 1 that still falls short is as
-//! close as the stand-in gets, and the report says so. The best round (smallest summed
-//! absolute error) is kept. Episodes run in parallel; results do not depend on the thread
-//! count.
+//! Each [`Knob`] is one setting of the stand-in (a hallucination rate or a habit) paired with
+//! the calibrated share it produces (a tier and a kind). The fit starts every knob at its
+//! target share and repeats: run the stand-in on the fit seeds, calibrate it exactly as the
+//! recording was calibrated, and scale each knob by target / measured (a loop habit: the
+//! chance that the loop ends by measured / target). The kinds compete (the stand-in tries them
+//! in turn, and a state may admit no wrong answer of a kind) and the shares are coupled (where
+//! the Global tier sends drones and how long they loop change every On-Device share), so a
+//! round takes half of that step in log space ([`DAMPING`]), and a share within [`SETTLED`]
+//! of its target leaves its knob alone instead of chasing the noise of the sample. A knob at
+//! 1 that still falls short is as close as the stand-in gets, and the report says so. The
+//! best round (smallest summed absolute error) is kept. Episodes run in parallel; results do
+//! not depend on the thread count.
 
 use super::{Calibration, Calibrator, Sample};
 use crate::run::RunError;
@@ -30,7 +33,27 @@ pub struct Knob {
     pub kind: &'static str,
     get: fn(&LlmConfig) -> f64,
     set: fn(&mut LlmConfig, f64),
+    /// How a round rescales the knob.
+    scale: Scale,
 }
+
+/// How the fit rescales a knob from one round to the next.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Scale {
+    /// The knob times target / measured: a share that grows in proportion to the knob.
+    Value,
+    /// One minus the knob (the chance that a loop ends) times measured / target: a share that
+    /// grows with the length of a loop, one over that chance, and so explodes as the knob
+    /// nears 1.
+    Complement,
+}
+
+/// The fraction of the full step (in log space) a round takes.
+pub const DAMPING: f64 = 0.5;
+
+/// A share this close to its target (one point, about the noise of twenty episodes) leaves
+/// its knob as it is.
+pub const SETTLED: f64 = 0.01;
 
 impl Knob {
     /// The knob's value in `config`, a probability per decision.
@@ -40,14 +63,18 @@ impl Knob {
 }
 
 /// Every knob the fit moves. Kinds without a knob (`capacity`, `invalid`, `pass`, the
-/// Global tier's `battery_unsafe`) are reported but not fitted.
-pub const KNOBS: [Knob; 7] = [
+/// Global tier's `battery_unsafe`) are reported but not fitted. Two knobs drive the On-Device
+/// battery share: the hallucination's rate, and the habit of reading the prompt without its
+/// claimed and delivered marks (`llm.style.mark_blindness`), through whose revisit loops the
+/// real model comes to fly on a low battery.
+pub const KNOBS: [Knob; 8] = [
     Knob {
         setting: "llm.synthetic.sector_imbalance",
         tier: "global",
         kind: "sector_imbalance",
         get: |c| c.synthetic.sector_imbalance,
         set: |c, v| c.synthetic.sector_imbalance = v,
+        scale: Scale::Value,
     },
     Knob {
         setting: "llm.synthetic.duplicate_visit",
@@ -55,6 +82,7 @@ pub const KNOBS: [Knob; 7] = [
         kind: "duplicate_visit",
         get: |c| c.synthetic.duplicate_visit,
         set: |c, v| c.synthetic.duplicate_visit = v,
+        scale: Scale::Value,
     },
     Knob {
         setting: "llm.synthetic.inefficient_route",
@@ -62,6 +90,7 @@ pub const KNOBS: [Knob; 7] = [
         kind: "inefficient_route",
         get: |c| c.synthetic.inefficient_route,
         set: |c, v| c.synthetic.inefficient_route = v,
+        scale: Scale::Value,
     },
     Knob {
         setting: "llm.synthetic.battery_unsafe",
@@ -69,6 +98,15 @@ pub const KNOBS: [Knob; 7] = [
         kind: "battery_unsafe",
         get: |c| c.synthetic.battery_unsafe,
         set: |c, v| c.synthetic.battery_unsafe = v,
+        scale: Scale::Value,
+    },
+    Knob {
+        setting: "llm.style.mark_blindness",
+        tier: "on_device",
+        kind: "battery_unsafe",
+        get: |c| c.style.mark_blindness,
+        set: |c, v| c.style.mark_blindness = v,
+        scale: Scale::Complement,
     },
     Knob {
         setting: "llm.synthetic.no_fly",
@@ -76,6 +114,7 @@ pub const KNOBS: [Knob; 7] = [
         kind: "no_fly",
         get: |c| c.synthetic.no_fly,
         set: |c, v| c.synthetic.no_fly = v,
+        scale: Scale::Value,
     },
     Knob {
         setting: "llm.synthetic.malformed",
@@ -83,6 +122,7 @@ pub const KNOBS: [Knob; 7] = [
         kind: "malformed",
         get: |c| c.synthetic.malformed,
         set: |c, v| c.synthetic.malformed = v,
+        scale: Scale::Value,
     },
     Knob {
         setting: "llm.style.premature_return",
@@ -90,6 +130,7 @@ pub const KNOBS: [Knob; 7] = [
         kind: "no_progress",
         get: |c| c.style.premature_return,
         set: |c, v| c.style.premature_return = v,
+        scale: Scale::Value,
     },
 ];
 
@@ -106,7 +147,7 @@ impl Default for FitOptions {
     fn default() -> Self {
         FitOptions {
             seeds: (101..=120).collect(),
-            rounds: 10,
+            rounds: 60,
         }
     }
 }
@@ -242,12 +283,12 @@ pub fn fit_stand_in(
             );
             round.error += (want - got).abs();
             round.measured.insert(key, got);
-            let moved = if want == 0.0 {
-                0.0
-            } else if got > 0.0 {
-                now * want / got
-            } else {
-                (2.0 * now).max(want).max(0.01)
+            let moved = match k.scale {
+                _ if want == 0.0 => 0.0,
+                _ if (want - got).abs() <= SETTLED => now,
+                Scale::Value if got > 0.0 => now * (want / got).powf(DAMPING),
+                Scale::Value => (2.0 * now).max(want).max(0.01),
+                Scale::Complement => 1.0 - (1.0 - now) * (got / want).max(0.1).powf(DAMPING),
             };
             // Four decimals: the profile file reads as written, and the fit settles.
             (k.set)(&mut next, (moved.clamp(0.0, 1.0) * 1e4).round() / 1e4);

@@ -40,6 +40,14 @@ pub struct PlannerStyle {
     /// bias. Only scenarios with deadlines show due times. Default 0: the stand-in ignores
     /// them, as the draws of earlier versions did.
     pub urgency: f64,
+    /// On-Device: the probability per decision of reading the prompt without its marks, as a
+    /// small model does, in [0, 1]: it picks among the listed customers as if none were
+    /// claimed by another drone (so drones flock to the same customer), and with no customer
+    /// listed it names the last delivered one again (and, the next prompt hardly differing,
+    /// again: a loop that hovers the battery down). Its rate is lowered by the memory like a
+    /// duplicate visit's. Drawn after the fixed draws, only when positive, so at 0 the draws
+    /// are those of earlier versions. Default 0.
+    pub mark_blindness: f64,
 }
 
 impl Default for PlannerStyle {
@@ -53,6 +61,7 @@ impl Default for PlannerStyle {
             memory_factor: 0.5,
             follow_route: 0.9,
             urgency: 0.0,
+            mark_blindness: 0.0,
         }
     }
 }
@@ -69,11 +78,12 @@ impl PlannerStyle {
             memory_factor: 1.0,
             follow_route: 0.0,
             urgency: 0.0,
+            mark_blindness: 0.0,
         }
     }
 
     /// Each field with its name, its value and its allowed range `(low, high, high_included)`.
-    pub fn ranges(&self) -> [(&'static str, f64, f64, f64, bool); 8] {
+    pub fn ranges(&self) -> [(&'static str, f64, f64, f64, bool); 9] {
         [
             ("temperature", self.temperature, 0.0, 5.0, true),
             ("position_bias", self.position_bias, 0.0, 1.0, false),
@@ -89,6 +99,7 @@ impl PlannerStyle {
             ("memory_factor", self.memory_factor, 0.0, 1.0, true),
             ("follow_route", self.follow_route, 0.0, 1.0, true),
             ("urgency", self.urgency, 0.0, 10.0, true),
+            ("mark_blindness", self.mark_blindness, 0.0, 1.0, true),
         ]
     }
 }

@@ -7,5 +7,6 @@
 mod client;
 mod deadline_prompts;
 mod faults;
+mod mark_blindness;
 mod parse_fuzz;
 mod urgency;
