@@ -427,6 +427,8 @@ impl LearnedLayer {
         if let Some(seat) = self.seat.as_mut() {
             seat.end();
         }
+        // Hold times are of this episode's clock.
+        self.held_since.clear();
         for slot in &mut self.pending {
             if let Some(mut t) = slot.take() {
                 t.done = true;
