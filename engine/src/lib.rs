@@ -94,6 +94,7 @@ pub mod rng;
 pub mod routing;
 pub mod scenario;
 pub mod sim;
+pub mod smallest;
 mod spatial;
 pub mod time;
 pub mod trace;

@@ -8,6 +8,7 @@ use safegpt_engine::geometry::distance;
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
 use safegpt_engine::observation::{CustomerView, DroneView};
 use safegpt_engine::policy::Observation;
+use safegpt_engine::smallest::keep_smallest;
 use safegpt_engine::time::SimTime;
 use serde::Serialize;
 
@@ -329,10 +330,7 @@ pub fn on_device_state(
         None => Vec::new(),
     };
     let more = nearest.len().saturating_sub(max_customers);
-    if more > 0 && max_customers > 0 {
-        nearest.select_nth_unstable_by_key(max_customers - 1, |x| x.0);
-    }
-    nearest.truncate(max_customers);
+    keep_smallest(&mut nearest, max_customers, |a, b| a.0.cmp(&b.0));
     nearest.sort_unstable_by_key(|x| x.0);
     let all: Vec<CustomerLine> = nearest
         .iter()

@@ -93,6 +93,7 @@ use safegpt_engine::policy::{
     DroneView, Observation, Policy, PolicyData, SectorDecision, StopDecision,
 };
 use safegpt_engine::routing::{Costs, MatrixCosts, StopGraph, StopMetric};
+use safegpt_engine::smallest::keep_smallest;
 use safegpt_shield::constraints::{can_serve_one, nodes_keep_reserve};
 
 /// Distance from the warehouse under which a drone counts as over it (right after take-off),
@@ -269,14 +270,11 @@ impl Classical {
             .map(|c| (c.id, c.position))
             .collect();
         let window = CANDIDATE_WINDOW.max(4 * me.packages as usize);
-        if candidates.len() > window {
-            let key = |c: &(CustomerId, Point)| (distance(&me.position, &c.1), c.0);
-            candidates.select_nth_unstable_by(window - 1, |a, b| {
-                let (a, b) = (key(a), key(b));
-                a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
-            });
-            candidates.truncate(window);
-        }
+        let key = |c: &(CustomerId, Point)| (distance(&me.position, &c.1), c.0);
+        keep_smallest(&mut candidates, window, |a, b| {
+            let (a, b) = (key(a), key(b));
+            a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
+        });
         candidates.sort_by_key(|&(id, _)| id);
         let orders_seen = orders_seen(obs, sector);
         let k = (me.packages as usize).min(candidates.len());

@@ -4,13 +4,13 @@
 //! The tour runs from the drone through the customers it can still serve on this trip (the
 //! ones it has claimed, then its sector's unclaimed ones, nearest first, up to its packages)
 //! and home, ordered by the routing module's open-path solver over the flown leg lengths
-//! (paths around no-fly zones on the visibility graph): exact for up to [`EXACT_STOPS`]
+//! (paths around no-fly zones on the visibility graph): exact for up to [`exact_stops`]
 //! stops, the 2-opt family beyond. Customers are dropped, farthest first, until the whole
 //! tour keeps the reserve, so the tour is battery-feasible by construction. Tours are cached
 //! per drone and rebuilt when the drone's set of customers changes.
 //!
 //! Cost: the leg lengths are computed once per plan ([`StopLegs`], one matrix for the whole
-//! set), and every smaller tour is solved over that matrix. Up to [`EXACT_STOPS`] stops the
+//! set), and every smaller tour is solved over that matrix. Up to [`exact_stops`] stops the
 //! customers are dropped one at a time; beyond, the number kept is found by bisection, so a
 //! drone with hundreds of packages needs a logarithmic number of solves, not one per package.
 
@@ -20,13 +20,16 @@ use safegpt_engine::geometry::Point;
 use safegpt_engine::ids::{CustomerId, DroneId};
 use safegpt_engine::policy::Observation;
 use safegpt_engine::routing::{Costs, MatrixCosts, SolverOptions, solve_open};
+use safegpt_engine::smallest::keep_smallest;
 use std::collections::BTreeMap;
 
-/// Largest number of stops whose open path is solved exactly (the solver's default exact
-/// limit less the start and the warehouse). Larger sets are solved by the 2-opt family, and
-/// their feasibility and detours are found by the cheaper rules above and in
+/// Largest number of stops whose open path is solved exactly: the solver's default exact
+/// limit less the start and the warehouse (10). Larger sets are solved by the 2-opt family,
+/// and their feasibility and detours are found by the cheaper rules above and in
 /// [`crate::learned`]'s route cost.
-pub(crate) const EXACT_STOPS: usize = 10;
+pub(crate) fn exact_stops() -> usize {
+    SolverOptions::default().exact_up_to.saturating_sub(2)
+}
 
 /// Planned tours, one per drone.
 #[derive(Clone, Debug, Default)]
@@ -81,12 +84,7 @@ pub(crate) fn candidates(obs: &Observation<'_>, drone: DroneId) -> Vec<CustomerI
     let order =
         |a: &(f64, CustomerId), b: &(f64, CustomerId)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
     let room = (me.packages as usize).saturating_sub(claimed.len());
-    if room == 0 {
-        open.clear();
-    } else if room < open.len() {
-        open.select_nth_unstable_by(room - 1, order);
-        open.truncate(room);
-    }
+    keep_smallest(&mut open, room, order);
     open.sort_by(order);
     claimed.extend(open.into_iter().take(room).map(|(_, c)| c));
     claimed.truncate(me.packages as usize);
@@ -109,12 +107,12 @@ fn plan(obs: &Observation<'_>, drone: DroneId, set: &[CustomerId]) -> Vec<Custom
         legs.keeps_reserve(model, me.battery_j, 0, &path.stops)
             .then_some(path.stops)
     };
-    let found = if set.len() > EXACT_STOPS {
+    let found = if set.len() > exact_stops() {
         largest_feasible(set.len(), keeps)
     } else {
         None
     };
-    let stops = found.or_else(|| (1..=set.len().min(EXACT_STOPS)).rev().find_map(keeps));
+    let stops = found.or_else(|| (1..=set.len().min(exact_stops())).rev().find_map(keeps));
     stops
         .unwrap_or_default()
         .into_iter()
@@ -122,15 +120,15 @@ fn plan(obs: &Observation<'_>, drone: DroneId, set: &[CustomerId]) -> Vec<Custom
         .collect()
 }
 
-/// The largest `k` in `EXACT_STOPS + 1..=n` for which `keeps(k)` gives a tour, by bisection
+/// The largest `k` in `exact_stops() + 1..=n` for which `keeps(k)` gives a tour, by bisection
 /// (feasibility shrinks as customers are added, exactly for exact solves and nearly so for
-/// the heuristic); `None` when even `EXACT_STOPS + 1` fails.
+/// the heuristic); `None` when even `exact_stops() + 1` fails.
 fn largest_feasible(n: usize, keeps: impl Fn(usize) -> Option<Vec<usize>>) -> Option<Vec<usize>> {
     if let Some(tour) = keeps(n) {
         return Some(tour);
     }
     // Invariant: `keeps(hi)` fails; `best` is the tour of `lo` when `lo` was feasible.
-    let (mut lo, mut hi, mut best) = (EXACT_STOPS, n, None);
+    let (mut lo, mut hi, mut best) = (exact_stops(), n, None);
     while hi - lo > 1 {
         let mid = lo + (hi - lo) / 2;
         match keeps(mid) {

@@ -82,14 +82,7 @@ impl Neighbours {
                 // them gives the rows a full sort would, in O(n + k log k).
                 let order =
                     |a: &(f64, u32), b: &(f64, u32)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
-                if k < row.len() {
-                    if k == 0 {
-                        row.clear();
-                    } else {
-                        row.select_nth_unstable_by(k - 1, order);
-                        row.truncate(k);
-                    }
-                }
+                crate::smallest::keep_smallest(&mut row, k, order);
                 row.sort_by(order);
                 row
             })

@@ -11,11 +11,11 @@
 //! which flies tours, pays little.
 //!
 //! The leg lengths are computed once per decision ([`StopLegs`]). For sets of more than
-//! [`EXACT_STOPS`] customers the path after `c` is not solved again: it is the planned tour
+//! [`crate::route::exact_stops`] customers the path after `c` is not solved again: it is the planned tour
 //! with `c` (or the dropped customer) taken out, flown from `c`, an upper bound on the
 //! shortest path found in `O(n)` per candidate.
 
-use crate::route::{EXACT_STOPS, StopLegs, candidates};
+use crate::route::{StopLegs, candidates, exact_stops};
 use safegpt_engine::ids::{CustomerId, DroneId};
 use safegpt_engine::policy::Observation;
 
@@ -94,7 +94,7 @@ impl Baseline {
             .collect();
         let leg = world.leg_length_m(&me.position, &target.position);
         let after = match own {
-            Some(node) if self.set.len() <= EXACT_STOPS => {
+            Some(node) if self.set.len() <= exact_stops() => {
                 self.legs.open_path(node, &rest, None).map(|p| p.length_m)
             }
             Some(node) => Some(self.along_tour(node, dropped, |n| self.legs.leg_m(node, n))),
@@ -106,7 +106,7 @@ impl Baseline {
                     .collect();
                 if row.iter().any(|x| !x.is_finite()) {
                     None
-                } else if self.set.len() <= EXACT_STOPS {
+                } else if self.set.len() <= exact_stops() {
                     self.legs
                         .open_path(0, &rest, Some(&row))
                         .map(|p| p.length_m)
