@@ -38,7 +38,7 @@ pub fn generate(scenario: &Scenario) -> Vec<CustomerSeed> {
         .collect();
     // Paths around the zones, built only when a generated point's straight line from the
     // warehouse is blocked (most worlds never need them).
-    let mut paths: Option<crate::routing::ObstaclePaths> = None;
+    let mut paths: Option<std::sync::Arc<crate::routing::ObstaclePaths>> = None;
     for (gi, group) in scenario.customers.generated.iter().enumerate() {
         let mut rng = rng::stream(scenario.seed, "demand", gi as u64);
         let times = arrival_times(&mut rng, group.count, &group.arrivals);
@@ -91,7 +91,7 @@ fn uniform_in(rng: &mut StreamRng, b: &Bounds) -> Point {
 fn allowed(
     world: &WorldSpec,
     p: &Point,
-    paths: &mut Option<crate::routing::ObstaclePaths>,
+    paths: &mut Option<std::sync::Arc<crate::routing::ObstaclePaths>>,
 ) -> bool {
     if !world.bounds.contains(p) || world.no_fly_zones.iter().any(|z| z.zone.contains(p)) {
         return false;
@@ -105,7 +105,7 @@ fn allowed(
     }
     let paths = paths.get_or_insert_with(|| {
         let zones: Vec<_> = world.no_fly_zones.iter().map(|z| z.zone.clone()).collect();
-        crate::routing::ObstaclePaths::new(&zones)
+        crate::routing::ObstaclePaths::shared(&zones)
     });
     paths.length_m(&world.warehouse, p).is_ok()
 }
@@ -114,7 +114,7 @@ fn place(
     rng: &mut StreamRng,
     world: &WorldSpec,
     placement: &Placement,
-    paths: &mut Option<crate::routing::ObstaclePaths>,
+    paths: &mut Option<std::sync::Arc<crate::routing::ObstaclePaths>>,
 ) -> Point {
     let mut last = world.warehouse;
     for _ in 0..MAX_REDRAWS {

@@ -86,6 +86,7 @@ pub mod energy;
 pub mod fleet;
 pub mod geometry;
 pub mod ids;
+pub mod leg_memo;
 pub mod observation;
 pub mod policy;
 pub mod queue;

@@ -234,6 +234,39 @@ pub fn solve_open<C: Costs + ?Sized>(
         path.retain(|&v| v != e);
         path.push(e);
     }
+    Ok(improve_open(
+        costs,
+        path,
+        end,
+        &nb,
+        Some((started, options)),
+    ))
+}
+
+/// Improves the open path `path` (a permutation of every node of `costs`, from its first node
+/// to its last) by the local search of [`solve_open`] alone, without its perturbation rounds:
+/// the repair after a stop is added to or removed from a solved path, far cheaper than
+/// solving again. Both ends stay where they are, and the result is never longer.
+pub fn repair_open<C: Costs + ?Sized>(costs: &C, path: Vec<usize>, neighbours: usize) -> Tour {
+    if path.len() < 4 {
+        return Tour::new(costs, path, false);
+    }
+    let nb = costs.neighbours(neighbours.max(1));
+    let end = path.last().copied();
+    improve_open(costs, path, end, &nb, None)
+}
+
+/// The local search over `path` with a dummy node tying its ends; with `ils`, the
+/// perturbation rounds of `options` within its budget from `started`.
+fn improve_open<C: Costs + ?Sized>(
+    costs: &C,
+    path: Vec<usize>,
+    end: Option<usize>,
+    nb: &Neighbours,
+    ils: Option<(Instant, &SolverOptions)>,
+) -> Tour {
+    let n = costs.len();
+    let start = path[0];
     let path_len = tour_length(costs, &path, false);
     let with = open::WithDummy {
         inner: costs,
@@ -241,14 +274,16 @@ pub fn solve_open<C: Costs + ?Sized>(
         end,
         big: 2.0 * path_len + 1.0,
     };
-    let nb = with.patch(&nb);
+    let nb = with.patch(nb);
     let mut order = Vec::with_capacity(n + 1);
     order.push(n);
     order.extend_from_slice(&path);
     let mut ls = LocalSearch::new(&with, &nb, &order, Moves::ALL);
     ls.push_all();
     ls.run();
-    ils::iterate(&mut ls, options.budget(started), options.seed);
+    if let Some((started, options)) = ils {
+        ils::iterate(&mut ls, options.budget(started), options.seed);
+    }
     let mut result = ls.order_from(n);
     result.remove(0);
     if result.first() != Some(&start) {
@@ -259,5 +294,5 @@ pub fn solve_open<C: Costs + ?Sized>(
     if !valid {
         result = path;
     }
-    Ok(Tour::new(costs, result, false))
+    Tour::new(costs, result, false)
 }

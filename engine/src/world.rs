@@ -18,7 +18,10 @@ pub struct World {
     /// Length of one decision step, seconds.
     pub step_s: f64,
     /// Shortest paths around the no-fly zones (none when there are no zones).
-    pub paths: Option<crate::routing::ObstaclePaths>,
+    /// Built once per set of zones in a process and shared ([`crate::routing::ObstaclePaths::shared`]).
+    pub paths: Option<std::sync::Arc<crate::routing::ObstaclePaths>>,
+    /// The leg lengths around the zones found so far this episode ([`crate::leg_memo`]).
+    legs: crate::leg_memo::LegMemo,
 }
 
 impl World {
@@ -40,9 +43,15 @@ impl World {
                     .iter()
                     .map(|z| z.zone.clone())
                     .collect();
-                crate::routing::ObstaclePaths::new(&zones)
+                crate::routing::ObstaclePaths::shared(&zones)
             }),
+            legs: crate::leg_memo::LegMemo::default(),
         }
+    }
+
+    /// What the episode's leg memo holds ([`crate::leg_memo`]; empty without zones).
+    pub fn leg_memo_stats(&self) -> crate::leg_memo::MemoStats {
+        self.legs.stats()
     }
 
     /// The warehouse position, metres.
@@ -73,7 +82,7 @@ impl World {
     /// Flown length from `a` to `b`, metres, or `None` when no path around the zones exists.
     pub fn reachable_leg_m(&self, a: &Point, b: &Point) -> Option<f64> {
         match &self.paths {
-            Some(paths) => paths.length_m(a, b).ok(),
+            Some(paths) => self.legs.length_m(paths, a, b),
             None => Some(distance(a, b)),
         }
     }
@@ -84,7 +93,7 @@ impl World {
     /// `n` points and `V` zone corners instead of `n²` separate searches.
     pub fn leg_lengths_m(&self, points: &[Point]) -> Option<crate::routing::MatrixCosts> {
         match &self.paths {
-            Some(paths) => paths.distance_matrix(points).ok(),
+            Some(paths) => self.legs.matrix(paths, points),
             None => Some(crate::routing::MatrixCosts::from_fn(
                 points.len(),
                 |i, j| distance(&points[i], &points[j]),

@@ -298,7 +298,7 @@ impl Classical {
             me.position,
             &stops,
             StopMetric::Distance,
-            world.paths.as_ref(),
+            world.paths.as_deref(),
         ) {
             Ok(g) => g.lengths_m().clone(),
             Err(_) => leg_matrix(world, me.position, &stops),

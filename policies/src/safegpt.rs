@@ -188,7 +188,9 @@ impl Wrapper for SafeGpt {
         };
         let trip = self.planner.route_trip(drone);
         self.layer.set_hard_override(f.overridden);
-        let d = self.layer.stop_on_route(obs, drone, admissible, trip);
+        let d =
+            self.layer
+                .stop_on_route_with(obs, drone, admissible, trip, &mut self.shield.routes);
         let action = match d.action {
             Action::Stop(a) => a,
             Action::Sector(_) => StopDecision::ReturnToBase,
@@ -226,5 +228,6 @@ impl Wrapper for SafeGpt {
 
     fn wrapper_end(&mut self) {
         self.layer.end();
+        self.shield.routes = Default::default();
     }
 }

@@ -32,6 +32,7 @@ pub use checkpoint::Checkpoint;
 
 use crate::constraints::{check_sector, check_stop};
 use crate::hard::{RuleSet, can_hover};
+use crate::route::Routes;
 use agent::Picked;
 use buffer::{Transition, rows};
 use features::{
@@ -130,6 +131,8 @@ pub struct LearnedLayer {
     /// When the layer began keeping each drone on the ground while a sector was open to it,
     /// seconds (see [`AgentConfig::max_ground_hold_s`]).
     held_since: BTreeMap<DroneId, f64>,
+    /// Planned tours, when the layer decides without a hard layer's cache to share.
+    routes: Routes,
     /// Running totals.
     pub stats: LearnedStats,
 }
@@ -157,6 +160,7 @@ impl LearnedLayer {
             hard_override: false,
             screen: Screen::HardLayer,
             held_since: BTreeMap::new(),
+            routes: Routes::default(),
             stats: LearnedStats::default(),
         }
     }
@@ -234,6 +238,23 @@ impl LearnedLayer {
         proposal: Option<StopDecision>,
         trip: Option<&[CustomerId]>,
     ) -> Decided {
+        let mut routes = std::mem::take(&mut self.routes);
+        let d = self.stop_on_route_with(obs, drone, proposal, trip, &mut routes);
+        self.routes = routes;
+        d
+    }
+
+    /// [`LearnedLayer::stop_on_route`] with the planned tours taken from `routes`, the hard
+    /// layer's cache when a policy runs both layers, so the two share one solve per drone
+    /// and decision.
+    pub fn stop_on_route_with(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        proposal: Option<StopDecision>,
+        trip: Option<&[CustomerId]>,
+        routes: &mut Routes,
+    ) -> Decided {
         let cands = stop_candidates(
             obs,
             drone,
@@ -242,6 +263,7 @@ impl LearnedLayer {
             &self.reward,
             &self.scale,
             self.screen,
+            routes,
         );
         let cands = self.agent_view(cands);
         let cands = self.no_empty_sortie(obs, drone, cands);
@@ -429,6 +451,7 @@ impl LearnedLayer {
         }
         // Hold times are of this episode's clock.
         self.held_since.clear();
+        self.routes = Routes::default();
         for slot in &mut self.pending {
             if let Some(mut t) = slot.take() {
                 t.done = true;

@@ -19,9 +19,10 @@ use safegpt_engine::fleet::AircraftModel;
 use safegpt_engine::geometry::Point;
 use safegpt_engine::ids::{CustomerId, DroneId};
 use safegpt_engine::policy::Observation;
-use safegpt_engine::routing::{Costs, MatrixCosts, SolverOptions, solve_open};
+use safegpt_engine::routing::{Costs, MatrixCosts, SolverOptions, repair_open, solve_open};
 use safegpt_engine::smallest::keep_smallest;
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 /// Largest number of stops whose open path is solved exactly: the solver's default exact
 /// limit less the start and the warehouse (10). Larger sets are solved by the 2-opt family,
@@ -31,36 +32,248 @@ pub(crate) fn exact_stops() -> usize {
     SolverOptions::default().exact_up_to.saturating_sub(2)
 }
 
-/// Planned tours, one per drone.
+/// A drone's planned open path: from where it stands through a set of customers and home,
+/// over the set's legs. The one solve that the hard layer's fallback tour and the learned
+/// layer's route cost share ([`Routes::planned`]).
+#[derive(Debug)]
+pub struct PlannedTour {
+    /// The customers, in the order given (node `i + 1` of [`Self::legs`] is `set[i]`).
+    pub set: Vec<CustomerId>,
+    /// The legs among the start, the set and the warehouse.
+    pub(crate) legs: StopLegs,
+    /// The visiting order, as [`StopLegs`] nodes.
+    pub(crate) nodes: Vec<usize>,
+    /// Length from the start through every customer of the set to the warehouse, metres.
+    pub length_m: f64,
+    /// Repairs since the last solve from scratch (0 for a solved tour).
+    pub repairs: u32,
+}
+
+impl PlannedTour {
+    /// The customers in visiting order.
+    pub fn order(&self) -> Vec<CustomerId> {
+        self.nodes.iter().map(|&n| self.set[n - 1]).collect()
+    }
+}
+
+/// How [`Routes`] answered, for the scale report and the cache tests.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RouteStats {
+    /// Open paths solved from scratch.
+    pub solved: u64,
+    /// Answers derived from the drone's previous tour: a served stop taken off its front
+    /// (and, beyond the exact limit, stops added by cheapest insertion), then repaired.
+    pub repaired: u64,
+    /// Answers given again unchanged (same set, same start).
+    pub reused: u64,
+}
+
+/// The tours kept for one drone: its last few planned tours, most recent last, and the
+/// reserve-keeping tour of the hard layer with the charge it was planned for.
+#[derive(Clone, Debug, Default)]
+struct Kept {
+    planned: Vec<(PointBits, Arc<PlannedTour>)>,
+    feasible: Option<(PointBits, u64, Vec<CustomerId>, Vec<CustomerId>)>,
+}
+
+/// Planned tours per drone (hard layer and learned layer together).
+///
+/// A tour depends on the drone's customers (the set and its order), its position, and, for
+/// the hard layer's reserve-keeping tour, its charge; an answer is kept under exactly those
+/// and given again only when all of them are bit for bit the same. When the drone has served
+/// the first stop of its last tour and stands there, the rest of that tour is its new tour:
+/// within the exact limit that suffix is itself optimal (a shortest path's tail is a shortest
+/// path), beyond it the suffix, with any new customers inserted where they cost least, is
+/// repaired by the solver's local search ([`safegpt_engine::routing::repair_open`]) instead
+/// of solved again.
 #[derive(Clone, Debug, Default)]
 pub struct Routes {
-    cache: BTreeMap<DroneId, (Vec<CustomerId>, Vec<CustomerId>)>,
-    /// Tours solved (cache misses).
-    pub solved: u64,
+    kept: BTreeMap<DroneId, Kept>,
+    /// How the answers were found.
+    pub stats: RouteStats,
+}
+
+/// Tours kept per drone: the hard layer's set and the fleet plan's trip can differ.
+const KEPT_PER_DRONE: usize = 2;
+
+type PointBits = (u64, u64);
+
+fn bits(p: &Point) -> PointBits {
+    (p.x.to_bits(), p.y.to_bits())
 }
 
 impl Routes {
-    /// The planned tour of airborne `drone`, in visiting order (empty when no customer fits).
+    /// The planned tour of airborne `drone` (the hard layer's: reserve-keeping), in visiting
+    /// order; empty when no customer fits.
     pub fn tour(&mut self, obs: &Observation<'_>, drone: DroneId) -> Vec<CustomerId> {
+        let (Some(me), Some(model)) = (obs.drone(drone), obs.aircraft(drone)) else {
+            return Vec::new();
+        };
         let set = candidates(obs, drone);
-        let mut key = set.clone();
-        key.sort_unstable();
-        if let Some((cached_key, order)) = self.cache.get(&drone) {
-            if *cached_key == key {
+        let at = bits(&me.position);
+        let charge = me.battery_j.to_bits();
+        if let Some((p, c, s, order)) = self.kept.get(&drone).and_then(|k| k.feasible.as_ref()) {
+            if *p == at && *c == charge && *s == set {
+                self.stats.reused += 1;
                 return order.clone();
             }
         }
-        self.solved += 1;
-        let order = plan(obs, drone, &set);
-        self.cache.insert(drone, (key, order.clone()));
+        let order = match self.planned(obs, drone, set.clone()) {
+            None => Vec::new(),
+            Some(full) if full.legs.keeps_reserve(model, me.battery_j, 0, &full.nodes) => {
+                full.order()
+            }
+            Some(full) => keep_reserve(&full.legs, model, me.battery_j, &set),
+        };
+        self.kept.entry(drone).or_default().feasible = Some((at, charge, set, order.clone()));
         order
     }
+
+    /// The shortest open path (exact up to [`exact_stops`] customers, the 2-opt family
+    /// beyond) from airborne `drone` through `set` (in this order: node `i + 1` is `set[i]`)
+    /// and home; `None` when `set` is empty or some leg has no path around the zones.
+    pub fn planned(
+        &mut self,
+        obs: &Observation<'_>,
+        drone: DroneId,
+        set: Vec<CustomerId>,
+    ) -> Option<Arc<PlannedTour>> {
+        let me = obs.drone(drone)?;
+        if set.is_empty() {
+            return None;
+        }
+        let at = bits(&me.position);
+        let kept = self.kept.entry(drone).or_default();
+        if let Some((_, hit)) = kept.planned.iter().find(|(p, t)| *p == at && t.set == set) {
+            self.stats.reused += 1;
+            return Some(hit.clone());
+        }
+        let legs = StopLegs::of(obs, me.position, &set)?;
+        let derived = kept
+            .planned
+            .iter()
+            .rev()
+            .find_map(|(_, last)| follow_on(obs, last, &set, &legs));
+        let tour = match derived {
+            Some((nodes, repairs)) => {
+                self.stats.repaired += 1;
+                let length_m = path_length(&legs, &nodes);
+                PlannedTour {
+                    set,
+                    legs,
+                    nodes,
+                    length_m,
+                    repairs,
+                }
+            }
+            None => {
+                self.stats.solved += 1;
+                let all: Vec<usize> = (1..=set.len()).collect();
+                let path = legs.open_path(0, &all, None)?;
+                PlannedTour {
+                    set,
+                    legs,
+                    nodes: path.stops,
+                    length_m: path.length_m,
+                    repairs: 0,
+                }
+            }
+        };
+        let tour = Arc::new(tour);
+        if kept.planned.len() == KEPT_PER_DRONE {
+            kept.planned.remove(0);
+        }
+        kept.planned.push((at, tour.clone()));
+        Some(tour)
+    }
+}
+
+/// The new tour over `set` (from the drone's position, node 0 of `legs`) derived from `last`,
+/// when the drone stands at `last`'s first stop, has served it, and keeps the rest: within
+/// the exact limit only when `set` is exactly the rest (then the rest of the order is the
+/// optimum), beyond it also when customers were added (cheapest insertion, then repair), up
+/// to [`MAX_REPAIRS`] repairs in a row and [`MAX_INSERTED`] new customers at a time.
+/// Returns the nodes and the repair count.
+fn follow_on(
+    obs: &Observation<'_>,
+    last: &PlannedTour,
+    set: &[CustomerId],
+    legs: &StopLegs,
+) -> Option<(Vec<usize>, u32)> {
+    let (&first, rest) = last.nodes.split_first()?;
+    let served = last.set[first - 1];
+    let here = obs.customer(served)?;
+    if !here.served || bits(&here.position) != bits(&legs.points[0]) {
+        return None;
+    }
+    let node_of: BTreeMap<CustomerId, usize> =
+        set.iter().enumerate().map(|(i, &c)| (c, i + 1)).collect();
+    // The rest of the old order that is still in the set, in the new numbering.
+    let mut nodes: Vec<usize> = rest
+        .iter()
+        .filter_map(|&n| node_of.get(&last.set[n - 1]).copied())
+        .collect();
+    let dropped = nodes.len() != rest.len();
+    let added: Vec<usize> = (1..=set.len()).filter(|n| !nodes.contains(n)).collect();
+    if set.len() <= exact_stops() {
+        // Exact: only a pure suffix of an exact solve is known to be optimal.
+        let exact_before = last.set.len() <= exact_stops();
+        return (exact_before && !dropped && added.is_empty()).then_some((nodes, 0));
+    }
+    if last.repairs >= MAX_REPAIRS || added.len() > MAX_INSERTED {
+        return None;
+    }
+    for n in added {
+        insert_cheapest(legs, &mut nodes, n);
+    }
+    let path: Vec<usize> = std::iter::once(0)
+        .chain(nodes)
+        .chain(std::iter::once(legs.home()))
+        .collect();
+    let repaired = repair_open(&legs.legs, path, SolverOptions::default().neighbours);
+    let order = repaired.order();
+    Some((order[1..order.len() - 1].to_vec(), last.repairs + 1))
+}
+
+/// Repairs in a row before a tour beyond the exact limit is solved from scratch again: each
+/// repair is a local optimum near the last one, and on issue 32's random episodes a chain of
+/// them drifted up to 3.4 % above a fresh solve when it was unbounded.
+const MAX_REPAIRS: u32 = 4;
+/// Most customers inserted into a tour at once; more and it is solved again.
+const MAX_INSERTED: usize = 3;
+
+/// Inserts node `n` into the open path `nodes` (from node 0 to the warehouse) where it
+/// lengthens it least (the first such place).
+fn insert_cheapest(legs: &StopLegs, nodes: &mut Vec<usize>, n: usize) {
+    let home = legs.home();
+    let mut best = (f64::INFINITY, 0);
+    for i in 0..=nodes.len() {
+        let a = if i == 0 { 0 } else { nodes[i - 1] };
+        let b = nodes.get(i).copied().unwrap_or(home);
+        let delta = legs.leg_m(a, n) + legs.leg_m(n, b) - legs.leg_m(a, b);
+        if delta < best.0 {
+            best = (delta, i);
+        }
+    }
+    nodes.insert(best.1, n);
+}
+
+/// The length of the path from node 0 through `nodes` to the warehouse, metres, summed in
+/// visiting order (as the solver sums its tours).
+fn path_length(legs: &StopLegs, nodes: &[usize]) -> f64 {
+    let mut length = 0.0;
+    let mut at = 0;
+    for &n in nodes.iter().chain(std::iter::once(&legs.home())) {
+        length += legs.leg_m(at, n);
+        at = n;
+    }
+    length
 }
 
 /// The customers `drone` can still serve on this trip: its claimed ones first, then its
 /// sector's unclaimed ones by flown distance (ties by id), up to its packages. Unreachable
 /// customers are left out.
-pub(crate) fn candidates(obs: &Observation<'_>, drone: DroneId) -> Vec<CustomerId> {
+pub fn candidates(obs: &Observation<'_>, drone: DroneId) -> Vec<CustomerId> {
     let Some(me) = obs.drone(drone) else {
         return Vec::new();
     };
@@ -91,20 +304,19 @@ pub(crate) fn candidates(obs: &Observation<'_>, drone: DroneId) -> Vec<CustomerI
     claimed
 }
 
-/// The shortest open path from the drone through `set` to the warehouse that keeps the
-/// reserve, dropping the last-chosen customers until one does.
-fn plan(obs: &Observation<'_>, drone: DroneId, set: &[CustomerId]) -> Vec<CustomerId> {
-    let (Some(me), Some(model)) = (obs.drone(drone), obs.aircraft(drone)) else {
-        return Vec::new();
-    };
-    let Some(legs) = StopLegs::of(obs, me.position, set) else {
-        return Vec::new();
-    };
+/// The shortest open path from the drone (node 0 of `legs`) through a prefix of `set` to
+/// the warehouse that keeps the reserve, dropping the last-chosen customers until one does.
+fn keep_reserve(
+    legs: &StopLegs,
+    model: &AircraftModel,
+    battery_j: f64,
+    set: &[CustomerId],
+) -> Vec<CustomerId> {
     // The tour over the first `k` customers of `set`, when it keeps the reserve.
     let keeps = |k: usize| -> Option<Vec<usize>> {
         let through: Vec<usize> = (1..=k).collect();
         let path = legs.open_path(0, &through, None)?;
-        legs.keeps_reserve(model, me.battery_j, 0, &path.stops)
+        legs.keeps_reserve(model, battery_j, 0, &path.stops)
             .then_some(path.stops)
     };
     let found = if set.len() > exact_stops() {
@@ -153,6 +365,7 @@ pub(crate) struct OpenPath {
 /// Flown leg lengths among a start point, some customers and the warehouse, computed once
 /// ([`safegpt_engine::world::World::leg_lengths_m`]). Node 0 is the start, nodes `1..=n` the
 /// customers in the order given, node `n + 1` the warehouse.
+#[derive(Debug)]
 pub(crate) struct StopLegs {
     /// The nodes' positions, metres.
     pub points: Vec<Point>,

@@ -56,6 +56,7 @@ mod shield_properties;
 mod shield_regressions;
 mod sweep;
 mod sweep_chunks;
+mod tour_cache;
 mod tour_fallback;
 mod user_snapshot_example;
 mod viewer;

@@ -92,6 +92,33 @@ impl ObstaclePaths {
     /// Sides of the polygon that stands in for a circular zone, by default.
     pub const DEFAULT_CIRCLE_SIDES: usize = 32;
 
+    /// [`Self::new`], shared: the same zones give the same prepared graph, so the last few
+    /// zone sets prepared in this process are kept and handed out again. Every episode of a
+    /// scenario (training runs thousands) has the same zones and draws only new customers,
+    /// so the graph and its all-pairs corner distances are built once per world, not per
+    /// episode. The result is the one [`Self::new`] would build, whichever thread asks first.
+    pub fn shared(zones: &[Zone]) -> std::sync::Arc<ObstaclePaths> {
+        /// Zone sets kept; a sweep over a few maps stays within it.
+        const KEPT: usize = 8;
+        type Kept = Vec<(Vec<Zone>, std::sync::Arc<ObstaclePaths>)>;
+        static PREPARED: std::sync::Mutex<Kept> = std::sync::Mutex::new(Vec::new());
+        if let Ok(kept) = PREPARED.lock() {
+            if let Some((_, p)) = kept.iter().find(|(z, _)| z.as_slice() == zones) {
+                return p.clone();
+            }
+        }
+        let prepared = std::sync::Arc::new(ObstaclePaths::new(zones));
+        if let Ok(mut kept) = PREPARED.lock() {
+            if !kept.iter().any(|(z, _)| z.as_slice() == zones) {
+                if kept.len() == KEPT {
+                    kept.remove(0);
+                }
+                kept.push((zones.to_vec(), prepared.clone()));
+            }
+        }
+        prepared
+    }
+
     /// Prepares `zones` with circles approximated by [`Self::DEFAULT_CIRCLE_SIDES`] sides.
     pub fn new(zones: &[Zone]) -> ObstaclePaths {
         Self::with_circle_sides(zones, Self::DEFAULT_CIRCLE_SIDES)
@@ -171,8 +198,10 @@ impl ObstaclePaths {
         }
     }
 
-    /// The waypoints visible from `p`, with their distances, metres.
-    fn visible_from(&self, p: &Point) -> Vec<(usize, f64)> {
+    /// The waypoints visible from `p` (the straight segment to them enters no zone), with
+    /// their distances, metres: what every query through `p` needs, so callers that ask
+    /// about the same points again may keep it ([`Self::length_seen_m`]).
+    pub fn visible_from(&self, p: &Point) -> Vec<(usize, f64)> {
         self.graph
             .node_indices()
             .filter_map(|n| {
@@ -218,20 +247,42 @@ impl ObstaclePaths {
         })
     }
 
+    /// [`Self::length_m`] with the waypoints visible from each end given
+    /// ([`Self::visible_from`] of `a` and of `b`): the same result, bit for bit.
+    pub fn length_seen_m(
+        &self,
+        a: &Point,
+        b: &Point,
+        seen: impl FnMut(&Point) -> std::sync::Arc<[(usize, f64)]>,
+    ) -> Result<f64, PathError> {
+        Ok(self
+            .best_link_seen(a, b, seen)?
+            .map_or_else(|| distance(a, b), |l| l.length_m))
+    }
+
     /// How the shortest path from `a` to `b` uses the waypoints: `None` when the straight
     /// segment is clear, otherwise the first and last waypoint and the total length.
     fn best_link(&self, a: &Point, b: &Point) -> Result<Option<Link>, PathError> {
+        self.best_link_seen(a, b, |p| self.visible_from(p).into())
+    }
+
+    fn best_link_seen(
+        &self,
+        a: &Point,
+        b: &Point,
+        mut seen: impl FnMut(&Point) -> std::sync::Arc<[(usize, f64)]>,
+    ) -> Result<Option<Link>, PathError> {
         self.check_endpoint(a)?;
         self.check_endpoint(b)?;
         if self.is_clear(a, b) {
             return Ok(None);
         }
-        let (va, vb) = (self.visible_from(a), self.visible_from(b));
+        let (va, vb) = (seen(a), seen(b));
         let v = self.graph.node_count();
         let mut best: Option<Link> = None;
-        for &(u, du) in &va {
+        for &(u, du) in va.iter() {
             let row = &self.between[u * v..(u + 1) * v];
-            for &(w, dw) in &vb {
+            for &(w, dw) in vb.iter() {
                 let length_m = du + row[w] + dw;
                 if length_m < best.as_ref().map_or(f64::INFINITY, |l| l.length_m) {
                     best = Some(Link {
@@ -268,18 +319,30 @@ impl ObstaclePaths {
     /// About `O(n V² + n² V)` for `n` points and `V` waypoints, far below `n²` separate
     /// queries.
     pub fn distance_matrix(&self, points: &[Point]) -> Result<MatrixCosts, PathError> {
+        self.distance_matrix_seen(points, |p| self.visible_from(p).into())
+    }
+
+    /// [`Self::distance_matrix`] with the waypoints visible from each point given (as in
+    /// [`Self::length_seen_m`]). Entry `(i, j)`, `i < j`, equals
+    /// `length_m(points[i], points[j])` bit for bit (the same sums, and a floating-point
+    /// minimum commutes with adding the last leg), and `(j, i)` is the same number.
+    pub fn distance_matrix_seen(
+        &self,
+        points: &[Point],
+        mut seen: impl FnMut(&Point) -> std::sync::Arc<[(usize, f64)]>,
+    ) -> Result<MatrixCosts, PathError> {
         for p in points {
             self.check_endpoint(p)?;
         }
         let n = points.len();
         let v = self.graph.node_count();
-        let seen: Vec<Vec<(usize, f64)>> = points.iter().map(|p| self.visible_from(p)).collect();
+        let seen: Vec<std::sync::Arc<[(usize, f64)]>> = points.iter().map(&mut seen).collect();
         let mut cells = vec![0.0; n * n];
         let mut via = vec![f64::INFINITY; v];
         for i in 0..n {
             // via[w]: shortest from point i to waypoint w through the graph.
             via.fill(f64::INFINITY);
-            for &(u, du) in &seen[i] {
+            for &(u, du) in seen[i].iter() {
                 let row = &self.between[u * v..(u + 1) * v];
                 for (w, slot) in via.iter_mut().enumerate() {
                     *slot = slot.min(du + row[w]);

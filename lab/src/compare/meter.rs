@@ -36,6 +36,8 @@ pub struct Meter {
     note: Option<PolicyData>,
     /// The counts so far.
     pub metered: Metered,
+    /// Planned tours for the route cost ([`safegpt_shield::route`]).
+    routes: safegpt_shield::route::Routes,
 }
 
 impl Meter {
@@ -47,6 +49,7 @@ impl Meter {
             scale,
             note: None,
             metered: Metered::default(),
+            routes: Default::default(),
         }
     }
 
@@ -57,7 +60,14 @@ impl Meter {
         action: Action,
         bad: Vec<Violation>,
     ) {
-        let (r, c) = score(obs, drone, action, &self.spec, &self.scale);
+        let (r, c) = score(
+            obs,
+            drone,
+            action,
+            &self.spec,
+            &self.scale,
+            &mut self.routes,
+        );
         let m = &mut self.metered;
         m.decisions += 1;
         m.episode_return += r;

@@ -660,16 +660,25 @@ impl Agent {
 
         // TD targets through the executed policy at s' (the actor's distribution with the
         // override applied, which is part of the policy) and the target critics.
-        let next_p = {
-            let logits = with_prior(
-                self.actor.predict(next.view()).column(0).to_vec(),
-                next.view(),
-                cfg.trust_prior,
-            );
-            segment_softmax(&logits, &next_segments)
-        };
-        let next_r = t.q_reward.predict(next.view());
-        let next_c = cost_q(next.view(), &t.q_cost.predict(next.view()));
+        // The three networks are independent here and below, so they run side by side on the
+        // rayon pool; each computes exactly what it would alone, so the result does not
+        // depend on the number of threads.
+        let (next_p, (next_r, next_c)) = rayon::join(
+            || {
+                let logits = with_prior(
+                    self.actor.predict(next.view()).column(0).to_vec(),
+                    next.view(),
+                    cfg.trust_prior,
+                );
+                segment_softmax(&logits, &next_segments)
+            },
+            || {
+                rayon::join(
+                    || t.q_reward.predict(next.view()),
+                    || cost_q(next.view(), &t.q_cost.predict(next.view())),
+                )
+            },
+        );
         let lambdas = self.lagrange.values();
         let mut y_r = Array2::zeros((n, 1));
         let mut y_c = Array2::zeros((n, COST_CHANNELS));
@@ -710,33 +719,41 @@ impl Agent {
                 };
             }
         }
-        let (loss_r, grad_r) = critic_loss(&self.q_reward, chosen.view(), y_r.view());
-        let (loss_c, grad_c) = critic_loss(&self.q_cost, chosen.view(), y_c.view());
-
-        // Actor scores from the current critics.
-        let q_r = self.q_reward.predict(current.view());
-        let q_c = self.cost_values(current.view());
-        let norm = 1.0 + self.lagrange.sum();
-        let mut scores = vec![0.0; current.nrows()];
-        for (i, tr) in batch.iter().enumerate() {
-            let (start, _) = current_segments[i];
-            for (k, s) in scores[start..start + tr.len()].iter_mut().enumerate() {
-                let row = start + k;
-                let penalty: f64 = (0..COST_CHANNELS).map(|c| lambdas[c] * q_c[[row, c]]).sum();
-                let dev = match tr.proposal {
-                    Some(p) if p != k => cfg.eta,
-                    _ => 0.0,
-                };
-                *s = (q_r[[row, 0]] - penalty - dev) / norm;
+        let actor_step = || {
+            // Actor scores from the current critics.
+            let q_r = self.q_reward.predict(current.view());
+            let q_c = self.cost_values(current.view());
+            let norm = 1.0 + self.lagrange.sum();
+            let mut scores = vec![0.0; current.nrows()];
+            for (i, tr) in batch.iter().enumerate() {
+                let (start, _) = current_segments[i];
+                for (k, s) in scores[start..start + tr.len()].iter_mut().enumerate() {
+                    let row = start + k;
+                    let penalty: f64 = (0..COST_CHANNELS).map(|c| lambdas[c] * q_c[[row, c]]).sum();
+                    let dev = match tr.proposal {
+                        Some(p) if p != k => cfg.eta,
+                        _ => 0.0,
+                    };
+                    *s = (q_r[[row, 0]] - penalty - dev) / norm;
+                }
             }
-        }
-        let (loss_a, grad_a) = actor_loss(
-            &self.actor,
-            current.view(),
-            &current_segments,
-            &scores,
-            cfg.entropy,
-            cfg.trust_prior,
+            actor_loss(
+                &self.actor,
+                current.view(),
+                &current_segments,
+                &scores,
+                cfg.entropy,
+                cfg.trust_prior,
+            )
+        };
+        let (((loss_r, grad_r), (loss_c, grad_c)), (loss_a, grad_a)) = rayon::join(
+            || {
+                rayon::join(
+                    || critic_loss(&self.q_reward, chosen.view(), y_r.view()),
+                    || critic_loss(&self.q_cost, chosen.view(), y_c.view()),
+                )
+            },
+            actor_step,
         );
 
         let Some(t) = self.targets.as_mut() else {

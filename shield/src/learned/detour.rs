@@ -15,23 +15,24 @@
 //! with `c` (or the dropped customer) taken out, flown from `c`, an upper bound on the
 //! shortest path found in `O(n)` per candidate.
 
-use crate::route::{StopLegs, candidates, exact_stops};
+use crate::route::{PlannedTour, Routes, candidates, exact_stops};
 use safegpt_engine::ids::{CustomerId, DroneId};
 use safegpt_engine::policy::Observation;
+use std::sync::Arc;
 
-/// The drone's planned set, its legs and its tour.
+/// The drone's planned set, its legs and its tour: the shared solve of [`Routes::planned`].
 pub(crate) struct Baseline {
-    set: Vec<CustomerId>,
-    legs: StopLegs,
-    /// The tour's nodes in visiting order ([`StopLegs`] numbering).
-    tour: Vec<usize>,
-    tour_m: f64,
+    planned: Arc<PlannedTour>,
 }
 
 impl Baseline {
     /// The planned set and tour of airborne `drone`; `None` when it has nothing to serve.
-    pub(crate) fn of(obs: &Observation<'_>, drone: DroneId) -> Option<Baseline> {
-        Baseline::over(obs, drone, candidates(obs, drone))
+    pub(crate) fn of(
+        obs: &Observation<'_>,
+        drone: DroneId,
+        routes: &mut Routes,
+    ) -> Option<Baseline> {
+        Baseline::over(obs, drone, candidates(obs, drone), routes)
     }
 
     /// The planned set and tour of airborne `drone` when the fleet plan routes its trip: what
@@ -42,6 +43,7 @@ impl Baseline {
         obs: &Observation<'_>,
         drone: DroneId,
         trip: &[CustomerId],
+        routes: &mut Routes,
     ) -> Option<Baseline> {
         let me = obs.drone(drone)?;
         let set: Vec<CustomerId> = trip
@@ -54,25 +56,19 @@ impl Baseline {
             .take(me.packages as usize)
             .collect();
         if set.is_empty() {
-            return Baseline::of(obs, drone);
+            return Baseline::of(obs, drone, routes);
         }
-        Baseline::over(obs, drone, set)
+        Baseline::over(obs, drone, set, routes)
     }
 
-    fn over(obs: &Observation<'_>, drone: DroneId, set: Vec<CustomerId>) -> Option<Baseline> {
-        let me = obs.drone(drone)?;
-        if set.is_empty() {
-            return None;
-        }
-        let legs = StopLegs::of(obs, me.position, &set)?;
-        let all: Vec<usize> = (1..=set.len()).collect();
-        let path = legs.open_path(0, &all, None)?;
-        Some(Baseline {
-            set,
-            legs,
-            tour: path.stops,
-            tour_m: path.length_m,
-        })
+    fn over(
+        obs: &Observation<'_>,
+        drone: DroneId,
+        set: Vec<CustomerId>,
+        routes: &mut Routes,
+    ) -> Option<Baseline> {
+        let planned = routes.planned(obs, drone, set)?;
+        Some(Baseline { planned })
     }
 
     /// Extra kilometres of flying to `c` next, over the planned tour (0 when it cannot be
@@ -82,34 +78,31 @@ impl Baseline {
             return 0.0;
         };
         let world = obs.world();
+        let (set, legs) = (&self.planned.set, &self.planned.legs);
         // The nodes still to visit after `c`: the set less `c`, or less its last customer.
-        let own = self.set.iter().position(|&x| x == c).map(|i| i + 1);
+        let own = set.iter().position(|&x| x == c).map(|i| i + 1);
         let dropped = match own {
             Some(node) => Some(node),
-            None if self.set.len() >= me.packages as usize => Some(self.set.len()),
+            None if set.len() >= me.packages as usize => Some(set.len()),
             None => None,
         };
-        let rest: Vec<usize> = (1..=self.set.len())
-            .filter(|&n| Some(n) != dropped)
-            .collect();
+        let rest: Vec<usize> = (1..=set.len()).filter(|&n| Some(n) != dropped).collect();
         let leg = world.leg_length_m(&me.position, &target.position);
         let after = match own {
-            Some(node) if self.set.len() <= exact_stops() => {
-                self.legs.open_path(node, &rest, None).map(|p| p.length_m)
+            Some(node) if set.len() <= exact_stops() => {
+                legs.open_path(node, &rest, None).map(|p| p.length_m)
             }
-            Some(node) => Some(self.along_tour(node, dropped, |n| self.legs.leg_m(node, n))),
+            Some(node) => Some(self.along_tour(node, dropped, |n| legs.leg_m(node, n))),
             None => {
                 let row: Vec<f64> = rest
                     .iter()
-                    .chain(std::iter::once(&self.legs.home()))
-                    .map(|&n| world.leg_length_m(&target.position, &self.legs.points[n]))
+                    .chain(std::iter::once(&legs.home()))
+                    .map(|&n| world.leg_length_m(&target.position, &legs.points[n]))
                     .collect();
                 if row.iter().any(|x| !x.is_finite()) {
                     None
-                } else if self.set.len() <= exact_stops() {
-                    self.legs
-                        .open_path(0, &rest, Some(&row))
-                        .map(|p| p.length_m)
+                } else if set.len() <= exact_stops() {
+                    legs.open_path(0, &rest, Some(&row)).map(|p| p.length_m)
                 } else {
                     let from_c = |n: usize| {
                         let at = rest.iter().position(|&r| r == n).unwrap_or(rest.len());
@@ -122,7 +115,7 @@ impl Baseline {
         let Some(after) = after else {
             return 0.0;
         };
-        let extra = leg + after - self.tour_m;
+        let extra = leg + after - self.planned.length_m;
         if extra.is_finite() {
             (extra / 1000.0).max(0.0)
         } else {
@@ -139,20 +132,22 @@ impl Baseline {
         first_leg: impl Fn(usize) -> f64,
     ) -> f64 {
         let mut order = self
-            .tour
+            .planned
+            .nodes
             .iter()
             .copied()
             .filter(|&n| Some(n) != skip && n != start);
-        let home = self.legs.home();
+        let legs = &self.planned.legs;
+        let home = legs.home();
         let Some(first) = order.next() else {
             return first_leg(home);
         };
         let mut length = first_leg(first);
         let mut at = first;
         for n in order {
-            length += self.legs.leg_m(at, n);
+            length += legs.leg_m(at, n);
             at = n;
         }
-        length + self.legs.leg_m(at, home)
+        length + legs.leg_m(at, home)
     }
 }

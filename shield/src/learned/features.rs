@@ -38,6 +38,7 @@
 use super::detour::Baseline;
 use crate::constraints::{SectorSurvey, returns_early, stop_is_safe};
 use crate::hard::can_hover;
+use crate::route::Routes;
 use safegpt_engine::fleet::AircraftModel;
 use safegpt_engine::geometry::{Point, distance};
 use safegpt_engine::ids::{CustomerId, DroneId, SectorId};
@@ -464,6 +465,7 @@ pub fn score(
     action: Action,
     spec: &RewardSpec,
     scale: &Scale,
+    routes: &mut Routes,
 ) -> (f64, [f64; COST_CHANNELS]) {
     let Some(ctx) = context(obs, drone, scale) else {
         return (0.0, [0.0; COST_CHANNELS]);
@@ -471,7 +473,7 @@ pub fn score(
     let c = match action {
         Action::Stop(d) => {
             let ctx = Context {
-                baseline: Baseline::of(obs, drone),
+                baseline: Baseline::of(obs, drone, routes),
                 ..ctx
             };
             score_stop_in(obs, drone, d, &ctx, None, spec, scale)
@@ -486,7 +488,9 @@ pub fn score(
 /// Candidates at a stop for airborne `drone`, with `proposal` the GPT's admissible proposal
 /// and `trip` what is left of the drone's trip in the fleet plan, when one routes it (the
 /// `inefficient_route` cost is then measured against that trip, not the sector's tour, and
-/// the trip's next stop is a candidate when it is admissible). Never empty: return to base is always offered.
+/// the trip's next stop is a candidate when it is admissible). The planned tour comes from
+/// `routes`, the cache the hard layer's fallback shares. Never empty: return to base is
+/// always offered.
 pub fn stop_candidates(
     obs: &Observation<'_>,
     drone: DroneId,
@@ -495,6 +499,7 @@ pub fn stop_candidates(
     spec: &RewardSpec,
     scale: &Scale,
     screen: Screen,
+    routes: &mut Routes,
 ) -> Vec<Candidate> {
     let offered = |d| screen == Screen::Unscreened || admissible_stop(obs, drone, d);
     let Some(mut ctx) = context(obs, drone, scale) else {
@@ -522,8 +527,8 @@ pub fn stop_candidates(
         .collect();
     ctx.nearest_m = customers.first().map(|c| c.0);
     ctx.baseline = match trip {
-        Some(t) if !t.is_empty() => Baseline::of_trip(obs, drone, t),
-        _ => Baseline::of(obs, drone),
+        Some(t) if !t.is_empty() => Baseline::of_trip(obs, drone, t, routes),
+        _ => Baseline::of(obs, drone, routes),
     };
     let mut actions: Vec<(Option<usize>, StopDecision)> = customers
         .iter()
