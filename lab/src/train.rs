@@ -188,6 +188,30 @@ fn run_one(
     })
 }
 
+/// One iteration's gradient steps over `buffer` (minibatch streams of iteration `index`),
+/// then the multipliers' step towards the budgets from `mean` (the cost window's mean as of
+/// that iteration's rollouts); fills in `log`'s losses and multipliers.
+fn gradient_steps(
+    agent: &mut Agent,
+    buffer: &ReplayBuffer,
+    root: u64,
+    index: u64,
+    mut log: IterationLog,
+    mean: [f64; COST_CHANNELS],
+) -> Result<IterationLog, TrainError> {
+    for u in 0..agent.config.updates_per_iteration {
+        let mut rng = rng::stream(root, "rl_minibatch", index * 1_000 + u as u64);
+        let batch = buffer.sample(agent.config.batch, &mut rng);
+        log.losses = agent.update(&batch).to_vec();
+    }
+    if !agent.is_finite() {
+        return Err(TrainError::Diverged(log.iteration));
+    }
+    agent.lagrange.update(&mean);
+    log.lambda = agent.lagrange.values();
+    Ok(log)
+}
+
 /// Trains the learned layer of `opts.policy` on `scenario`. `progress` is called after every
 /// iteration with its log line.
 pub fn train(
@@ -217,23 +241,44 @@ pub fn train(
     let mut logs = Vec::new();
     let mut next = 0u64;
     let mut iteration = 0u64;
+    // The iteration whose gradient steps are still to run: its log and its window's mean cost.
+    let mut pending: Option<(IterationLog, [f64; COST_CHANNELS])> = None;
     while next < opts.episodes {
         let end = (next + per_iteration).min(opts.episodes);
         let frozen = Arc::new(agent.clone());
-        let results: Vec<Result<EpisodeResult, TrainError>> = (next..end)
-            .into_par_iter()
-            .map(|i| {
-                run_one(
-                    scenario,
-                    ctx,
-                    &opts.policy,
-                    &frozen,
-                    &reward,
-                    root,
-                    done_before + i,
-                )
-            })
-            .collect();
+        // The last iteration's gradient steps run beside this iteration's rollouts, which fly
+        // the agent as it was before those steps (one iteration behind, a fixed schedule, so
+        // the result does not depend on the number of threads).
+        let steps = pending.take();
+        let (stepped, results) = rayon::join(
+            || {
+                steps.map(|(log, mean)| {
+                    let index = done_before / per_iteration + log.iteration;
+                    gradient_steps(&mut agent, &buffer, root, index, log, mean)
+                })
+            },
+            || {
+                (next..end)
+                    .into_par_iter()
+                    .map(|i| {
+                        run_one(
+                            scenario,
+                            ctx,
+                            &opts.policy,
+                            &frozen,
+                            &reward,
+                            root,
+                            done_before + i,
+                        )
+                    })
+                    .collect::<Vec<Result<EpisodeResult, TrainError>>>()
+            },
+        );
+        if let Some(log) = stepped {
+            let log = log?;
+            progress(&log);
+            logs.push(log);
+        }
         let mut results = results.into_iter().collect::<Result<Vec<_>, _>>()?;
         let n = results.len().max(1) as f64;
         let mut log = IterationLog {
@@ -283,30 +328,21 @@ pub fn train(
         );
         log.critic_override_rate = share(critic, decisions);
         log.rule_override_rate = share(rule, proposals);
-        for u in 0..agent.config.updates_per_iteration {
-            let mut rng = rng::stream(
-                root,
-                "rl_minibatch",
-                (done_before / per_iteration + iteration) * 1_000 + u as u64,
-            );
-            let batch = buffer.sample(agent.config.batch, &mut rng);
-            log.losses = agent.update(&batch).to_vec();
-        }
-        if !agent.is_finite() {
-            return Err(TrainError::Diverged(iteration));
-        }
         let mut mean = [0.0; COST_CHANNELS];
         for w in &window {
             for k in 0..COST_CHANNELS {
                 mean[k] += w[k] / window.len() as f64;
             }
         }
-        agent.lagrange.update(&mean);
-        log.lambda = agent.lagrange.values();
-        progress(&log);
-        logs.push(log);
+        pending = Some((log, mean));
         next = end;
         iteration += 1;
+    }
+    if let Some((log, mean)) = pending.take() {
+        let index = done_before / per_iteration + log.iteration;
+        let log = gradient_steps(&mut agent, &buffer, root, index, log, mean)?;
+        progress(&log);
+        logs.push(log);
     }
     agent.clear_training_state();
     let checkpoint = Checkpoint {
