@@ -15,6 +15,11 @@
 //!    and the new maps under every policy, against `greedy` on the same world in the same process: the issue's bound is
 //!    `max(20 x greedy, 2 s)`. A policy that needs what the bench does not have (a cassette,
 //!    a server) is listed as skipped with the reason.
+//! 3. **Paths per world** (issue 32). The visibility graph and its all-pairs corner table are
+//!    built once per zone set in a process (`ObstaclePaths::shared`), the legs between points
+//!    lazily per episode (`engine::leg_memo`): the build time and table size against the zone
+//!    corners, and what the memo holds after one `safegpt` episode (10 drones of 4 packages)
+//!    against the customers, beside the size of a full matrix over them.
 
 use safegpt_engine::geometry::{Polygon, Zone, point};
 use safegpt_engine::ids::DroneId;
@@ -202,6 +207,83 @@ fn per_decision() {
     );
 }
 
+/// Captures the world's leg memo after every decision of the policy it wraps.
+struct MemoWatch {
+    inner: Box<dyn Policy>,
+    last: safegpt_engine::leg_memo::MemoStats,
+}
+
+impl Policy for MemoWatch {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+    fn assign_sector(&mut self, obs: &Observation<'_>, drone: DroneId) -> SectorDecision {
+        let d = self.inner.assign_sector(obs, drone);
+        self.last = obs.world().leg_memo_stats();
+        d
+    }
+    fn next_stop(&mut self, obs: &Observation<'_>, drone: DroneId) -> StopDecision {
+        let d = self.inner.next_stop(obs, drone);
+        self.last = obs.world().leg_memo_stats();
+        d
+    }
+    fn episode_end(&mut self) {
+        self.inner.episode_end()
+    }
+}
+
+/// Part 3: what the paths around the zones cost to build, once per zone set, and what the
+/// episode's lazy leg memo holds at the end of a `safegpt` episode, against a full matrix
+/// over every customer (what an eager build would store).
+fn paths_per_world() {
+    println!();
+    println!("== 3. paths around zones: build once per zone set, legs lazily per episode");
+    println!(
+        "{:>3} {:>8} {:>10} {:>10} {:>9} {:>8} {:>8} {:>10} {:>12} {:>10}",
+        "Z",
+        "corners",
+        "build ms",
+        "table KiB",
+        "customers",
+        "points",
+        "pairs",
+        "memo KiB",
+        "full MiB",
+        "episode ms"
+    );
+    for z in [3usize, 6, 12] {
+        let zs: Vec<_> = zones(z).into_iter().map(|n| n.zone).collect();
+        let started = Instant::now();
+        let paths = safegpt_engine::routing::ObstaclePaths::new(&zs);
+        let build_ms = started.elapsed().as_secs_f64() * 1e3;
+        let v = paths.graph().node_count();
+        for customers in [67u64, 1_000, 10_000] {
+            let s = world(10, 4, customers, zones(z));
+            let s = safegpt_lab::compare::for_policy(&s, "safegpt", &BTreeMap::new());
+            let inner =
+                safegpt_policies::build(&s, &PolicyContext::default()).expect("policy builds");
+            let mut watch = MemoWatch {
+                inner,
+                last: Default::default(),
+            };
+            let started = Instant::now();
+            Simulation::new(&s, SimOptions::default())
+                .expect("valid world")
+                .run_to_end(&mut watch);
+            let episode_ms = started.elapsed().as_secs_f64() * 1e3;
+            let m = watch.last;
+            let full_mib = (customers as f64 + 1.0).powi(2) * 8.0 / (1 << 20) as f64;
+            println!(
+                "{z:>3} {v:>8} {build_ms:>10.2} {:>10.1} {customers:>9} {:>8} {:>8} {:>10.1} {full_mib:>12.1} {episode_ms:>10.1}",
+                (v * v * 8) as f64 / 1024.0,
+                m.points,
+                m.pairs,
+                m.approx_bytes() as f64 / 1024.0,
+            );
+        }
+    }
+}
+
 /// Median wall time of `runs` episodes of `s` under `policy`, or why it cannot run here.
 fn episode_s(s: &Scenario, policy: &str, runs: usize) -> Result<f64, String> {
     let s = safegpt_lab::compare::for_policy(s, policy, &BTreeMap::new());
@@ -294,5 +376,6 @@ fn main() {
     let started = Instant::now();
     per_decision();
     per_episode();
+    paths_per_world();
     println!("\n(bench took {:.0} s)", started.elapsed().as_secs_f64());
 }

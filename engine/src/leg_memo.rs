@@ -28,6 +28,9 @@ use std::sync::{Arc, Mutex};
 pub const MAX_POINTS: usize = 50_000;
 /// Most ordered pairs whose length is kept.
 pub const MAX_PAIRS: usize = 1_000_000;
+/// [`LegMemo::matrix`] searches the new pairs one by one when there are at most this many
+/// per point (one new row, a few new points), and builds the whole matrix otherwise.
+pub const FEW_MISSING: usize = 2;
 
 type PointKey = (u64, u64);
 
@@ -116,16 +119,20 @@ impl LegMemo {
     }
 
     /// Flown lengths between every pair of `points`, metres, or `None` when some pair has no
-    /// path: [`ObstaclePaths::distance_matrix`], built from remembered pairs when every pair
-    /// is known and from remembered visible corners otherwise.
+    /// path: [`ObstaclePaths::distance_matrix`], from remembered pairs where they are known.
+    /// When at most [`FEW_MISSING`] of the pairs (per point) are new, as when a drone that
+    /// moved asks about the same customers again, only those are searched (through the
+    /// remembered visible corners); otherwise the whole matrix is built by the one-pass
+    /// method. Either way each entry `(i, j)`, `i < j`, is `length_m(points[i], points[j])`.
     pub fn matrix(&self, paths: &ObstaclePaths, points: &[Point]) -> Option<MatrixCosts> {
         let Ok(mut t) = self.tables.lock() else {
             return paths.distance_matrix(points).ok();
         };
+        let t = &mut *t;
         let n = points.len();
         let mut cells = vec![0.0; n * n];
-        let mut known = true;
-        'pairs: for i in 0..n {
+        let mut missing = Vec::new();
+        for i in 0..n {
             for j in i + 1..n {
                 match t.legs.get(&(key(&points[i]), key(&points[j]))) {
                     Some(Some(d)) => {
@@ -133,30 +140,35 @@ impl LegMemo {
                         cells[j * n + i] = *d;
                     }
                     Some(None) => return None,
-                    None => {
-                        known = false;
-                        break 'pairs;
-                    }
+                    None => missing.push((i, j)),
                 }
             }
         }
-        if known {
+        if missing.is_empty() {
             t.stats.hits += 1;
-            return Some(MatrixCosts::from_fn(n, |i, j| cells[i * n + j]));
+            return Some(MatrixCosts::from_cells_unchecked(n, cells));
         }
         t.stats.misses += 1;
-        let t = &mut *t;
+        if missing.len() <= FEW_MISSING * n {
+            for (i, j) in missing {
+                let (a, b) = (&points[i], &points[j]);
+                let d = paths.length_seen_m(a, b, |p| t.seen(paths, p)).ok();
+                t.keep(a, b, d);
+                let d = d?;
+                cells[i * n + j] = d;
+                cells[j * n + i] = d;
+            }
+            return Some(MatrixCosts::from_cells_unchecked(n, cells));
+        }
         let m = paths
             .distance_matrix_seen(points, |p| t.seen(paths, p))
             .ok()?;
-        for i in 0..n {
-            for j in i + 1..n {
-                t.keep(
-                    &points[i],
-                    &points[j],
-                    Some(crate::routing::Costs::cost(&m, i, j)),
-                );
-            }
+        for (i, j) in missing {
+            t.keep(
+                &points[i],
+                &points[j],
+                Some(crate::routing::Costs::cost(&m, i, j)),
+            );
         }
         Some(m)
     }
@@ -212,6 +224,7 @@ mod tests {
         fn remembered_legs_equal_fresh_searches(
             coords in prop::collection::vec((-500.0f64..500.0, -500.0f64..500.0), 2..12),
             repeats in 1usize..3,
+            extra in (-500.0f64..500.0, -500.0f64..500.0),
         ) {
             let paths = ObstaclePaths::new(&zones());
             let memo = LegMemo::default();
@@ -238,9 +251,21 @@ mod tests {
                     }
                 }
             }
-            let (st, n) = (memo.stats(), points.len() as u64);
+            // One new point: its pairs are searched one by one, the rest remembered.
+            let mut more = points.clone();
+            more.push(point(extra.0, extra.1));
+            let fresh = paths.distance_matrix(&more).ok();
+            let kept = memo.matrix(&paths, &more);
+            prop_assert_eq!(fresh.is_some(), kept.is_some());
+            if let (Some(f), Some(k)) = (fresh, kept) {
+                prop_assert_eq!(
+                    f.cells().iter().map(|c| c.to_bits()).collect::<Vec<_>>(),
+                    k.cells().iter().map(|c| c.to_bits()).collect::<Vec<_>>()
+                );
+            }
+            let (st, n) = (memo.stats(), more.len() as u64);
             // The second pass asks only pairs already kept.
-            prop_assert!(repeats < 2 || st.hits >= n * n);
+            prop_assert!(repeats < 2 || st.hits >= (n - 1) * (n - 1));
             prop_assert!(st.pairs as u64 <= n * n && st.points as u64 <= n);
         }
     }

@@ -165,6 +165,13 @@ impl MatrixCosts {
         MatrixCosts { n, cells }
     }
 
+    /// A matrix from `n * n` row-major cells the caller filled symmetrically with finite,
+    /// non-negative costs (no checks: for builders inside the engine).
+    pub(crate) fn from_cells_unchecked(n: usize, cells: Vec<f64>) -> MatrixCosts {
+        debug_assert_eq!(cells.len(), n * n);
+        MatrixCosts { n, cells }
+    }
+
     /// Builds a matrix from a symmetric cost function evaluated once per unordered pair.
     pub(crate) fn from_fn(n: usize, mut f: impl FnMut(usize, usize) -> f64) -> MatrixCosts {
         let mut cells = vec![0.0; n * n];

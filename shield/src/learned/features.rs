@@ -491,6 +491,7 @@ pub fn score(
 /// the trip's next stop is a candidate when it is admissible). The planned tour comes from
 /// `routes`, the cache the hard layer's fallback shares. Never empty: return to base is
 /// always offered.
+#[allow(clippy::too_many_arguments)]
 pub fn stop_candidates(
     obs: &Observation<'_>,
     drone: DroneId,
