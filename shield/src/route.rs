@@ -118,12 +118,22 @@ impl Routes {
                 return order.clone();
             }
         }
-        let order = match self.planned(obs, drone, set.clone()) {
-            None => Vec::new(),
-            Some(full) if full.legs.keeps_reserve(model, me.battery_j, 0, &full.nodes) => {
-                full.order()
+        let cap = most_stops_by_hover(model, me.battery_j);
+        let order = if set.len() > cap {
+            // Even with no flying between them the drops would not fit: no need to plan the
+            // whole set.
+            match StopLegs::of(obs, me.position, &set) {
+                Some(legs) => keep_reserve(&legs, model, me.battery_j, &set),
+                None => Vec::new(),
             }
-            Some(full) => keep_reserve(&full.legs, model, me.battery_j, &set),
+        } else {
+            match self.planned(obs, drone, set.clone()) {
+                None => Vec::new(),
+                Some(full) if full.legs.keeps_reserve(model, me.battery_j, 0, &full.nodes) => {
+                    full.order()
+                }
+                Some(full) => keep_reserve(&full.legs, model, me.battery_j, &set),
+            }
         };
         self.kept.entry(drone).or_default().feasible = Some((at, charge, set, order.clone()));
         order
@@ -305,7 +315,8 @@ pub fn candidates(obs: &Observation<'_>, drone: DroneId) -> Vec<CustomerId> {
 }
 
 /// The shortest open path from the drone (node 0 of `legs`) through a prefix of `set` to
-/// the warehouse that keeps the reserve, dropping the last-chosen customers until one does.
+/// the warehouse that keeps the reserve, dropping the last-chosen customers until one does;
+/// called when the tour over the whole set does not keep it.
 fn keep_reserve(
     legs: &StopLegs,
     model: &AircraftModel,
@@ -319,17 +330,38 @@ fn keep_reserve(
         legs.keeps_reserve(model, battery_j, 0, &path.stops)
             .then_some(path.stops)
     };
-    let found = if set.len() > exact_stops() {
-        largest_feasible(set.len(), keeps)
+    // The whole set is known not to fit (its planned tour failed the reserve check, or its
+    // drops alone exceed the charge), and no more than `cap` stops can.
+    let most = (set.len() - 1).min(most_stops_by_hover(model, battery_j));
+    let found = if most > exact_stops() {
+        largest_feasible(most, keeps)
     } else {
         None
     };
-    let stops = found.or_else(|| (1..=set.len().min(exact_stops())).rev().find_map(keeps));
+    let below = most.min(exact_stops());
+    let stops = found.or_else(|| (1..=below).rev().find_map(keeps));
     stops
         .unwrap_or_default()
         .into_iter()
         .map(|node| set[node - 1])
         .collect()
+}
+
+/// The most stops a tour from a drone holding `battery_j` joules can make and still land with
+/// the reserve: its drops and landing alone, with no flying between them (a lower bound on any
+/// tour's energy, shaded by a relative 1e-9 against rounding), must fit. Tours of more stops
+/// are never planned.
+fn most_stops_by_hover(model: &AircraftModel, battery_j: f64) -> usize {
+    let shade = 1.0 - 1e-9;
+    let spare = battery_j - model.reserve_j() - model.landing_energy_j() * shade;
+    let per_stop = model.drop_energy_j() * shade;
+    if spare < 0.0 {
+        return 0;
+    }
+    if per_stop <= 0.0 {
+        return usize::MAX;
+    }
+    (spare / per_stop).floor().min(usize::MAX as f64 / 2.0) as usize
 }
 
 /// The largest `k` in `exact_stops() + 1..=n` for which `keeps(k)` gives a tour, by bisection
