@@ -50,6 +50,21 @@ impl PartialOrd for Key {
     }
 }
 
+/// Asks the processor to bring `value`'s cache line closer; a hint with no effect on results.
+#[inline(always)]
+fn prefetch<T>(value: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch only hints the cache; any address is allowed, and this one is a
+    // live reference.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+            (value as *const T).cast::<i8>(),
+        );
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = value;
+}
+
 struct Slot<E> {
     generation: u32,
     payload: Option<E>,
@@ -132,11 +147,22 @@ impl<E> EventQueue<E> {
     /// Removes and returns the earliest live event.
     #[inline]
     pub fn pop(&mut self) -> Option<(SimTime, E)> {
-        while let Some(key) = self.heap.pop() {
-            let slot = &mut self.slots[key.slot as usize];
-            if slot.generation != key.generation {
+        loop {
+            let key = *self.heap.peek()?;
+            // Read the top's slot before the heap sifts: with a million pending events both
+            // miss the cache, and issued in this order the slot's load overlaps the sift-down
+            // instead of following it (PHOLD at 1,000,000 pending, `benches/phold.rs`).
+            let generation = self.slots[key.slot as usize].generation;
+            self.heap.pop();
+            // The next top's slot, for the next call (its line arrives while the caller
+            // handles this event).
+            if let Some(next) = self.heap.peek() {
+                prefetch(&self.slots[next.slot as usize]);
+            }
+            if generation != key.generation {
                 continue;
             }
+            let slot = &mut self.slots[key.slot as usize];
             if let Some(payload) = slot.payload.take() {
                 slot.generation = slot.generation.wrapping_add(1);
                 self.free.push(key.slot);
@@ -144,7 +170,6 @@ impl<E> EventQueue<E> {
                 return Some((SimTime(key.time), payload));
             }
         }
-        None
     }
 
     /// The time of the earliest live event, dropping cancelled entries on the way.
