@@ -80,6 +80,10 @@ impl GptRules {
 impl Wrapper for GptRules {
     type Inner = GptPlanner;
 
+    fn wrapper_end(&mut self) {
+        self.shield.end_episode();
+    }
+
     fn inner(&self) -> &Self::Inner {
         &self.planner
     }

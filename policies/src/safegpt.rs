@@ -228,6 +228,6 @@ impl Wrapper for SafeGpt {
 
     fn wrapper_end(&mut self) {
         self.layer.end();
-        self.shield.routes = Default::default();
+        self.shield.end_episode();
     }
 }

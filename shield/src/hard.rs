@@ -219,6 +219,11 @@ impl HardShield {
             .unwrap_or_else(|| fallback_stop(obs, drone, self.rules))
     }
 
+    /// Forgets the planned tours (at an episode's end: they belong to its customers).
+    pub fn end_episode(&mut self) {
+        self.routes = Routes::default();
+    }
+
     /// A shield enforcing `rules`.
     pub fn new(rules: RuleSet) -> HardShield {
         HardShield {

@@ -6,13 +6,15 @@
 //! and home, ordered by the routing module's open-path solver over the flown leg lengths
 //! (paths around no-fly zones on the visibility graph): exact for up to [`exact_stops`]
 //! stops, the 2-opt family beyond. Customers are dropped, farthest first, until the whole
-//! tour keeps the reserve, so the tour is battery-feasible by construction. Tours are cached
-//! per drone and rebuilt when the drone's set of customers changes.
+//! tour keeps the reserve, so the tour is battery-feasible by construction. The full tour
+//! is the one the learned layer's route cost measures against ([`Routes::planned`]): one
+//! cache per drone, kept under the drone's set, position and charge, serves both layers.
 //!
 //! Cost: the leg lengths are computed once per plan ([`StopLegs`], one matrix for the whole
 //! set), and every smaller tour is solved over that matrix. Up to [`exact_stops`] stops the
 //! customers are dropped one at a time; beyond, the number kept is found by bisection, so a
-//! drone with hundreds of packages needs a logarithmic number of solves, not one per package.
+//! drone with hundreds of packages needs a logarithmic number of solves, not one per package,
+//! over at most the stops whose drops alone fit its charge.
 
 use crate::constraints::nodes_keep_reserve;
 use safegpt_engine::fleet::AircraftModel;
@@ -332,7 +334,10 @@ fn keep_reserve(
     };
     // The whole set is known not to fit (its planned tour failed the reserve check, or its
     // drops alone exceed the charge), and no more than `cap` stops can.
-    let most = (set.len() - 1).min(most_stops_by_hover(model, battery_j));
+    let most = set
+        .len()
+        .saturating_sub(1)
+        .min(most_stops_by_hover(model, battery_j));
     let found = if most > exact_stops() {
         largest_feasible(most, keeps)
     } else {

@@ -10,10 +10,11 @@
 //! the tour's own next stop costs 0, the nearest customer may cost something, and `classical`,
 //! which flies tours, pays little.
 //!
-//! The leg lengths are computed once per decision ([`StopLegs`]). For sets of more than
-//! [`crate::route::exact_stops`] customers the path after `c` is not solved again: it is the planned tour
-//! with `c` (or the dropped customer) taken out, flown from `c`, an upper bound on the
-//! shortest path found in `O(n)` per candidate.
+//! The planned tour and its legs come from [`Routes::planned`], the cache the hard layer's
+//! fallback shares (one solve per drone and decision at most, often none). For sets of more
+//! than [`crate::route::exact_stops`] customers the path after `c` is not solved again: it
+//! is the planned tour with `c` (or the dropped customer) taken out, flown from `c`, an upper
+//! bound on the shortest path found in `O(n)` per candidate.
 
 use crate::route::{PlannedTour, Routes, candidates, exact_stops};
 use safegpt_engine::ids::{CustomerId, DroneId};
