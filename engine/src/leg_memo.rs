@@ -38,6 +38,26 @@ fn key(p: &Point) -> PointKey {
     (p.x.to_bits(), p.y.to_bits())
 }
 
+/// Whether a matrix over `n` points is cheaper from the pair table than computed afresh
+/// (through the remembered visible corners, without the pair table). A lookup in a large
+/// table misses the cache (about 100 ns); the one-pass matrix costs per pair a clearance test
+/// against every zone and a minimum over the visible corners, plus each point's sweep over the
+/// corner table. Measured on `shield_scale`: with 2 zones (64 corners) and 400-stop plans the
+/// pair table was 1.6 times slower than computing; with 12 zones (216 corners) and 512 stops
+/// several times faster. Either way every entry is the same number.
+fn pairs_pay(paths: &ObstaclePaths, n: usize) -> bool {
+    if n <= SMALL_MATRIX {
+        return true;
+    }
+    let corners = paths.graph().node_count() as f64;
+    let zones = paths.zones().len() as f64;
+    let per_pair_ns = 4.0 * zones + corners / 2.0 + corners * corners / n as f64;
+    per_pair_ns > 100.0
+}
+
+/// Matrices of at most this many points always use the pair table (a decision's tour).
+pub const SMALL_MATRIX: usize = 64;
+
 /// What the memo holds and how often it answered, for the scale report.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct MemoStats {
@@ -119,7 +139,8 @@ impl LegMemo {
     }
 
     /// Flown lengths between every pair of `points`, metres, or `None` when some pair has no
-    /// path: [`ObstaclePaths::distance_matrix`], from remembered pairs where they are known.
+    /// path: [`ObstaclePaths::distance_matrix`], from remembered pairs where they are known
+    /// (large matrices over few zone corners are computed afresh instead, see `pairs_pay`).
     /// When at most [`FEW_MISSING`] of the pairs (per point) are new, as when a drone that
     /// moved asks about the same customers again, only those are searched (through the
     /// remembered visible corners); otherwise the whole matrix is built by the one-pass
@@ -130,6 +151,11 @@ impl LegMemo {
         };
         let t = &mut *t;
         let n = points.len();
+        if !pairs_pay(paths, n) {
+            return paths
+                .distance_matrix_seen(points, |p| t.seen(paths, p))
+                .ok();
+        }
         let mut cells = vec![0.0; n * n];
         let mut missing = Vec::new();
         for i in 0..n {
@@ -215,6 +241,49 @@ mod tests {
                 ],
             }),
         ]
+    }
+
+    /// Matrices above [`SMALL_MATRIX`] points (computed afresh when the pair table does not
+    /// pay) give the fresh matrix too, bit for bit, with few zones and with many.
+    #[test]
+    fn large_matrices_equal_fresh_ones() {
+        use rand::RngExt;
+        let mut rng = crate::rng::stream(5, "leg_memo_test", 0);
+        let points: Vec<Point> = (0..SMALL_MATRIX * 2)
+            .map(|_| {
+                point(
+                    rng.random::<f64>() * 1000.0 - 500.0,
+                    rng.random::<f64>() * 1000.0 - 500.0,
+                )
+            })
+            .collect();
+        let many: Vec<Zone> = (0..12)
+            .map(|i| Zone::Circle {
+                center: point(-450.0 + 80.0 * i as f64, 40.0 * (i % 3) as f64),
+                radius_m: 25.0,
+            })
+            .collect();
+        for zs in [zones(), many] {
+            let paths = ObstaclePaths::new(&zs);
+            let points: Vec<Point> = points
+                .iter()
+                .copied()
+                .filter(|p| paths.inside_zone(p).is_none())
+                .collect();
+            assert!(points.len() > SMALL_MATRIX);
+            let memo = LegMemo::default();
+            let fresh = paths.distance_matrix(&points).ok();
+            assert!(fresh.is_some(), "every point is reachable");
+            for _ in 0..2 {
+                let kept = memo.matrix(&paths, &points);
+                assert_eq!(fresh.is_some(), kept.is_some());
+                if let (Some(f), Some(k)) = (&fresh, kept) {
+                    let bits =
+                        |m: &MatrixCosts| m.cells().iter().map(|c| c.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(f), bits(&k));
+                }
+            }
+        }
     }
 
     proptest! {
