@@ -107,6 +107,13 @@ impl Tables {
         v
     }
 
+    /// Searches the leg from `a` to `b` through the remembered corners and keeps the answer.
+    fn search(&mut self, paths: &ObstaclePaths, a: &Point, b: &Point) -> Option<f64> {
+        let length = paths.length_seen_m(a, b, |p| self.seen(paths, p)).ok();
+        self.keep(a, b, length);
+        length
+    }
+
     fn keep(&mut self, a: &Point, b: &Point, length: Option<f64>) {
         if self.legs.len() < MAX_PAIRS && self.legs.insert((key(a), key(b)), length).is_none() {
             self.stats.pairs += 1;
@@ -132,10 +139,7 @@ impl LegMemo {
             return hit;
         }
         t.stats.misses += 1;
-        let t = &mut *t;
-        let length = paths.length_seen_m(a, b, |p| t.seen(paths, p)).ok();
-        t.keep(a, b, length);
-        length
+        t.search(paths, a, b)
     }
 
     /// Flown lengths between every pair of `points`, metres, or `None` when some pair has no
@@ -177,10 +181,7 @@ impl LegMemo {
         t.stats.misses += 1;
         if missing.len() <= FEW_MISSING * n {
             for (i, j) in missing {
-                let (a, b) = (&points[i], &points[j]);
-                let d = paths.length_seen_m(a, b, |p| t.seen(paths, p)).ok();
-                t.keep(a, b, d);
-                let d = d?;
+                let d = t.search(paths, &points[i], &points[j])?;
                 cells[i * n + j] = d;
                 cells[j * n + i] = d;
             }

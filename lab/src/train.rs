@@ -188,17 +188,19 @@ fn run_one(
     })
 }
 
-/// One iteration's gradient steps over `buffer` (minibatch streams of iteration `index`),
-/// then the multipliers' step towards the budgets from `mean` (the cost window's mean as of
-/// that iteration's rollouts); fills in `log`'s losses and multipliers.
+/// The gradient steps of `log`'s iteration over `buffer` (the minibatch streams of iteration
+/// `resumed + log.iteration`, `resumed` counting a resumed checkpoint's iterations), then the
+/// multipliers' step towards the budgets from `mean` (the cost window's mean as of that
+/// iteration's rollouts); fills in `log`'s losses and multipliers.
 fn gradient_steps(
     agent: &mut Agent,
     buffer: &ReplayBuffer,
     root: u64,
-    index: u64,
+    resumed: u64,
     mut log: IterationLog,
     mean: [f64; COST_CHANNELS],
 ) -> Result<IterationLog, TrainError> {
+    let index = resumed + log.iteration;
     for u in 0..agent.config.updates_per_iteration {
         let mut rng = rng::stream(root, "rl_minibatch", index * 1_000 + u as u64);
         let batch = buffer.sample(agent.config.batch, &mut rng);
@@ -241,6 +243,8 @@ pub fn train(
     let mut logs = Vec::new();
     let mut next = 0u64;
     let mut iteration = 0u64;
+    // Iterations run before this call (a resumed checkpoint's), for the minibatch streams.
+    let resumed = done_before / per_iteration;
     // The iteration whose gradient steps are still to run: its log and its window's mean cost.
     let mut pending: Option<(IterationLog, [f64; COST_CHANNELS])> = None;
     while next < opts.episodes {
@@ -253,8 +257,7 @@ pub fn train(
         let (stepped, results) = rayon::join(
             || {
                 steps.map(|(log, mean)| {
-                    let index = done_before / per_iteration + log.iteration;
-                    gradient_steps(&mut agent, &buffer, root, index, log, mean)
+                    gradient_steps(&mut agent, &buffer, root, resumed, log, mean)
                 })
             },
             || {
@@ -339,8 +342,7 @@ pub fn train(
         iteration += 1;
     }
     if let Some((log, mean)) = pending.take() {
-        let index = done_before / per_iteration + log.iteration;
-        let log = gradient_steps(&mut agent, &buffer, root, index, log, mean)?;
+        let log = gradient_steps(&mut agent, &buffer, root, resumed, log, mean)?;
         progress(&log);
         logs.push(log);
     }
