@@ -102,6 +102,9 @@ pub struct CassetteBackend {
     calls: u64,
     appender: Option<File>,
     fresh: Vec<Interaction>,
+    /// Interactions recorded by this backend since it was opened (`fresh` is emptied by
+    /// `finish`, this count is not, so the report's `recorded_now` survives the episode's end).
+    recorded_count: u64,
     recorded_templates: Option<BTreeMap<String, String>>,
     recorded_concurrency: Option<usize>,
     /// Bytes of the file that hold whole, valid lines (what `auto` appends after).
@@ -166,6 +169,7 @@ impl CassetteBackend {
             calls: 0,
             appender: None,
             fresh: Vec::new(),
+            recorded_count: 0,
             recorded_templates: None,
             recorded_concurrency: None,
             valid_len: 0,
@@ -484,6 +488,7 @@ impl CassetteBackend {
         };
         self.append(&it)?;
         self.fresh.push(it);
+        self.recorded_count += 1;
         Ok(response)
     }
 
@@ -596,7 +601,7 @@ impl Backend for CassetteBackend {
 
     fn stats(&self) -> serde_json::Value {
         serde_json::json!({
-            "recorded_now": self.fresh.len(),
+            "recorded_now": self.recorded_count,
             "calls": self.calls,
             "inner": self.inner.as_ref().map(|b| b.stats()),
         })

@@ -93,6 +93,13 @@ fn synthetic_record_then_strict_replay_gives_the_same_episode() {
         .collect();
     assert!(ns.windows(2).all(|w| w[0] < w[1]));
     assert_eq!(ns.len() as u64, rec.report.decisions);
+    // The report counts what this run recorded, read after the episode's end has flushed the
+    // file (the flush empties the buffer of fresh interactions, not the count).
+    let recorded_now = |r: &safegpt_engine::sim::EpisodeOutcome| {
+        r.report.policy_stats["backend_stats"]["recorded_now"].as_u64()
+    };
+    assert_eq!(recorded_now(&rec), Some(ns.len() as u64));
+    assert_eq!(recorded_now(&rep), Some(0));
     let _ = std::fs::remove_dir_all(dir);
 }
 
