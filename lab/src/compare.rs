@@ -171,10 +171,38 @@ pub struct Comparison {
     pub policies: Vec<String>,
     /// Package version.
     pub safegpt_version: String,
-    /// Backend description of the LLM tiers.
+    /// Backend of the LLM tiers (`synthetic`, `openai`, `adversary`).
     pub backend: String,
+    /// How a cassette stood in for that backend (`replay`, `record`, `auto`), if one did;
+    /// `None` when the backend was called directly. Under `replay` no model was called.
+    #[serde(default)]
+    pub cassette_mode: Option<String>,
+    /// Whether the scenario is the paper's set-up (its world, aircraft, fleet, chargers,
+    /// customers and horizon), so the paper's own figures may stand beside the results.
+    #[serde(default)]
+    pub paper_setup: bool,
     /// Every episode, in (policy, seed, episode) order.
     pub runs: Vec<EpisodeMetrics>,
+}
+
+/// The cassette's mode when one answers for the backend (`None` when calls go live).
+pub(crate) fn cassette_mode(llm: &safegpt_llm::LlmConfig) -> Option<String> {
+    match (&llm.cassette, llm.mode) {
+        (None, _) | (Some(_), safegpt_llm::RecordMode::Live) => None,
+        (Some(_), mode) => Some(format!("{mode:?}").to_lowercase()),
+    }
+}
+
+/// Whether `s` is the paper's set-up: the paper's figures describe that world only, so they
+/// are shown beside a comparison's results only then (the policy, seed and name may differ).
+pub fn is_paper_setup(s: &Scenario) -> bool {
+    let paper = Scenario::paper();
+    s.world == paper.world
+        && s.aircraft == paper.aircraft
+        && s.fleet == paper.fleet
+        && s.chargers == paper.chargers
+        && s.customers == paper.customers
+        && s.horizon == paper.horizon
 }
 
 fn default_cadence() -> String {
@@ -239,6 +267,8 @@ pub fn compare_with_progress(
         policies: opts.policies.clone(),
         safegpt_version: env!("CARGO_PKG_VERSION").to_string(),
         backend: format!("{:?}", ctx.llm.backend).to_lowercase(),
+        cassette_mode: cassette_mode(&ctx.llm),
+        paper_setup: is_paper_setup(scenario),
         runs,
     })
 }

@@ -205,6 +205,18 @@ fn groups(s: &Sweep) -> Vec<Group> {
     out
 }
 
+/// The LLM backend as a header names it: the backend's kind, and when a cassette answered
+/// for it, how (`replay` calls no model, so the header must not suggest one was asked).
+pub fn backend_phrase(kind: &str, cassette_mode: Option<&str>) -> String {
+    match cassette_mode {
+        Some("replay") => format!("`{kind}` replayed from cassettes (no model was called)"),
+        Some("record") => format!("`{kind}`, recorded into cassettes"),
+        Some("auto") => format!("`{kind}` replayed from cassettes, misses asked and recorded"),
+        Some(other) => format!("`{kind}` (cassette mode `{other}`)"),
+        None => format!("`{kind}`"),
+    }
+}
+
 /// A sweep: one table per metric group, rows = points × policies.
 pub fn sweep(s: &Sweep) -> String {
     let m = &s.manifest;
@@ -218,7 +230,11 @@ pub fn sweep(s: &Sweep) -> String {
     if let Some(r) = &m.git_revision {
         let _ = write!(out, " at `{r}`");
     }
-    let _ = write!(out, ", LLM backend `{}`", m.backend);
+    let _ = write!(
+        out,
+        ", LLM backend {}",
+        backend_phrase(&m.backend, m.record_mode.as_deref())
+    );
     if let Some(c) = &m.cassettes {
         let _ = write!(out, " (cassettes in `{c}`)");
     }

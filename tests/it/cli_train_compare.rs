@@ -295,8 +295,6 @@ fn compare_shows_the_papers_figures_units_and_when_nothing_happened() {
         "1..2",
         "--config",
         "tests/data/no_hallucinations.toml",
-        "--set",
-        "horizon=30 steps of 10 s",
     ]));
     for want in [
         "| *paper: GPT-only* | *98* |",
@@ -322,6 +320,26 @@ fn compare_shows_the_papers_figures_units_and_when_nothing_happened() {
         "horizon=30 steps of 10 s",
     ]));
     assert!(md.contains("No policy here consults a GPT"), "{md}");
+    // A shorter horizon is no longer the paper's set-up: its figures are left out, and the
+    // header says why.
+    assert!(!md.contains("*paper:"), "{md}");
+    assert!(md.contains("not the paper's set-up"), "{md}");
+}
+
+/// The paper's italic rows stand only beside the paper's own set-up: an unrelated scenario's
+/// tables have none of them.
+#[test]
+fn the_papers_rows_are_left_out_for_another_scenario() {
+    let md = ok(&safegpt(&[
+        "compare",
+        "scenarios/tight_battery.scn",
+        "--policies",
+        "greedy,gpt_only",
+        "--seeds",
+        "1",
+    ]));
+    assert!(!md.contains("*paper:"), "{md}");
+    assert!(md.contains("not the paper's set-up"), "{md}");
 }
 
 /// `compare --baseline` adds each policy's paired difference against the baseline to the
@@ -436,4 +454,28 @@ fn compare_runs_a_variant_beside_its_policy() {
         let err = common::words(&out.stderr);
         assert!(err.contains(says), "{bad}: {err}");
     }
+}
+
+/// A comparison replayed from a cassette says so in its header: the config names an OpenAI
+/// server, but no model was called.
+#[test]
+fn a_replayed_comparison_says_no_model_was_called() {
+    let md = ok(&safegpt(&[
+        "compare",
+        "scenarios/paper.scn",
+        "--policies",
+        "gpt_only",
+        "--seeds",
+        "1",
+        "--set",
+        "horizon=40 steps of 10 s",
+        "--config",
+        "configs/smollm2.toml",
+        "--cassette",
+        "tests/cassettes/paper_gpt_only_smollm2.jsonl",
+    ]));
+    assert!(
+        md.contains("LLM backend `openai` replayed from cassettes (no model was called)"),
+        "{md}"
+    );
 }

@@ -9,6 +9,11 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 impl Comparison {
+    /// The paper's rows for the tables: all of them on the paper's set-up, none elsewhere.
+    fn paper_methods(&self) -> &'static [paper::PaperMethod] {
+        if self.paper_setup { &paper::METHODS } else { &[] }
+    }
+
     /// The tables as Markdown, ready to paste. Every column states its unit: `[total]` over
     /// all episodes, `[per episode]` as a mean over seeds, or a percentage; rows in italics
     /// are the paper's own figures.
@@ -17,10 +22,18 @@ impl Comparison {
         let mut out = String::new();
         let _ = writeln!(
             out,
-            "Scenario `{}`, seeds {:?}, {} episode(s) per seed, LLM backend `{}`, safegpt {}. \
-             ± is the 95 % confidence half-width over seeds. Rows in italics are the paper's \
-             figures (one run each, no interval).\n",
-            self.scenario, self.seeds, self.episodes_per_seed, self.backend, self.safegpt_version
+            "Scenario `{}`, seeds {:?}, {} episode(s) per seed, LLM backend {}, safegpt {}. \
+             ± is the 95 % confidence half-width over seeds. {}\n",
+            self.scenario,
+            self.seeds,
+            self.episodes_per_seed,
+            crate::tables::backend_phrase(&self.backend, self.cassette_mode.as_deref()),
+            self.safegpt_version,
+            if self.paper_setup {
+                "Rows in italics are the paper's figures (one run each, no interval)."
+            } else {
+                "The paper's figures are not shown: this is not the paper's set-up."
+            }
         );
         let episodes = self.seeds.len() as u64 * self.episodes_per_seed;
         self.ledger_table(&mut out, &s, episodes);
@@ -29,7 +42,7 @@ impl Comparison {
         for p in &s {
             let _ = writeln!(out, "| {} | {} |", p.policy, p.success_pct.show(1));
         }
-        for m in &paper::METHODS {
+        for m in self.paper_methods() {
             let _ = writeln!(out, "| *paper: {}* | *{:.0}* |", m.name, m.success_pct);
         }
         self.energy_tables(&mut out, &s);
@@ -193,7 +206,7 @@ impl Comparison {
             }
             let _ = writeln!(out, "{row}");
         }
-        for m in &paper::METHODS {
+        for m in self.paper_methods() {
             let mut row = format!("| *paper: {}* |", m.name);
             for i in 0..drones.max(10) {
                 match m.battery_by_drone.get(i) {
@@ -222,7 +235,7 @@ impl Comparison {
                 p.battery_pct.std
             );
         }
-        for m in &paper::METHODS {
+        for m in self.paper_methods() {
             let (mean, std) = m.battery_mean_std;
             let _ = writeln!(out, "| *paper: {}* | *{mean:.1}* | *{std:.1}* |", m.name);
         }
@@ -252,16 +265,18 @@ impl Comparison {
             }
             let _ = writeln!(out, "{row}");
         }
-        let mut row = String::from("| *paper: SafeGPT's GPT* |");
-        for c in Violation::names() {
-            match paper::hallucination_pct(c) {
-                Some(v) => {
-                    let _ = write!(row, " *{v:.2}* |");
+        if self.paper_setup {
+            let mut row = String::from("| *paper: SafeGPT's GPT* |");
+            for c in Violation::names() {
+                match paper::hallucination_pct(c) {
+                    Some(v) => {
+                        let _ = write!(row, " *{v:.2}* |");
+                    }
+                    None => row.push_str(" – |"),
                 }
-                None => row.push_str(" – |"),
             }
+            let _ = writeln!(out, "{row}");
         }
-        let _ = writeln!(out, "{row}");
         let silent: Vec<&str> = s
             .iter()
             .filter(|p| p.proposals > 0 && p.hallucinations == 0)

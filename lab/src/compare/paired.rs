@@ -292,6 +292,8 @@ mod tests {
             policies: vec!["base".into(), "new".into()],
             safegpt_version: "0".into(),
             backend: "synthetic".into(),
+            cassette_mode: None,
+            paper_setup: false,
             runs,
         }
     }
