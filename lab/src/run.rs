@@ -242,12 +242,13 @@ fn policy_lines(r: &EpisodeReport) -> String {
         };
         let _ = write!(
             s,
-            "overrides by layer: rule {rule}  critic {critic}  actor {actor}"
+            "GPT proposals overridden, by layer: rule {rule}  critic {critic}  actor {actor}"
         );
         if let Some(l) = &stats.learned {
             let _ = write!(
                 s,
-                "  (learned layer: {} critic overrides of {} decisions, {} by G alone)",
+                "  (in all, the critic replaced the actor's own pick {} times in {} decisions, \
+                 {} of them on the cost-to-go G alone)",
                 l.critic_overrides, l.decisions, l.critic_overrides_by_future_cost
             );
         }
@@ -255,7 +256,8 @@ fn policy_lines(r: &EpisodeReport) -> String {
     } else if let Some(l) = &stats.learned {
         let _ = writeln!(
             s,
-            "learned layer: {} critic overrides of {} decisions, {} by G alone",
+            "learned layer: the critic replaced the actor's pick {} times in {} decisions, \
+             {} of them on the cost-to-go G alone",
             l.critic_overrides, l.decisions, l.critic_overrides_by_future_cost
         );
     }

@@ -255,8 +255,8 @@ fn the_run_table_shows_the_shield() {
     let text = String::from_utf8_lossy(&out.stdout);
     for want in [
         "hallucinations (proposals breaking a rule, of ",
-        "overrides by layer: rule ",
-        "critic overrides of ",
+        "GPT proposals overridden, by layer: rule ",
+        "the critic replaced the actor's own pick ",
         "gpt: ",
         "safety ledger (engine): lost 0",
         "% of one battery capacity per drone",

@@ -305,6 +305,7 @@ fn compare_shows_the_papers_figures_units_and_when_nothing_happened() {
         "lost [total]",
         "return [per episode]",
         "lost drones [per episode]",
+        "A *false override* replaced a proposal that broke no safety constraint",
         "No hallucination occurred for `gpt_only` in these 2 episodes",
     ] {
         assert!(md.contains(want), "{want} in\n{md}");

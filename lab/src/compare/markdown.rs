@@ -49,6 +49,14 @@ impl Comparison {
         self.distance_table(&mut out);
         self.hallucination_table(&mut out, &s, episodes);
         let _ = writeln!(out, "\n**Safety and efficiency**\n");
+        let _ = writeln!(
+            out,
+            "Overrides count the GPT proposals the shield did not execute, by the layer that \
+             replaced them. A *false override* replaced a proposal that broke no safety \
+             constraint (validity, battery, duplicate visit, capacity): only a soft rule such \
+             as an inefficient route or sector imbalance, or none; a high share means the \
+             shield mostly steers for efficiency, not safety.\n"
+        );
         if self.cadence == "every_step" {
             let _ = writeln!(
                 out,
