@@ -32,6 +32,9 @@ pub(super) struct ViewArgs {
 
 /// Runs the command.
 pub(super) fn run(args: &ViewArgs) -> miette::Result<ExitCode> {
+    for path in &args.traces {
+        refuse_scenario_as_trace(path)?;
+    }
     let scenario = match (&args.scenario, recorded_scenario(&args.traces[0])) {
         (Some(path), _) => super::load_scenario(path, &args.sets, true)?.scenario,
         (None, Some((path, sets))) if args.sets.is_empty() => {
@@ -42,7 +45,12 @@ pub(super) fn run(args: &ViewArgs) -> miette::Result<ExitCode> {
     };
     let mut episodes = Vec::new();
     for path in &args.traces {
-        episodes.push(load_episode(path, &scenario, args.seed)?);
+        episodes.push(load_episode(
+            path,
+            &scenario,
+            args.scenario.as_deref(),
+            args.seed,
+        )?);
     }
     let html = view::render_html(&episodes).into_diagnostic()?;
     let out = match &args.out {
@@ -99,9 +107,26 @@ fn trace_file(path: &Path) -> PathBuf {
     }
 }
 
+/// A scenario file where a trace belongs is a mistake with a known fix: run it first.
+fn refuse_scenario_as_trace(path: &Path) -> miette::Result<()> {
+    if path.is_file() && path.extension().is_some_and(|e| e == "scn") {
+        let p = path.display();
+        return Err(miette!(
+            help = format!(
+                "run it with a trace first, then view the folder:\n  safegpt run {p} --out \
+                 out/run1 --view    (writes out/run1/view.html)\n  safegpt view out/run1 \
+                 --scenario {p}"
+            ),
+            "{p} is a scenario, not a trace: `view` shows an episode that `run` recorded"
+        ));
+    }
+    Ok(())
+}
+
 fn load_episode(
     path: &Path,
     scenario: &Scenario,
+    given: Option<&Path>,
     seed: Option<u64>,
 ) -> miette::Result<EpisodeView> {
     let file = trace_file(path);
@@ -123,8 +148,17 @@ fn load_episode(
     let mut scenario = scenario.clone();
     if let Some(r) = &report {
         if r.scenario != scenario.name {
+            let fix = match given {
+                Some(g) => format!(
+                    "--scenario {} is `{}`: pass the file of scenario `{}` instead",
+                    g.display(),
+                    scenario.name,
+                    r.scenario
+                ),
+                None => format!("pass the file of scenario `{}` with --scenario", r.scenario),
+            };
             return Err(miette!(
-                "{} was recorded with scenario `{}`, not `{}`; pass it with --scenario",
+                "{} was recorded with scenario `{}`, not `{}`; {fix}",
                 file.display(),
                 r.scenario,
                 scenario.name

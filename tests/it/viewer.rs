@@ -492,3 +492,32 @@ fn view_command_puts_two_traces_on_one_page_and_run_view_writes_one() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("downtown_nofly"));
 }
+
+/// `view` given a scenario where a trace belongs says so and shows the two commands that
+/// make a trace; a trace of another scenario names the `--scenario` that was given.
+#[test]
+fn view_explains_a_scenario_given_as_trace_and_a_wrong_scenario() {
+    let out = common::safegpt(&["view", "scenarios/paper.scn"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("is a scenario, not a trace"), "{err}");
+    assert!(err.contains("--view"), "{err}");
+    assert!(!err.contains("JSON") && !err.contains("expected value"), "{err}");
+
+    let dir = out_dir("wrong_scenario");
+    let run = run_with_view(&dir, "gpt_only");
+    let out = common::safegpt(&[
+        "view",
+        run.to_str().unwrap(),
+        "--scenario",
+        "scenarios/tight_battery.scn",
+    ]);
+    assert!(!out.status.success());
+    let err: String = String::from_utf8_lossy(&out.stderr)
+        .chars()
+        .filter(|c| !c.is_whitespace() && *c != '│')
+        .collect();
+    assert!(err.contains("--scenarioscenarios/tight_battery.scnis`tight_battery`"), "{err}");
+    assert!(err.contains("passthefileofscenario`paper`instead"), "{err}");
+    assert!(!err.contains("passitwith--scenario"), "{err}");
+}
