@@ -71,6 +71,52 @@ pub enum XScale {
     Log,
 }
 
+/// The values a quantity can take: a confidence band or error bar is cut at these limits, so
+/// a count's band never reaches below 0 and a share's never above 100 %.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ValueRange {
+    /// Smallest possible value (`None`: unbounded).
+    pub min: Option<f64>,
+    /// Largest possible value (`None`: unbounded).
+    pub max: Option<f64>,
+}
+
+impl ValueRange {
+    /// Any value.
+    pub const ANY: ValueRange = ValueRange {
+        min: None,
+        max: None,
+    };
+    /// Counts, distances, energies, times: never negative.
+    pub const NON_NEGATIVE: ValueRange = ValueRange {
+        min: Some(0.0),
+        max: None,
+    };
+    /// A share of a whole, in percent.
+    pub const PERCENT: ValueRange = ValueRange {
+        min: Some(0.0),
+        max: Some(100.0),
+    };
+
+    /// `v` moved into the range.
+    pub fn clamp(self, v: f64) -> f64 {
+        let v = self.min.map_or(v, |m| v.max(m));
+        self.max.map_or(v, |m| v.min(m))
+    }
+}
+
+/// The range of a metric of the sweep and comparison tables: the return may be negative,
+/// shares of decisions and of orders lie in 0-100 %, everything else is a non-negative count
+/// or amount (energy used per drone can pass 100 % of one battery after recharging).
+pub fn metric_range(metric: &str) -> ValueRange {
+    match metric {
+        "episode_return" => ValueRange::ANY,
+        "battery_pct" | "battery_std_pct" => ValueRange::NON_NEGATIVE,
+        m if m.ends_with("_pct") => ValueRange::PERCENT,
+        _ => ValueRange::NON_NEGATIVE,
+    }
+}
+
 /// One point of a line, with the half-width of its band (none: no band there).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LinePoint {
@@ -118,6 +164,8 @@ pub struct LineChart {
     pub log_ticks: Option<Vec<f64>>,
     /// Lines, drawn in order (the last on top).
     pub series: Vec<LineSeries>,
+    /// The values y can take; bands are cut there.
+    pub y_range: ValueRange,
 }
 
 /// One bar: its height and the half-width of its error bar.
@@ -154,6 +202,8 @@ pub struct BarChart {
     pub groups: Vec<String>,
     /// Series, in slot order within a group.
     pub series: Vec<BarSeries>,
+    /// The values a bar can take; error bars are cut there.
+    pub y_range: ValueRange,
 }
 
 /// Any chart.

@@ -2,7 +2,9 @@
 //! with 95 % error bars, hallucinations per constraint, and the executed violations of the
 //! engine's safety ledger.
 
-use super::chart::{Bar, BarChart, BarSeries, Chart, Figure, metric_label, policy_colour};
+use super::chart::{
+    Bar, BarChart, BarSeries, Chart, Figure, ValueRange, metric_label, metric_range, policy_colour,
+};
 use crate::compare::stats::Estimate;
 use crate::compare::{Comparison, PolicySummary};
 use safegpt_engine::report::SafetyLedger;
@@ -82,6 +84,7 @@ fn per_policy(
             title: format!("{title} ({}; 95 % CI over seeds)", context(c)),
             x_label: "policy".into(),
             y_label: metric_label(name),
+            y_range: metric_range(name),
             groups,
             series,
         }),
@@ -102,6 +105,7 @@ pub(super) fn figures(c: &Comparison) -> Vec<Figure> {
             title: format!("Energy used per drone ({})", context(c)),
             x_label: "drone".into(),
             y_label: "energy used [% of one battery capacity]".into(),
+            y_range: ValueRange::NON_NEGATIVE,
             groups: (1..=drones).map(|i| i.to_string()).collect(),
             series: s
                 .iter()
@@ -143,6 +147,7 @@ pub(super) fn figures(c: &Comparison) -> Vec<Figure> {
             title: format!("Hallucinations per constraint ({})", context(c)),
             x_label: "constraint broken by the GPT's proposal".into(),
             y_label: "hallucinations [% of decisions]".into(),
+            y_range: ValueRange::PERCENT,
             groups: shown
                 .iter()
                 .map(|k| constraint_label(k).to_string())
@@ -225,6 +230,7 @@ fn ledger(c: &Comparison, s: &[PolicySummary]) -> Figure {
             ),
             x_label: "what was flown".into(),
             y_label: "executed violations [per episode]".into(),
+            y_range: ValueRange::NON_NEGATIVE,
             groups: kinds.iter().map(|k| ledger_label(k).to_string()).collect(),
             series: s
                 .iter()

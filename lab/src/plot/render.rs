@@ -443,8 +443,8 @@ fn draw_lines<DB: DrawingBackend>(
         let b = p.band.filter(|b| b.is_finite()).unwrap_or(0.0);
         x_lo = x_lo.min(p.x);
         x_hi = x_hi.max(p.x);
-        y_lo = y_lo.min(p.y - b);
-        y_hi = y_hi.max(p.y + b);
+        y_lo = y_lo.min(c.y_range.clamp(p.y - b));
+        y_hi = y_hi.max(c.y_range.clamp(p.y + b));
     }
     let y = padded(y_lo, y_hi, 0.06);
     let yd = decimals(y.end - y.start);
@@ -516,8 +516,10 @@ where
         // Bands: one polygon per run of consecutive points that have one.
         let mut run: Vec<&LinePoint> = Vec::new();
         let flush = |run: &mut Vec<&LinePoint>| -> Vec<(f64, f64)> {
-            let mut poly: Vec<(f64, f64)> = run.iter().map(|p| (p.x, p.y + band(p))).collect();
-            poly.extend(run.iter().rev().map(|p| (p.x, p.y - band(p))));
+            let cut = |v: f64| c.y_range.clamp(v);
+            let mut poly: Vec<(f64, f64)> =
+                run.iter().map(|p| (p.x, cut(p.y + band(p)))).collect();
+            poly.extend(run.iter().rev().map(|p| (p.x, cut(p.y - band(p)))));
             run.clear();
             poly
         };
@@ -586,8 +588,8 @@ fn draw_bars<DB: DrawingBackend>(
         for b in s.values.iter().flatten() {
             if b.value.is_finite() {
                 let e = b.ci.filter(|e| e.is_finite()).unwrap_or(0.0);
-                lo = lo.min(b.value - e);
-                hi = hi.max(b.value + e);
+                lo = lo.min(c.y_range.clamp(b.value - e));
+                hi = hi.max(c.y_range.clamp(b.value + e));
             }
         }
     }
@@ -657,17 +659,12 @@ fn draw_bars<DB: DrawingBackend>(
                 let xm = (x0 + x1) / 2.0;
                 let cap = (x1 - x0) * 0.25;
                 let style = INK.stroke_width(look.u(2));
+                let (low, high) = (c.y_range.clamp(b.value - e), c.y_range.clamp(b.value + e));
                 chart
                     .draw_series([
-                        PathElement::new(vec![(xm, b.value - e), (xm, b.value + e)], style),
-                        PathElement::new(
-                            vec![(xm - cap, b.value + e), (xm + cap, b.value + e)],
-                            style,
-                        ),
-                        PathElement::new(
-                            vec![(xm - cap, b.value - e), (xm + cap, b.value - e)],
-                            style,
-                        ),
+                        PathElement::new(vec![(xm, low), (xm, high)], style),
+                        PathElement::new(vec![(xm - cap, high), (xm + cap, high)], style),
+                        PathElement::new(vec![(xm - cap, low), (xm + cap, low)], style),
                     ])
                     .map_err(draw_err)?;
             }
@@ -704,6 +701,7 @@ mod tests {
                     })
                     .collect(),
             }],
+            y_range: crate::plot::chart::ValueRange::PERCENT,
         })
     }
 
@@ -795,11 +793,57 @@ mod tests {
                         None,
                     ],
                 }],
+                y_range: crate::plot::chart::ValueRange::NON_NEGATIVE,
             })
         };
         for c in [bars(Some("a")), bars(None)] {
             assert!(svg(&c, &Look::default()).unwrap().contains("battery [%]"));
             assert!(png(&c, &Look::default()).unwrap().len() > 1000);
         }
+    }
+
+    /// A count near 0 with a wide interval: its band and error bar stop at 0, and the axis
+    /// shows no negative tick; left unbounded, both reach below 0 (so the test can fail).
+    #[test]
+    fn bands_and_error_bars_of_counts_stop_at_zero() {
+        use crate::plot::chart::ValueRange;
+        let negative_tick = |svg: &str| svg.lines().any(|l| l.starts_with('-'));
+        let count_line = |range: ValueRange| {
+            let Chart::Line(mut l) = line() else {
+                unreachable!()
+            };
+            for p in &mut l.series[0].points {
+                p.y = 0.4;
+                p.band = Some(3.0);
+            }
+            l.y_range = range;
+            Chart::Line(l)
+        };
+        let count_bars = |range: ValueRange| {
+            Chart::Bar(BarChart {
+                title: "lost".into(),
+                x_label: "policy".into(),
+                y_label: "drones lost [per episode]".into(),
+                groups: vec!["a".into()],
+                series: vec![BarSeries {
+                    label: None,
+                    colour: Rgb(1, 2, 3),
+                    values: vec![Some(Bar {
+                        value: 0.2,
+                        ci: Some(1.5),
+                    })],
+                }],
+                y_range: range,
+            })
+        };
+        for chart in [count_line, count_bars] {
+            let bounded = svg(&chart(ValueRange::NON_NEGATIVE), &Look::default()).unwrap();
+            let free = svg(&chart(ValueRange::ANY), &Look::default()).unwrap();
+            assert!(!negative_tick(&bounded), "{bounded}");
+            assert!(negative_tick(&free), "{free}");
+        }
+        assert_eq!(ValueRange::PERCENT.clamp(103.0), 100.0);
+        assert_eq!(crate::plot::chart::metric_range("lost_drones").clamp(-1.0), 0.0);
+        assert_eq!(crate::plot::chart::metric_range("episode_return").clamp(-1.0), -1.0);
     }
 }

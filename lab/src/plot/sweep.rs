@@ -5,7 +5,7 @@
 
 use super::chart::{
     Bar, BarChart, BarSeries, Chart, Figure, LineChart, LinePoint, LineSeries, XScale, applies,
-    axis_label, metric_label, policy_colour, policy_style,
+    axis_label, metric_label, metric_range, policy_colour, policy_style,
 };
 use super::results::Sweep;
 use super::{PlotError, SWEEP_METRICS};
@@ -103,6 +103,7 @@ pub(super) fn figures(s: &Sweep, metrics: Option<&[String]>) -> Result<Vec<Figur
                         "point".into()
                     },
                     y_label: metric_label(m),
+                    y_range: metric_range(m),
                     groups: groups.clone(),
                     series,
                 }),
@@ -191,6 +192,7 @@ pub(super) fn figures(s: &Sweep, metrics: Option<&[String]>) -> Result<Vec<Figur
                         axis_label(axis)
                     },
                     y_label: metric_label(m),
+                    y_range: metric_range(m),
                     x_scale,
                     log_ticks: (ticks.len() <= 12).then(|| ticks.clone()),
                     series,

@@ -3,7 +3,7 @@
 //! the multipliers λ and the soft costs.
 
 use super::chart::{
-    Chart, Figure, LineChart, LinePoint, LineSeries, Rgb, XScale, colour, policy_colour,
+    Chart, Figure, LineChart, LinePoint, LineSeries, Rgb, ValueRange, XScale, colour, policy_colour,
 };
 use super::results::{TrainingPoint, TrainingRun};
 use safegpt_shield::learned::features::COSTS;
@@ -104,6 +104,7 @@ fn line(name: &str, title: String, y_label: &str, series: Vec<LineSeries>) -> Fi
             title,
             x_label: "training episodes".into(),
             y_label: y_label.into(),
+            y_range: ValueRange::ANY,
             x_scale: XScale::Linear,
             log_ticks: None,
             series,
