@@ -280,16 +280,23 @@ fn load_text(
         shared_policies: policy_check.is_some_and(|(_, shared)| shared)
             || cli_axes.iter().any(|a| is_policy_axis(&a.path.dotted())),
     };
-    if file_errors {
-        return Err(Diagnostics::new(&ctx.ws.map, diags));
-    }
+    // The stages after reading (names, values, geometry, requirements, policy, sweep) run
+    // even when a file failed to read or parse, so one `check` shows every problem that does
+    // not depend on another; what a missing file would have defined is not reported missing.
+    let failed = |mut diags: Vec<Diag>| {
+        if file_errors {
+            diags.retain(|d| !caused_by_a_missing_file(d));
+        }
+        Err(Diagnostics::new(&ctx.ws.map, diags))
+    };
     let built = build(&ctx, &[]);
-    let (scenario, outputs, resolved) = match built {
-        Ok(_) if has_errors(&diags) => return Err(Diagnostics::new(&ctx.ws.map, diags)),
-        Ok(x) => x,
+    let (base, resolved) = match built {
+        Ok((scenario, outputs, resolved)) => (Some((scenario, outputs)), resolved),
         Err(d) => {
-            diags.extend(d);
-            return Err(Diagnostics::new(&ctx.ws.map, diags));
+            add_new(&mut diags, d);
+            let mut scratch = Vec::new();
+            let resolved = resolve(&ctx.ws, &ctx.overrides, Default::default(), &mut scratch);
+            (None, resolved)
         }
     };
     let mut axes = resolved.axes.clone();
@@ -299,12 +306,17 @@ fn load_text(
             None => axes.push(a),
         }
     }
+    // A sweep's values are checked whatever became of the scenario itself: each value is
+    // built on its own, and problems the scenario already has are listed once.
     let sweep = match build_sweep(&ctx, &axes, resolved.sweep_span) {
         Ok(s) => s,
         Err(d) => {
-            diags.extend(d);
-            return Err(Diagnostics::new(&ctx.ws.map, diags));
+            add_new(&mut diags, d);
+            None
         }
+    };
+    let Some((scenario, outputs)) = base.filter(|_| !has_errors(&diags)) else {
+        return failed(diags);
     };
     Ok(Loaded {
         scenario,
@@ -313,6 +325,30 @@ fn load_text(
         source_hash: hash,
         ctx: Arc::new(ctx),
     })
+}
+
+/// Appends the diagnostics of `more` not already in `diags`.
+fn add_new(diags: &mut Vec<Diag>, more: Vec<Diag>) {
+    for d in more {
+        if !diags.contains(&d) {
+            diags.push(d);
+        }
+    }
+}
+
+/// Whether `d` reports something absent (a block, a key, a name), which a file that failed
+/// to read or parse may have defined.
+fn caused_by_a_missing_file(d: &Diag) -> bool {
+    matches!(
+        d.code,
+        "scn::missing"
+            | "scn::name::unknown"
+            | "scn::name::sector"
+            | "scn::name::aircraft"
+            | "scn::require::unknown"
+            | "scn::require::field"
+            | "scn::engine::reference"
+    )
 }
 
 fn has_errors(d: &[Diag]) -> bool {
@@ -345,6 +381,17 @@ pub(crate) fn build(
     diags.append(&mut cx.diags);
     let param_units = std::mem::take(&mut cx.param_units);
     let Some(lowered) = lowered.filter(|_| !has_errors(&diags)) else {
+        // Another block failed; the policy's parameters depend on none of them.
+        if let (Some(catalog), Some((policy, spans))) = (ctx.policy_check, cx.policy_alone) {
+            let shared = ctx.shared_policies
+                || resolved
+                    .axes
+                    .iter()
+                    .any(|a| is_policy_axis(&a.path.dotted()));
+            for p in (catalog.check)(&policy, shared) {
+                diags.push(policy_problem(&p, &spans, &param_units, anchor));
+            }
+        }
         return Err(diags);
     };
     let mut checker = Checker {

@@ -289,12 +289,14 @@ pub(crate) fn lower(
             None
         }
     };
+    let policy_errors_before = cx.diags.len();
     let policy = policy::lower_policy(cx, top.block("policy"), &mut spans);
+    let policy_clean = !has_error(&cx.diags[policy_errors_before..]);
     let outputs = policy::lower_outputs(cx, top.block("outputs"));
-    if cx.diags[errors_before..]
-        .iter()
-        .any(|d| d.severity == crate::diagnostics::Severity::Error)
-    {
+    if has_error(&cx.diags[errors_before..]) {
+        if let Some(p) = policy.filter(|_| policy_clean) {
+            cx.policy_alone = Some((p, spans));
+        }
         return None;
     }
     let (aircraft, fleet) = fleet?;
@@ -314,6 +316,12 @@ pub(crate) fn lower(
         spans,
         customer_spans,
     })
+}
+
+fn has_error(diags: &[crate::diagnostics::Diag]) -> bool {
+    diags
+        .iter()
+        .any(|d| d.severity == crate::diagnostics::Severity::Error)
 }
 
 /// Reports that the scenario lacks `what`, unless a statement of the top level is a

@@ -92,3 +92,49 @@ fn a_dead_server_names_the_config_file_given_and_the_unset_key() {
     assert!(flat.contains("`OPENAI_API_KEY`isnotset"), "{text}");
     snapshot("dead_server", &text);
 }
+
+/// The codes of a `check` run's diagnostics, in order.
+fn codes(text: &str) -> Vec<String> {
+    text.lines()
+        .filter(|l| l.starts_with("scn::"))
+        .map(|l| l.trim().to_string())
+        .collect()
+}
+
+/// `check` reports independent stages together: a missing import, a failed requirement, a
+/// parameter the policy does not take and a bad sweep value, all in one run (before, the
+/// missing import hid the rest, and the failed requirement hid the sweep).
+#[test]
+fn check_reports_independent_stages_in_one_run() {
+    let text = stderr_of(&["check", "tests/data/staged/all_at_once.scn"], false);
+    assert_eq!(
+        codes(&text),
+        [
+            "scn::import::not_found",
+            "scn::require::failed",
+            "scn::policy::unknown_param",
+            "scn::range::invalid",
+        ],
+        "{text}"
+    );
+    assert!(text.contains("4 errors"), "{text}");
+    snapshot("check_staged", &text);
+}
+
+/// What a missing import would have defined is not reported missing as well: the world was
+/// in it, so there is no "the scenario has no `world`", but the other stages still speak.
+#[test]
+fn a_missing_import_does_not_report_what_it_would_have_defined() {
+    let text = stderr_of(&["check", "tests/data/staged/world_missing.scn"], false);
+    assert_eq!(
+        codes(&text),
+        [
+            "scn::import::not_found",
+            "scn::import::not_found",
+            "scn::policy::unknown_param",
+            "scn::range::invalid",
+        ],
+        "{text}"
+    );
+    assert!(!text.contains("has no `world`"), "{text}");
+}

@@ -17,6 +17,12 @@ pub(crate) struct Cx {
     /// The policy names a `policy { name = ... }` may take, from the caller's
     /// [`safegpt_engine::scenario::PolicyCatalog`]; `None` takes any name.
     pub policy_names: Option<&'static [&'static str]>,
+    /// The policy block as lowered, with the spans of its keys, kept when another block
+    /// failed: its parameters are checked anyway, since they depend on nothing else.
+    pub policy_alone: Option<(
+        safegpt_engine::scenario::PolicySpec,
+        std::collections::BTreeMap<String, crate::source::Span>,
+    )>,
 }
 
 /// A paste-able example for each dimension.
@@ -49,6 +55,7 @@ impl Cx {
             diags: Vec::new(),
             param_units: Default::default(),
             policy_names,
+            policy_alone: None,
         }
     }
 
