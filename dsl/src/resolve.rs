@@ -204,7 +204,9 @@ pub(crate) fn resolve(
         m.merge_all(&mut tree, own);
     }
     for o in tree_overrides {
-        apply_override(&mut tree, o);
+        if let Some(d) = apply_override(&mut tree, o) {
+            diags.push(d);
+        }
     }
     Resolved {
         tree,
@@ -448,7 +450,10 @@ impl Merger<'_> {
 }
 
 /// Sets `o.path` to `o.value` in the tree, creating blocks and keys as needed.
-pub(crate) fn apply_override(tree: &mut Vec<Stmt>, o: &Override) {
+/// Applies `o` to `tree`, or explains why not: a path that names a labelled block by a label
+/// no such block has (`customers.generate.rsh.count` where the groups are `waiting` and
+/// `rush`) is a misspelt label, and the labels are what the user needs to see.
+pub(crate) fn apply_override(tree: &mut Vec<Stmt>, o: &Override) -> Option<Diag> {
     let mut segs: Vec<String> = o.path.segments.clone();
     if segs.len() == 1 && segs[0] == "policy" {
         segs.push("name".into());
@@ -466,13 +471,18 @@ pub(crate) fn apply_override(tree: &mut Vec<Stmt>, o: &Override) {
         let labelled = level.iter().position(|s| {
             matches!(&s.kind, StmtKind::Block { kind: k, label: Some(l), .. } if k.name == *kind && Some(&l.name) == label)
         });
+        if let (None, Some(label)) = (labelled, label.filter(|_| i + 2 < segs.len())) {
+            if let Some(d) = unknown_label(level, kind, label, o) {
+                return Some(d);
+            }
+        }
         if i + 2 == segs.len() {
             if let Some(label) = label {
                 if let Some(d) = level.iter_mut().find(|s| matches!(&s.kind, StmtKind::Definition { kind: k, label: l, .. } if k.name == *kind && l.name == *label)) {
                     if let StmtKind::Definition { value, .. } = &mut d.kind {
                         *value = o.value.clone();
                     }
-                    return;
+                    return None;
                 }
             }
         }
@@ -516,7 +526,7 @@ pub(crate) fn apply_override(tree: &mut Vec<Stmt>, o: &Override) {
             }
         };
         let StmtKind::Block { body, .. } = &mut level[pos].kind else {
-            return;
+            return None;
         };
         level = body;
         i += step;
@@ -529,7 +539,7 @@ pub(crate) fn apply_override(tree: &mut Vec<Stmt>, o: &Override) {
         if let StmtKind::Assignment { value, .. } = &mut s.kind {
             *value = o.value.clone();
         }
-        return;
+        return None;
     }
     level.push(Stmt {
         kind: StmtKind::Assignment {
@@ -538,4 +548,39 @@ pub(crate) fn apply_override(tree: &mut Vec<Stmt>, o: &Override) {
         },
         span: span.to(o.value.span),
     });
+    None
+}
+
+/// When `level` holds `kind` blocks only with labels, none of them `label`: the error that
+/// lists those labels (with the closest as a suggestion).
+fn unknown_label(level: &[Stmt], kind: &str, label: &str, o: &Override) -> Option<Diag> {
+    let mut labels: Vec<&str> = Vec::new();
+    for s in level {
+        if let StmtKind::Block { kind: k, label: l, .. } = &s.kind {
+            if k.name == kind {
+                match l {
+                    Some(l) => labels.push(&l.name),
+                    // An unlabelled block of that kind takes the rest of the path as keys.
+                    None => return None,
+                }
+            }
+        }
+    }
+    if labels.is_empty() {
+        return None;
+    }
+    let path = o.path.segments.join(".");
+    Some(
+        Diag::error(
+            "scn::name::label",
+            o.path.span,
+            format!("`{path}`: there is no `{kind} {label}`"),
+        )
+        .label("no block has this label")
+        .help(crate::suggest::did_you_mean(
+            label,
+            &labels,
+            &format!("`{kind}` labels"),
+        )),
+    )
 }

@@ -138,3 +138,22 @@ fn a_missing_import_does_not_report_what_it_would_have_defined() {
     );
     assert!(!text.contains("has no `world`"), "{text}");
 }
+
+/// A misspelt group label in `--set` lists the groups' labels, not the keys a group takes.
+#[test]
+fn a_misspelt_group_label_lists_the_labels() {
+    let text = stderr_of(
+        &[
+            "check",
+            "scenarios/rush_hour.scn",
+            "--set",
+            "customers.generate.rsh.count=5",
+        ],
+        false,
+    );
+    let f = flat(&text);
+    assert!(f.contains("didyoumean`rush`?"), "{text}");
+    assert!(f.contains("`waiting`,`rush`"), "{text}");
+    assert!(!f.contains("`per_sector`"), "{text}");
+    snapshot("misspelt_group_label", &text);
+}
