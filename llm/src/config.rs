@@ -214,11 +214,30 @@ impl RunConfig {
         })?;
         let mut config = RunConfig::from_toml(&path.display().to_string(), &text)?;
         config.llm.server.source = Some(path.display().to_string());
+        config.llm.resolve_paths_from(path.parent().unwrap_or(Path::new("")));
         Ok(config)
     }
 }
 
 impl LlmConfig {
+    /// Makes the relative file paths a configuration file gave (the two templates and the
+    /// cassette) relative to `dir`, the file's folder, as the scenario's own paths are
+    /// relative to the scenario: the same file then works from any current folder.
+    pub fn resolve_paths_from(&mut self, dir: &Path) {
+        for path in [
+            &mut self.global_template,
+            &mut self.on_device_template,
+            &mut self.cassette,
+        ]
+        .into_iter()
+        .flatten()
+        {
+            if path.is_relative() {
+                *path = dir.join(&*path);
+            }
+        }
+    }
+
     /// The cassette of the episode with root seed `seed` under `policy`: [`LlmConfig::cassette`]
     /// with `{seed}` and `{policy}` replaced (a path without them is used as it is).
     pub fn cassette_for(&self, seed: u64, policy: &str) -> Option<PathBuf> {

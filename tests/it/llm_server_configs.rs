@@ -188,3 +188,37 @@ fn a_larger_models_cassette_replays_offline() {
     }
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// A configuration file's template paths are relative to the file, not to the current
+/// folder: the cached-prompt config replays its cassette when run from `tests/` (before, the
+/// templates were looked for under `tests/prompts/` and the run failed), and loading it
+/// gives paths that exist wherever the process stands.
+#[test]
+fn config_template_paths_resolve_from_the_config_files_folder() {
+    let config = RunConfig::load(&Path::new(ROOT).join("configs/smollm2_cached.toml")).unwrap();
+    for t in [&config.llm.global_template, &config.llm.on_device_template] {
+        let t = t.as_ref().expect("the config names its templates");
+        assert!(t.is_file(), "{} does not exist", t.display());
+    }
+    let out = common::bin()
+        .current_dir(Path::new(ROOT).join("tests"))
+        .args([
+            "run",
+            "../scenarios/paper.scn",
+            "--set",
+            "policy=gpt_only",
+            "--set",
+            "horizon=20 steps of 10 s",
+            "--config",
+            "../configs/smollm2_cached.toml",
+            "--cassette",
+            "cassettes/paper_gpt_only_smollm2_cached_s1.jsonl",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
