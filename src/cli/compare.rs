@@ -20,7 +20,7 @@ pub(super) struct CompareArgs {
     /// A `.scn` scenario file.
     pub scenario: PathBuf,
     /// Episodes per seed (new customers each).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = super::parse_episodes)]
     pub episodes: u64,
     /// Root seeds: `1..10`, `1,2,3` or both (`1..3,7`), as for `sweep --seeds`.
     #[arg(long, default_value = "1..5")]
@@ -48,7 +48,7 @@ pub(super) struct CompareArgs {
     #[arg(long, value_enum, default_value_t = CompareFormat::Markdown)]
     pub format: CompareFormat,
     /// Worker threads (default: all cores). Results do not depend on it.
-    #[arg(long)]
+    #[arg(long, value_parser = super::parse_jobs)]
     pub jobs: Option<usize>,
     /// Override a scenario value (repeatable).
     #[arg(long = "set", value_name = "PATH=VALUE")]

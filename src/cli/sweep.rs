@@ -21,7 +21,7 @@ pub(super) struct SweepArgs {
     #[arg(long)]
     pub policies: Option<String>,
     /// Worker threads (default: all cores). Results do not depend on it.
-    #[arg(long)]
+    #[arg(long, value_parser = super::parse_jobs)]
     pub jobs: Option<usize>,
     /// Results folder (default: the scenario's `outputs.dir`, else `runs/<scenario name>`).
     #[arg(long)]

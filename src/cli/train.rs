@@ -15,7 +15,7 @@ pub(super) struct TrainArgs {
     /// A `.scn` scenario file.
     pub scenario: PathBuf,
     /// Episodes to train (each with new customers).
-    #[arg(long, default_value_t = 10_000)]
+    #[arg(long, default_value_t = 10_000, value_parser = super::parse_episodes)]
     pub episodes: u64,
     /// Which learned policy: `safegpt` (GPT + shield) or `rl_only`.
     #[arg(long, default_value = safegpt_policies::registry::DEFAULT_TRAINED.name)]
@@ -33,7 +33,7 @@ pub(super) struct TrainArgs {
     #[arg(long)]
     pub from: Option<PathBuf>,
     /// Worker threads for the episodes (default: all cores). Results do not depend on it.
-    #[arg(long)]
+    #[arg(long, value_parser = super::parse_jobs)]
     pub jobs: Option<usize>,
     /// Deviation penalty η.
     #[arg(long)]

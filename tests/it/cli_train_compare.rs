@@ -480,3 +480,50 @@ fn a_replayed_comparison_says_no_model_was_called() {
         "{md}"
     );
 }
+
+/// Absurd values are refused before anything runs: no episode to train on (and no checkpoint
+/// written), no worker thread, and a battery that reaches almost nothing.
+#[test]
+fn absurd_values_are_refused() {
+    let dir = temp_dir("absurd");
+    let ckpt = dir.join("never.json");
+    let out = safegpt(&[
+        "train",
+        "scenarios/paper.scn",
+        "--episodes",
+        "0",
+        "--out",
+        ckpt.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("0 episodes would run nothing"));
+    assert!(!ckpt.exists(), "a checkpoint was written");
+    for args in [
+        &["compare", "scenarios/paper.scn", "--jobs", "0"][..],
+        &["sweep", "scenarios/fleet_sweep.scn", "--jobs", "0"][..],
+        &["train", "scenarios/paper.scn", "--jobs", "0", "--episodes", "1"][..],
+        &["compare", "scenarios/paper.scn", "--episodes", "0"][..],
+    ] {
+        let out = safegpt(args);
+        assert!(!out.status.success(), "{args:?} was accepted");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("would run nothing"), "{args:?}: {err}");
+    }
+    let out = safegpt(&[
+        "check",
+        "scenarios/paper.scn",
+        "--set",
+        "aircraft.paper_table.battery.capacity=1 Wh",
+        "--set",
+        "aircraft.paper_table.phases.takeoff=0 s",
+        "--set",
+        "aircraft.paper_table.phases.landing=0 s",
+        "--set",
+        "aircraft.paper_table.phases.drop=0 s",
+    ]);
+    assert!(!out.status.success(), "a 1 Wh battery was accepted");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("scn::aircraft::cannot_fly"), "{err}");
+    assert!(err.contains("reaches almost nothing"), "{err}");
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -10,6 +10,11 @@ use safegpt_engine::scenario::WorldSpec;
 /// Most diagnostics one check reports before summarising.
 const MAX_PER_CHECK: usize = 10;
 
+/// Smallest share of the area an aircraft must reach out and back on a full battery (the
+/// disc around the warehouse, as a share of the bounds): below it the aircraft is taken for a
+/// slip of the battery's value or unit.
+const MIN_REACHABLE_SHARE: f64 = 0.01;
+
 /// Points per side of the grid on which the sector checks sample the bounds.
 const SECTOR_GRID: usize = 37;
 
@@ -291,6 +296,35 @@ impl Checker<'_> {
                     ),
                     "cannot fly",
                     "enlarge the battery, lower the reserve, or shorten the take-off, drop and landing phases".into(),
+                    user,
+                );
+                continue;
+            }
+            // Out and back on what the phases leave: the disc it reaches must hold a useful
+            // share of the area, or no experiment on this world means anything.
+            let per_m = a.rotor.energy_per_metre_j(a.cruise_speed_m_s);
+            let radius_m = if per_m > 0.0 {
+                (usable - needed) / (2.0 * per_m)
+            } else {
+                f64::INFINITY
+            };
+            let area = s.world.bounds.width_m() * s.world.bounds.height_m();
+            let share = (std::f64::consts::PI * radius_m * radius_m / area).min(1.0);
+            if share < MIN_REACHABLE_SHARE {
+                let sp = self.span(&format!("aircraft[{i}]"));
+                self.fail(
+                    "scn::aircraft::cannot_fly",
+                    sp,
+                    format!(
+                        "aircraft `{}` reaches almost nothing: a full battery above its reserve ({:.4} kWh) takes it at most {radius_m:.1} m out and back after its {hover_s:.0} s of hover, under {:.0} % of the {:.0} m x {:.0} m area",
+                        a.name,
+                        usable / 3.6e6,
+                        100.0 * MIN_REACHABLE_SHARE,
+                        s.world.bounds.width_m(),
+                        s.world.bounds.height_m()
+                    ),
+                    "reaches almost nothing",
+                    "check the battery's unit (`150 kWh`, not `150 Wh`), enlarge it, or lower the reserve".into(),
                     user,
                 );
             }
