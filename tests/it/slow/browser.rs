@@ -179,3 +179,33 @@ fn browser_plays_the_page_and_its_panel_ends_at_the_report() {
     assert!(png.len() > 30_000, "{} bytes: blank?", png.len());
     eprintln!("screenshot: {}", shot.display());
 }
+
+/// The single-episode page (`run --out DIR --view`) gives the map the pane's wide cell at
+/// 1,400 and 1,920 px (before, the safety-ledger line took that cell and the map sat in the
+/// 330 px panel column).
+#[test]
+fn the_single_episode_page_gives_the_map_the_wide_cell() {
+    let Some(browser) = chromium() else {
+        eprintln!("skipped: chromium not installed (apt-get install chromium)");
+        return;
+    };
+    let dir = out_dir("browser_single");
+    let (a, _, _) = two_runs(&dir);
+    let url = format!("file://{}#t=end", a.join("view.html").display());
+    let profile = dir.join("profile");
+    for (window, least) in [("1400,900", 600.0), ("1920,1080", 800.0)] {
+        let dom = headless(
+            &browser,
+            &profile,
+            &[&format!("--window-size={window}"), "--dump-dom"],
+            &url,
+        );
+        assert_eq!(body_attr(&dom, "ready"), "true");
+        let map_px: f64 = body_attr(&dom, "map-px").parse().unwrap();
+        assert!(
+            map_px >= least,
+            "a map of {map_px} px on the single page at {window}"
+        );
+        assert_eq!(body_attr(&dom, "clipped"), "false");
+    }
+}
