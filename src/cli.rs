@@ -237,22 +237,30 @@ impl CheckpointArgs {
 /// `--jobs N`: a number of worker threads, at least 1 (leave the flag out for all cores).
 pub(crate) fn parse_jobs(text: &str) -> Result<usize, String> {
     match text.trim().parse::<usize>() {
-        Ok(0) => Err("0 threads would run nothing: give at least 1, or leave out --jobs to \
+        Ok(0) => Err(
+            "0 threads would run nothing: give at least 1, or leave out --jobs to \
                       use every core"
-            .into()),
+                .into(),
+        ),
         Ok(n) => Ok(n),
-        Err(_) => Err(format!("`{text}` is not a whole number of threads, e.g. `--jobs 2`")),
+        Err(_) => Err(format!(
+            "`{text}` is not a whole number of threads, e.g. `--jobs 2`"
+        )),
     }
 }
 
 /// `--episodes N`: at least 1 (no episode would train or measure nothing, yet write a file).
 pub(crate) fn parse_episodes(text: &str) -> Result<u64, String> {
     match text.trim().parse::<u64>() {
-        Ok(0) => Err("0 episodes would run nothing (and `train` would write an untrained \
+        Ok(0) => Err(
+            "0 episodes would run nothing (and `train` would write an untrained \
                       checkpoint): give at least 1"
-            .into()),
+                .into(),
+        ),
         Ok(n) => Ok(n),
-        Err(_) => Err(format!("`{text}` is not a whole number of episodes, e.g. `--episodes 100`")),
+        Err(_) => Err(format!(
+            "`{text}` is not a whole number of episodes, e.g. `--episodes 100`"
+        )),
     }
 }
 

@@ -556,7 +556,10 @@ pub(crate) fn apply_override(tree: &mut Vec<Stmt>, o: &Override) -> Option<Diag>
 fn unknown_label(level: &[Stmt], kind: &str, label: &str, o: &Override) -> Option<Diag> {
     let mut labels: Vec<&str> = Vec::new();
     for s in level {
-        if let StmtKind::Block { kind: k, label: l, .. } = &s.kind {
+        if let StmtKind::Block {
+            kind: k, label: l, ..
+        } = &s.kind
+        {
             if k.name == kind {
                 match l {
                     Some(l) => labels.push(&l.name),

@@ -214,7 +214,9 @@ impl RunConfig {
         })?;
         let mut config = RunConfig::from_toml(&path.display().to_string(), &text)?;
         config.llm.server.source = Some(path.display().to_string());
-        config.llm.resolve_paths_from(path.parent().unwrap_or(Path::new("")));
+        config
+            .llm
+            .resolve_paths_from(path.parent().unwrap_or(Path::new("")));
         Ok(config)
     }
 }

@@ -501,7 +501,14 @@ fn absurd_values_are_refused() {
     for args in [
         &["compare", "scenarios/paper.scn", "--jobs", "0"][..],
         &["sweep", "scenarios/fleet_sweep.scn", "--jobs", "0"][..],
-        &["train", "scenarios/paper.scn", "--jobs", "0", "--episodes", "1"][..],
+        &[
+            "train",
+            "scenarios/paper.scn",
+            "--jobs",
+            "0",
+            "--episodes",
+            "1",
+        ][..],
         &["compare", "scenarios/paper.scn", "--episodes", "0"][..],
     ] {
         let out = safegpt(args);

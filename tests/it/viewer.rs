@@ -502,7 +502,10 @@ fn view_explains_a_scenario_given_as_trace_and_a_wrong_scenario() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("is a scenario, not a trace"), "{err}");
     assert!(err.contains("--view"), "{err}");
-    assert!(!err.contains("JSON") && !err.contains("expected value"), "{err}");
+    assert!(
+        !err.contains("JSON") && !err.contains("expected value"),
+        "{err}"
+    );
 
     let dir = out_dir("wrong_scenario");
     let run = run_with_view(&dir, "gpt_only");
@@ -517,7 +520,10 @@ fn view_explains_a_scenario_given_as_trace_and_a_wrong_scenario() {
         .chars()
         .filter(|c| !c.is_whitespace() && *c != '│')
         .collect();
-    assert!(err.contains("--scenarioscenarios/tight_battery.scnis`tight_battery`"), "{err}");
+    assert!(
+        err.contains("--scenarioscenarios/tight_battery.scnis`tight_battery`"),
+        "{err}"
+    );
     assert!(err.contains("passthefileofscenario`paper`instead"), "{err}");
     assert!(!err.contains("passitwith--scenario"), "{err}");
 }

@@ -11,7 +11,11 @@ use std::fmt::Write as _;
 impl Comparison {
     /// The paper's rows for the tables: all of them on the paper's set-up, none elsewhere.
     fn paper_methods(&self) -> &'static [paper::PaperMethod] {
-        if self.paper_setup { &paper::METHODS } else { &[] }
+        if self.paper_setup {
+            &paper::METHODS
+        } else {
+            &[]
+        }
     }
 
     /// The tables as Markdown, ready to paste. Every column states its unit: `[total]` over

@@ -517,8 +517,7 @@ where
         let mut run: Vec<&LinePoint> = Vec::new();
         let flush = |run: &mut Vec<&LinePoint>| -> Vec<(f64, f64)> {
             let cut = |v: f64| c.y_range.clamp(v);
-            let mut poly: Vec<(f64, f64)> =
-                run.iter().map(|p| (p.x, cut(p.y + band(p)))).collect();
+            let mut poly: Vec<(f64, f64)> = run.iter().map(|p| (p.x, cut(p.y + band(p)))).collect();
             poly.extend(run.iter().rev().map(|p| (p.x, cut(p.y - band(p)))));
             run.clear();
             poly
@@ -843,7 +842,13 @@ mod tests {
             assert!(negative_tick(&free), "{free}");
         }
         assert_eq!(ValueRange::PERCENT.clamp(103.0), 100.0);
-        assert_eq!(crate::plot::chart::metric_range("lost_drones").clamp(-1.0), 0.0);
-        assert_eq!(crate::plot::chart::metric_range("episode_return").clamp(-1.0), -1.0);
+        assert_eq!(
+            crate::plot::chart::metric_range("lost_drones").clamp(-1.0),
+            0.0
+        );
+        assert_eq!(
+            crate::plot::chart::metric_range("episode_return").clamp(-1.0),
+            -1.0
+        );
     }
 }
