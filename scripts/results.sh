@@ -116,7 +116,7 @@ cmp ablation_memory_off scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}" \
 cmp ablation_smollm2_profile scenarios/paper.scn --seeds $SEEDS --config configs/smollm2_profile.toml \
     --policies gpt_only,gpt_rules,safegpt
 T=$(mktemp -d)
-"$S" train scenarios/paper.scn --episodes 0 --policy safegpt --quiet --out "$T/untrained.json" \
+"$S" train scenarios/paper.scn --untrained --policy safegpt --quiet --out "$T/untrained.json" \
     --log "$T/untrained.log.jsonl" >&2
 cmp ablation_untrained scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}" --policies safegpt \
     --checkpoint safegpt="$T/untrained.json"

@@ -254,7 +254,8 @@ pub(crate) fn parse_episodes(text: &str) -> Result<u64, String> {
     match text.trim().parse::<u64>() {
         Ok(0) => Err(
             "0 episodes would run nothing (and `train` would write an untrained \
-                      checkpoint): give at least 1"
+                      checkpoint): give at least 1, or pass `train --untrained` for an \
+                      untrained checkpoint on purpose"
                 .into(),
         ),
         Ok(n) => Ok(n),

@@ -14,9 +14,13 @@ use std::process::ExitCode;
 pub(super) struct TrainArgs {
     /// A `.scn` scenario file.
     pub scenario: PathBuf,
-    /// Episodes to train (each with new customers).
+    /// Episodes to train (each with new customers), at least 1.
     #[arg(long, default_value_t = 10_000, value_parser = super::parse_episodes)]
     pub episodes: u64,
+    /// Write the freshly initialised checkpoint without training it (the untrained-layer
+    /// ablation); `--episodes` is then ignored.
+    #[arg(long, conflicts_with = "episodes")]
+    pub untrained: bool,
     /// Which learned policy: `safegpt` (GPT + shield) or `rl_only`.
     #[arg(long, default_value = safegpt_policies::registry::DEFAULT_TRAINED.name)]
     pub policy: String,
@@ -159,7 +163,7 @@ pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
         .clone()
         .unwrap_or_else(|| out.with_extension("log.jsonl"));
     let opts = TrainOptions {
-        episodes: args.episodes,
+        episodes: episodes(args),
         seed: args.seed,
         policy: args.policy.clone(),
         config,
@@ -174,7 +178,7 @@ pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
             .into_diagnostic()
             .map_err(|e| e.context(format!("cannot create {}", dir.display())))?;
     }
-    let mut bar = super::progress::Progress::new(args.episodes, "episodes", args.quiet);
+    let mut bar = super::progress::Progress::new(episodes(args), "episodes", args.quiet);
     let mut log_text = String::new();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
@@ -206,9 +210,9 @@ pub(super) fn run(args: &TrainArgs) -> miette::Result<ExitCode> {
         "trained {} on {} for {} episodes in {:.1} s ({} episodes/s); seed {}, safegpt {}",
         args.policy,
         scenario.name,
-        args.episodes,
+        episodes(args),
         wall,
-        super::progress::rate(args.episodes as f64 / wall.max(1e-9)),
+        super::progress::rate(episodes(args) as f64 / wall.max(1e-9)),
         checkpoint.seed,
         checkpoint.safegpt_version
     )
@@ -241,4 +245,9 @@ fn rounded(xs: &[f64]) -> String {
         .map(|x| format!("{x:.3}"))
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+/// The episodes to run: none under `--untrained`.
+fn episodes(args: &TrainArgs) -> u64 {
+    if args.untrained { 0 } else { args.episodes }
 }

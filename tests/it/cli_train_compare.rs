@@ -498,6 +498,16 @@ fn absurd_values_are_refused() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("0 episodes would run nothing"));
     assert!(!ckpt.exists(), "a checkpoint was written");
+    // An untrained checkpoint on purpose (the ablation) is asked for by name.
+    ok(&safegpt(&[
+        "train",
+        "scenarios/paper.scn",
+        "--untrained",
+        "--quiet",
+        "--out",
+        ckpt.to_str().unwrap(),
+    ]));
+    assert!(ckpt.exists());
     for args in [
         &["compare", "scenarios/paper.scn", "--jobs", "0"][..],
         &["sweep", "scenarios/fleet_sweep.scn", "--jobs", "0"][..],
