@@ -122,7 +122,7 @@ cmp ablation_untrained scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}" --polici
     --checkpoint safegpt="$T/untrained.json"
 for d in 0.25 4; do
   "$S" train scenarios/paper.scn --episodes 10000 --policy safegpt --quiet "${TRAIN_RATES[@]}" \
-      --budget 2,1,$d,1 --out "$T/d_$d.json" --log "$OUT/train_d_$d.log.jsonl" >&2
+      --budget 2,1,$d,1,30 --out "$T/d_$d.json" --log "$OUT/train_d_$d.log.jsonl" >&2
   cmp "ablation_d_$d" scenarios/paper.scn --seeds $SEEDS "${NOISY[@]}" --policies safegpt \
       --checkpoint safegpt="$T/d_$d.json"
 done
