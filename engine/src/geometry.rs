@@ -99,6 +99,17 @@ impl Polygon {
         inside
     }
 
+    /// Whether `p` lies inside or on the boundary (within 1e-9 m of an edge): the closed
+    /// polygon. Sectors that tile an area share their edges, and a point on a shared edge must
+    /// still belong to one of them.
+    pub fn covers(&self, p: &Point) -> bool {
+        self.vertices.len() >= 3
+            && (self.contains(p)
+                || self
+                    .edges()
+                    .any(|(a, b)| segment_point_distance(&a, &b, p) < 1e-9))
+    }
+
     /// The polygon's edges as point pairs.
     pub fn edges(&self) -> impl Iterator<Item = (Point, Point)> + '_ {
         let n = self.vertices.len();
@@ -266,11 +277,21 @@ pub enum SectorShape {
 }
 
 impl SectorShape {
-    /// Whether `p` belongs to this sector, given the warehouse position.
+    /// Whether `p` lies in this sector's interior, given the warehouse position (for
+    /// polygons, points on an edge do not: two sectors sharing an edge do not overlap).
     pub fn contains(&self, warehouse: &Point, p: &Point) -> bool {
         match self {
             SectorShape::Compass { direction } => Compass::of(warehouse, p) == *direction,
             SectorShape::Polygon { polygon } => polygon.contains(p),
+        }
+    }
+
+    /// Whether `p` may belong to this sector: its interior or, for polygons, its boundary
+    /// too (the closed region). A point belongs to the first sector that covers it.
+    pub fn covers(&self, warehouse: &Point, p: &Point) -> bool {
+        match self {
+            SectorShape::Compass { direction } => Compass::of(warehouse, p) == *direction,
+            SectorShape::Polygon { polygon } => polygon.covers(p),
         }
     }
 }

@@ -425,11 +425,11 @@ impl WorldSpec {
         }
     }
 
-    /// The index of the first sector containing `p`, if any.
+    /// The index of the first sector covering `p` (its interior or its boundary), if any.
     pub fn sector_of(&self, p: &Point) -> Option<usize> {
         self.sectors
             .iter()
-            .position(|s| s.shape.contains(&self.warehouse, p))
+            .position(|s| s.shape.covers(&self.warehouse, p))
     }
 }
 

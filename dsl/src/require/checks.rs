@@ -80,7 +80,9 @@ impl Checker<'_> {
 
     fn sectors_cover_bounds(&mut self, user: &Request) {
         let s = self.scenario;
-        let Some((p, _)) = first_grid_point(&s.world, |inside| inside.is_empty()) else {
+        let Some((p, _)) = first_grid_point(&s.world, Membership::Closed, |inside| {
+            inside.is_empty()
+        }) else {
             return;
         };
         let sp = self.span("world.sectors[0]");
@@ -99,7 +101,9 @@ impl Checker<'_> {
 
     fn sectors_disjoint(&mut self, user: &Request) {
         let s = self.scenario;
-        let Some((p, inside)) = first_grid_point(&s.world, |inside| inside.len() > 1) else {
+        let Some((p, inside)) = first_grid_point(&s.world, Membership::Interior, |inside| {
+            inside.len() > 1
+        }) else {
             return;
         };
         let sp = self.span("world.sectors[0]");
@@ -340,7 +344,20 @@ impl Checker<'_> {
 
 /// The first point, column by column, of a grid over the bounds whose containing sectors
 /// (by name) satisfy `found`, with those sectors.
-fn first_grid_point(w: &WorldSpec, found: impl Fn(&[&str]) -> bool) -> Option<(Point, Vec<&str>)> {
+/// Which points count as a sector's: coverage asks for the closed region (a point on an edge
+/// two sectors share is in both, so tiling sectors leave no gap), overlap for the interior (a
+/// shared edge is no overlap).
+#[derive(Clone, Copy)]
+enum Membership {
+    Closed,
+    Interior,
+}
+
+fn first_grid_point(
+    w: &WorldSpec,
+    membership: Membership,
+    found: impl Fn(&[&str]) -> bool,
+) -> Option<(Point, Vec<&str>)> {
     let n = SECTOR_GRID;
     let b = &w.bounds;
     for i in 0..n {
@@ -352,7 +369,10 @@ fn first_grid_point(w: &WorldSpec, found: impl Fn(&[&str]) -> bool) -> Option<(P
             let inside: Vec<&str> = w
                 .sectors
                 .iter()
-                .filter(|s| s.shape.contains(&w.warehouse, &p))
+                .filter(|s| match membership {
+                    Membership::Closed => s.shape.covers(&w.warehouse, &p),
+                    Membership::Interior => s.shape.contains(&w.warehouse, &p),
+                })
                 .map(|s| s.name.as_str())
                 .collect();
             if found(&inside) {

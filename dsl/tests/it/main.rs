@@ -9,3 +9,4 @@ mod docs_examples;
 mod format;
 mod robustness;
 mod scenarios;
+mod sectors;
