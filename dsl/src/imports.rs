@@ -4,12 +4,13 @@
 //! imported twice along different routes is read once. Imports are read before the rest of a
 //! file, wherever they are written. Only top-level `import` statements are followed.
 
-use crate::ast::{File, StmtKind};
+use crate::ast::{File, StmtKind, ValueKind};
 use crate::diagnostics::Diag;
 use crate::grammar;
 use crate::source::{FileId, SourceMap, Span};
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Component, Path, PathBuf};
+use std::sync::Arc;
 
 /// A file read by a load.
 pub(crate) struct Unit {
@@ -21,11 +22,23 @@ pub(crate) struct Unit {
     pub imports: Vec<FileId>,
 }
 
+/// A GeoJSON file named by a `geojson NAME = file("...")` definition in a `world` block, read
+/// with the scenario files (relative to the file that names it, as imports are).
+#[derive(Clone, Debug)]
+pub(crate) struct GeoSource {
+    /// Its id in the source map (diagnostics point into it).
+    pub id: FileId,
+    /// Its text.
+    pub text: Arc<String>,
+}
+
 /// Every file of one load.
 pub(crate) struct Workspace {
     pub map: SourceMap,
     pub units: Vec<Unit>,
     pub diags: Vec<Diag>,
+    /// The GeoJSON files read, by the span of the path string that names them.
+    pub geo_files: BTreeMap<Span, GeoSource>,
     /// Order in which files were read (the main file first): the `source_hash` order.
     pub read_order: Vec<FileId>,
     /// Canonical disk path of each unit, when it has one.
@@ -39,6 +52,7 @@ impl Workspace {
             map: SourceMap::default(),
             units: Vec::new(),
             diags: Vec::new(),
+            geo_files: BTreeMap::new(),
             read_order: Vec::new(),
             canon: Vec::new(),
         };
@@ -177,9 +191,51 @@ impl Workspace {
         if canon.is_some() {
             stack.pop();
         }
+        for (target, span) in ast.iter().flat_map(geojson_paths) {
+            self.read_geojson(&dir, &display_dir, &target, span);
+        }
         self.units[unit_index].ast = ast;
         self.units[unit_index].imports = imports;
         id
+    }
+
+    /// Reads the GeoJSON file `target` (relative to `dir` on disk, shown relative to
+    /// `display_dir`), named by the string at `span`.
+    fn read_geojson(&mut self, dir: &Path, display_dir: &Path, target: &str, span: Span) {
+        let shown = normalize(&display_dir.join(target));
+        let problem = match std::fs::read(dir.join(target)) {
+            Ok(bytes) => match String::from_utf8(bytes) {
+                Ok(text) => {
+                    let id = self.map.add(shown, text);
+                    self.read_order.push(id);
+                    let text = self.map.get(id).text.clone();
+                    self.geo_files.insert(span, GeoSource { id, text });
+                    return;
+                }
+                Err(_) => Diag::error(
+                    "scn::geojson::read",
+                    span,
+                    format!("`{target}` is not UTF-8 text"),
+                )
+                .label("cannot be read as text")
+                .help("GeoJSON is UTF-8 (RFC 7946); save the file as UTF-8"),
+            },
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Diag::error(
+                "scn::geojson::read",
+                span,
+                format!("cannot find `{target}` to import"),
+            )
+            .label(format!("looked for `{shown}`"))
+            .help("GeoJSON paths are relative to the file that names them"),
+            Err(e) => Diag::error(
+                "scn::geojson::read",
+                span,
+                format!("cannot read `{target}`: {e}"),
+            )
+            .label("unreadable")
+            .help("check the path and the file's permissions"),
+        };
+        self.diags.push(problem);
     }
 
     /// Every file `id` imports, directly or not.
@@ -219,6 +275,36 @@ impl Workspace {
         }
         out.push(id);
     }
+}
+
+/// The paths of the `geojson NAME = file("path", ...)` definitions of a file's `world`
+/// blocks, with the span of each path string. Other forms are left to lowering to report.
+fn geojson_paths(file: &File) -> Vec<(String, Span)> {
+    let mut out = Vec::new();
+    for s in &file.stmts {
+        let StmtKind::Block { kind, body, .. } = &s.kind else {
+            continue;
+        };
+        if kind.name != "world" {
+            continue;
+        }
+        for d in body {
+            if let StmtKind::Definition { kind, value, .. } = &d.kind {
+                if kind.name != "geojson" {
+                    continue;
+                }
+                if let ValueKind::Call { name, args } = &value.kind {
+                    let first = args.iter().find(|a| a.name.is_none());
+                    if let (true, Some(ValueKind::Str(path))) =
+                        (name.name == "file", first.map(|a| &a.value.kind))
+                    {
+                        out.push((path.value.clone(), path.span));
+                    }
+                }
+            }
+        }
+    }
+    out
 }
 
 /// Removes `.` and folds `dir/..` lexically, for display.

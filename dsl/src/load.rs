@@ -341,6 +341,7 @@ pub(crate) fn build(
     let resolved = resolve(&ctx.ws, &all, names.unwrap_or_default(), &mut diags);
     let anchor = anchor(ctx);
     let mut cx = Cx::new(names);
+    cx.geo_files = ctx.ws.geo_files.clone();
     let lowered = lower::lower(&mut cx, &resolved.tree, &ctx.default_name, anchor);
     diags.append(&mut cx.diags);
     let param_units = std::mem::take(&mut cx.param_units);

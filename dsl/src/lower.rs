@@ -6,7 +6,9 @@
 
 mod aircraft;
 mod customers;
+mod geojson;
 mod policy;
+pub(crate) mod projection;
 pub(crate) mod values;
 mod world;
 
@@ -346,12 +348,31 @@ fn missing(anchor: Span, what: &str, example: &str) -> Diag {
 
 fn chargers(cx: &mut Cx, body: &[Stmt], spans: &mut BTreeMap<String, Span>) -> Option<ChargerSpec> {
     let f = Fields::new(cx, "chargers", body, &["count", "power"], &[], &[]);
-    let count = match f.value("count") {
-        Some(v) => {
+    let pads = &cx.imported.chargers;
+    let count = match (f.value("count"), pads.first()) {
+        (Some(v), Some((_, pad))) => {
+            let pad = *pad;
+            cx.push(
+                Diag::error(
+                    "scn::conflict",
+                    v.span,
+                    "`chargers.count` is written here and the chargers are also imported from GeoJSON",
+                )
+                .label("count given twice")
+                .note(pad, "an imported pad")
+                .help("drop `count`: each imported `charger` feature is one pad"),
+            );
+            None
+        }
+        (Some(v), None) => {
             spans.insert("chargers.count".into(), v.span);
             cx.count(v, "chargers.count", 1)
         }
-        None => Some(1),
+        (None, Some((_, pad))) => {
+            spans.insert("chargers.count".into(), *pad);
+            Some(pads.len() as u64)
+        }
+        (None, None) => Some(1),
     };
     let power = match f.value("power") {
         Some(v) => {

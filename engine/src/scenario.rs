@@ -51,6 +51,20 @@ pub struct WorldSpec {
     pub sectors: Vec<SectorSpec>,
     /// Areas drones must never enter.
     pub no_fly_zones: Vec<NoFlyZone>,
+    /// Where the metric plane touches the Earth, when the scenario set one: the point
+    /// `(0 m, 0 m)`, with x pointing east and y north. Only for showing positions as latitude
+    /// and longitude (the viewer's and the plots' axes); the engine never reads it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<GeoOrigin>,
+}
+
+/// A geographic position on the WGS84 ellipsoid, degrees.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GeoOrigin {
+    /// Latitude, degrees north, in [-90, 90].
+    pub lat_deg: f64,
+    /// Longitude, degrees east, in [-180, 180].
+    pub lon_deg: f64,
 }
 
 /// A named sector of the partition.
@@ -422,6 +436,7 @@ impl WorldSpec {
                 })
                 .collect(),
             no_fly_zones: Vec::new(),
+            origin: None,
         }
     }
 

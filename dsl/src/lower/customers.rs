@@ -63,6 +63,11 @@ pub(super) fn lower(
             None => ok = false,
         }
     }
+    // Then the customers imported from GeoJSON in `world`, in feature order.
+    for (c, span) in std::mem::take(&mut cx.imported.customers) {
+        customer_spans.push(span);
+        plan.explicit.push(c);
+    }
     for (label, gbody, gspan) in f.blocks("generate") {
         let place = match label {
             Some(l) => format!("generate {}", l.name),
@@ -84,9 +89,25 @@ pub(super) fn lower(
     ok.then_some(plan)
 }
 
-/// `(x, y)` or `(x, y, arrival)`.
+/// `(x, y)`, `(x, y, arrival)`, `latlon(lat, lon)` or `(latlon(lat, lon), arrival)`.
 fn explicit(cx: &mut Cx, v: &Value, label: Option<String>) -> Option<ExplicitCustomer> {
+    let is_latlon =
+        |v: &Value| matches!(&v.kind, ValueKind::Call { name, .. } if name.name == "latlon");
     match &v.kind {
+        _ if is_latlon(v) => Some(ExplicitCustomer {
+            label,
+            position: cx.point(v, "customer")?,
+            arrival_s: 0.0,
+        }),
+        ValueKind::Tuple(items) if items.len() == 2 && is_latlon(&items[0]) => {
+            let position = cx.point(&items[0], "customer");
+            let t = cx.non_negative(&items[1], units::TIME, "customer arrival");
+            Some(ExplicitCustomer {
+                label,
+                position: position?,
+                arrival_s: t?,
+            })
+        }
         ValueKind::Tuple(items) if items.len() == 2 || items.len() == 3 => {
             let x = cx.quantity(&items[0], units::LENGTH, "customer x");
             let y = cx.quantity(&items[1], units::LENGTH, "customer y");
@@ -104,7 +125,7 @@ fn explicit(cx: &mut Cx, v: &Value, label: Option<String>) -> Option<ExplicitCus
             cx.mismatch(
                 v,
                 "customer",
-                "`(x, y)` or `(x, y, arrival time)`, e.g. `(120 m, -40 m, 5 min)`",
+                "`(x, y)`, `(x, y, arrival time)` or `(latlon(lat, lon), arrival time)`, e.g. `(120 m, -40 m, 5 min)`",
             );
             None
         }

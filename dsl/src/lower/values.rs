@@ -1,11 +1,14 @@
 //! Reading typed values (quantities in SI, counts, names, points) out of syntax values, with a
 //! diagnostic for every mismatch.
 
+use super::projection::{self, GeoProblem};
 use crate::ast::{Arg, Value, ValueKind};
 use crate::diagnostics::Diag;
+use crate::source::Span;
 use crate::suggest;
 use crate::units::{self, Dim};
 use safegpt_engine::geometry::{Point, point};
+use safegpt_engine::scenario::GeoOrigin;
 
 /// Collects diagnostics while lowering.
 pub(crate) struct Cx {
@@ -17,6 +20,16 @@ pub(crate) struct Cx {
     /// The policy names a `policy { name = ... }` may take, from the caller's
     /// [`safegpt_engine::scenario::PolicyCatalog`]; `None` takes any name.
     pub policy_names: Option<&'static [&'static str]>,
+    /// The world's `origin = latlon(...)`, once read: `latlon` points are projected around it.
+    pub origin: Option<safegpt_engine::scenario::GeoOrigin>,
+    /// Whether the world writes an `origin` (valid or not).
+    pub origin_written: bool,
+    /// The GeoJSON files the scenario's `geojson` definitions name, by the span of their
+    /// path string (read with the scenario files, see `imports`).
+    pub geo_files: std::collections::BTreeMap<crate::source::Span, crate::imports::GeoSource>,
+    /// Charging pads and customers imported from GeoJSON in `world`, with the definition
+    /// that imported them; the `chargers` and `customers` blocks take them in.
+    pub imported: super::geojson::Carried,
 }
 
 /// A paste-able example for each dimension.
@@ -49,6 +62,10 @@ impl Cx {
             diags: Vec::new(),
             param_units: Default::default(),
             policy_names,
+            origin: None,
+            origin_written: false,
+            geo_files: Default::default(),
+            imported: Default::default(),
         }
     }
 
@@ -349,7 +366,8 @@ impl Cx {
         );
     }
 
-    /// A point `(x, y)` of two lengths.
+    /// A point `(x, y)` of two lengths, or `latlon(lat, lon)` in degrees, projected around
+    /// the world's origin.
     pub(crate) fn point(&mut self, v: &Value, what: &str) -> Option<Point> {
         match &v.kind {
             ValueKind::Tuple(items) if items.len() == 2 => {
@@ -357,8 +375,80 @@ impl Cx {
                 let y = self.quantity(&items[1], units::LENGTH, &format!("{what}.y"));
                 Some(point(x?, y?))
             }
+            ValueKind::Call { name, .. } if name.name == "latlon" => self.latlon(v, what),
             _ => {
-                self.mismatch(v, what, "a point `(x, y)` such as `(100 m, -50 m)`");
+                self.mismatch(
+                    v,
+                    what,
+                    "a point `(x, y)` such as `(100 m, -50 m)`, or `latlon(lat, lon)` in degrees",
+                );
+                None
+            }
+        }
+    }
+
+    /// `latlon(lat, lon)`: degrees, as plain numbers, in range.
+    pub(crate) fn degrees(&mut self, v: &Value, what: &str) -> Option<GeoOrigin> {
+        let ValueKind::Call { name, args } = &v.kind else {
+            self.mismatch(
+                v,
+                what,
+                "`latlon(lat, lon)` in degrees, e.g. `latlon(52.5163, 13.3777)`",
+            );
+            return None;
+        };
+        let (pos, _) = split_args(self, &name.name, args, &[]);
+        let [lat, lon] = pos.as_slice() else {
+            self.push(
+                Diag::error(
+                    "scn::call::arity",
+                    v.span,
+                    format!("`latlon` takes 2 arguments, found {}", pos.len()),
+                )
+                .label("wrong number of arguments")
+                .help("write `latlon(latitude, longitude)` in degrees, e.g. `latlon(52.5163, 13.3777)`"),
+            );
+            return None;
+        };
+        let lat_deg = self.real(lat, &format!("{what} latitude"));
+        let lon_deg = self.real(lon, &format!("{what} longitude"));
+        let (lat_deg, lon_deg) = (lat_deg?, lon_deg?);
+        match projection::check_range(lat_deg, lon_deg) {
+            Ok(g) => Some(g),
+            Err(p) => {
+                let span = match p {
+                    GeoProblem::Latitude(_) => lat.span,
+                    _ => lon.span,
+                };
+                self.push(geo_problem(span, p, what));
+                None
+            }
+        }
+    }
+
+    /// `latlon(lat, lon)` as a point of the plane.
+    fn latlon(&mut self, v: &Value, what: &str) -> Option<Point> {
+        let g = self.degrees(v, what)?;
+        let Some(origin) = self.origin else {
+            if self.origin_written {
+                // An origin was written but is wrong: that is the error to fix.
+                return None;
+            }
+            self.push(
+                Diag::error(
+                    "scn::geo::no_origin",
+                    v.span,
+                    format!("`{what}` is a latitude and longitude, but the world has no origin"),
+                )
+                .label("needs a geographic origin")
+                .help("add `origin = latlon(LAT, LON)` to `world`: the point (0 m, 0 m), with x east and y north"),
+            );
+            return None;
+        };
+        match projection::project(&origin, g.lat_deg, g.lon_deg) {
+            Ok(p) => Some(p),
+            Err(p) => {
+                self.push(geo_problem(v.span, p, what));
                 None
             }
         }
@@ -395,6 +485,38 @@ impl Cx {
                 .label("out of range")
                 .help(format!("change `{what}`: it {rule}")),
         );
+    }
+}
+
+/// The diagnostic for a latitude or longitude that cannot be placed.
+pub(crate) fn geo_problem(span: Span, p: GeoProblem, what: &str) -> Diag {
+    match p {
+        GeoProblem::Latitude(v) => Diag::error(
+            "scn::geo::range",
+            span,
+            format!("`{what}`: latitude {v} is not in [-90, 90] degrees"),
+        )
+        .label("not a latitude")
+        .help("write `latlon(latitude, longitude)`: latitude first, in degrees north (south negative)"),
+        GeoProblem::Longitude(v) => Diag::error(
+            "scn::geo::range",
+            span,
+            format!("`{what}`: longitude {v} is not in [-180, 180] degrees"),
+        )
+        .label("not a longitude")
+        .help("write `latlon(latitude, longitude)`: longitude second, in degrees east (west negative)"),
+        GeoProblem::TooFar(d) => Diag::error(
+            "scn::geo::too_far",
+            span,
+            format!(
+                "`{what}` lies {:.1} km from the origin, beyond the {} km within which the projection keeps distances to {:.1e} of their length",
+                d / 1000.0,
+                projection::MAX_RADIUS_M / 1000.0,
+                projection::relative_error_bound(projection::MAX_RADIUS_M)
+            ),
+        )
+        .label("too far from the origin")
+        .help("move the origin nearer (the middle of the area is best), or check the latitude and longitude (not swapped?)"),
     }
 }
 

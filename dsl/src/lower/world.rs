@@ -6,7 +6,9 @@ use crate::ast::{Stmt, Value, ValueKind};
 use crate::diagnostics::Diag;
 use crate::source::Span;
 use crate::units;
-use safegpt_engine::geometry::{Bounds, Compass, Point, Polygon, SectorShape, Zone, point};
+use safegpt_engine::geometry::{
+    Bounds, Compass, Point, Polygon, SectorShape, Zone, distance, point,
+};
 use safegpt_engine::scenario::{NoFlyZone, SectorSpec, WorldSpec};
 use std::collections::BTreeMap;
 
@@ -21,10 +23,15 @@ pub(super) fn lower(
         cx,
         "world",
         body,
-        &["bounds", "warehouse"],
+        &["bounds", "warehouse", "origin"],
         &[],
-        &["sector", "no_fly"],
+        &["sector", "no_fly", "geojson"],
     );
+    if let Some(v) = f.value("origin") {
+        spans.insert("world.origin".into(), v.span);
+        cx.origin_written = true;
+        cx.origin = cx.degrees(v, "origin");
+    }
     let bounds = match f.value("bounds") {
         Some(v) => {
             spans.insert("world.bounds".into(), v.span);
@@ -59,15 +66,6 @@ pub(super) fn lower(
             None => ok = false,
         }
     }
-    if sectors.is_empty() && ok {
-        sectors = Compass::ALL
-            .iter()
-            .map(|&direction| SectorSpec {
-                name: direction.name().to_string(),
-                shape: SectorShape::Compass { direction },
-            })
-            .collect();
-    }
     let mut no_fly_zones = Vec::new();
     for (i, (label, v)) in f.defs("no_fly").into_iter().enumerate() {
         spans.insert(format!("world.no_fly_zones[{i}]"), v.span);
@@ -79,13 +77,125 @@ pub(super) fn lower(
             None => ok = false,
         }
     }
+    let mut imported_warehouses = Vec::new();
+    for (label, v) in f.defs("geojson") {
+        let Some(imported) = super::geojson::import(cx, label, v) else {
+            ok = false;
+            continue;
+        };
+        for (name, polygon, span) in imported.sectors {
+            spans.insert(format!("world.sectors[{}]", sectors.len()), span);
+            sectors.push(SectorSpec {
+                name,
+                shape: SectorShape::Polygon { polygon },
+            });
+        }
+        for (name, polygon, span) in imported.no_fly {
+            spans.insert(format!("world.no_fly_zones[{}]", no_fly_zones.len()), span);
+            no_fly_zones.push(NoFlyZone {
+                name,
+                zone: Zone::Polygon(polygon),
+            });
+        }
+        imported_warehouses.extend(imported.warehouses);
+    }
+    if sectors.is_empty() && ok {
+        sectors = Compass::ALL
+            .iter()
+            .map(|&direction| SectorSpec {
+                name: direction.name().to_string(),
+                shape: SectorShape::Compass { direction },
+            })
+            .collect();
+    }
+    let warehouse = match (f.value("warehouse"), imported_warehouses.as_slice()) {
+        (_, []) => warehouse,
+        (None, [(p, span)]) => {
+            spans.insert("world.warehouse".into(), *span);
+            Some(*p)
+        }
+        (_, [.., (_, span)]) => {
+            cx.push(
+                Diag::error(
+                    "scn::conflict",
+                    *span,
+                    "the warehouse is given more than once (written in `world` or imported from GeoJSON)",
+                )
+                .label("another warehouse")
+                .help("keep one warehouse: one `warehouse` feature, or the `warehouse = ...` key"),
+            );
+            ok = false;
+            None
+        }
+    };
+    ok &= unique_names(cx, "sector", &sectors, |s| &s.name, spans, "world.sectors");
+    ok &= unique_names(
+        cx,
+        "no_fly",
+        &no_fly_zones,
+        |z| &z.name,
+        spans,
+        "world.no_fly_zones",
+    );
+    if let Some(w) = warehouse {
+        for (p, span) in &cx.imported.chargers {
+            let d = distance(p, &w);
+            if d > super::geojson::CHARGER_REACH_M {
+                let d = Diag::error(
+                    "scn::geojson::charger_away",
+                    *span,
+                    format!(
+                        "this charging pad stands {d:.0} m from the warehouse; pads are at the warehouse (within {} m)",
+                        super::geojson::CHARGER_REACH_M
+                    ),
+                )
+                .label("too far from the warehouse")
+                .help("move the pad next to the warehouse: drones charge where they land");
+                cx.diags.push(d);
+                ok = false;
+            }
+        }
+    }
     let world = WorldSpec {
         bounds: bounds?,
         warehouse: warehouse?,
         sectors,
         no_fly_zones,
+        origin: cx.origin,
     };
     ok.then_some(world)
+}
+
+/// Reports a name that two sectors (or two zones) share, written or imported, at the second.
+fn unique_names<T>(
+    cx: &mut Cx,
+    kind: &str,
+    items: &[T],
+    name: impl Fn(&T) -> &String,
+    spans: &BTreeMap<String, Span>,
+    path: &str,
+) -> bool {
+    let mut seen = std::collections::BTreeSet::new();
+    let mut ok = true;
+    for (i, item) in items.iter().enumerate() {
+        if !seen.insert(name(item).as_str()) {
+            let span = spans
+                .get(&format!("{path}[{i}]"))
+                .copied()
+                .unwrap_or_default();
+            cx.push(
+                Diag::error(
+                    "scn::duplicate",
+                    span,
+                    format!("two {kind} areas are named `{}`", name(item)),
+                )
+                .label("name used before")
+                .help("give every sector and every no-fly zone its own name"),
+            );
+            ok = false;
+        }
+    }
+    ok
 }
 
 /// `square(side)`, `rect(width, height)` (both centred on the origin) or

@@ -80,9 +80,9 @@ impl Checker<'_> {
 
     fn sectors_cover_bounds(&mut self, user: &Request) {
         let s = self.scenario;
-        let Some((p, _)) = first_grid_point(&s.world, Membership::Closed, |inside| {
-            inside.is_empty()
-        }) else {
+        let Some((p, _)) =
+            first_grid_point(&s.world, Membership::Closed, |inside| inside.is_empty())
+        else {
             return;
         };
         let sp = self.span("world.sectors[0]");
@@ -101,9 +101,9 @@ impl Checker<'_> {
 
     fn sectors_disjoint(&mut self, user: &Request) {
         let s = self.scenario;
-        let Some((p, inside)) = first_grid_point(&s.world, Membership::Interior, |inside| {
-            inside.len() > 1
-        }) else {
+        let Some((p, inside)) =
+            first_grid_point(&s.world, Membership::Interior, |inside| inside.len() > 1)
+        else {
             return;
         };
         let sp = self.span("world.sectors[0]");

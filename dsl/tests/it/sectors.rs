@@ -42,7 +42,10 @@ const DOCS_EXAMPLE_EXACT: &str = "    bounds = box((-600 m, -400 m), (600 m, 400
 
 #[test]
 fn sectors_sharing_a_horizontal_edge_cover_the_square() {
-    assert_eq!(codes(&scenario(SHARED_HORIZONTAL, "")), Vec::<String>::new());
+    assert_eq!(
+        codes(&scenario(SHARED_HORIZONTAL, "")),
+        Vec::<String>::new()
+    );
 }
 
 #[test]
@@ -57,7 +60,10 @@ fn four_quadrants_sharing_edges_and_a_corner_cover_the_square() {
 
 #[test]
 fn the_docs_example_needs_no_overlap() {
-    assert_eq!(codes(&scenario(DOCS_EXAMPLE_EXACT, "")), Vec::<String>::new());
+    assert_eq!(
+        codes(&scenario(DOCS_EXAMPLE_EXACT, "")),
+        Vec::<String>::new()
+    );
 }
 
 #[test]
@@ -75,7 +81,11 @@ fn a_real_gap_is_still_reported() {
         "(1000 m, -100 m), (-1000 m, -100 m))",
     );
     assert_ne!(gap, SHARED_HORIZONTAL);
-    assert_eq!(codes(&scenario(&gap, "")), vec!["scn::geometry::sectors_gap"], "{gap}");
+    assert_eq!(
+        codes(&scenario(&gap, "")),
+        vec!["scn::geometry::sectors_gap"],
+        "{gap}"
+    );
 }
 
 #[test]
@@ -86,7 +96,11 @@ fn a_real_overlap_is_still_reported() {
     );
     assert_ne!(overlap, SHARED_HORIZONTAL);
     let src = scenario(&overlap, "require sectors_disjoint");
-    assert_eq!(codes(&src), vec!["scn::geometry::sectors_overlap"], "{overlap}");
+    assert_eq!(
+        codes(&src),
+        vec!["scn::geometry::sectors_overlap"],
+        "{overlap}"
+    );
 }
 
 /// A customer exactly on a shared edge belongs to the first sector listed, like every point.
