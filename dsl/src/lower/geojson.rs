@@ -461,11 +461,9 @@ fn position(cx: &mut Cx, at: &Feature, p: &[f64], origin: &GeoOrigin) -> Option<
     match projection::project(origin, lat, lon) {
         Ok(pt) => Some(pt),
         Err(problem) => {
-            let mut d = geo_problem(at.span, problem, &at.describe());
-            d.help = Some(format!(
-                "{} (GeoJSON positions are `[longitude, latitude]`: longitude first)",
-                d.help.unwrap_or_default()
-            ));
+            let d = geo_problem(at.span, problem, &at.describe()).help(
+                "GeoJSON positions are `[longitude, latitude]`, longitude first (RFC 7946 §3.1.1): check the order, or move the origin nearer",
+            );
             cx.push(d);
             None
         }

@@ -420,7 +420,7 @@ impl Cx {
                     GeoProblem::Latitude(_) => lat.span,
                     _ => lon.span,
                 };
-                self.push(geo_problem(span, p, what));
+                self.push(geo_problem(span, p, &format!("`{what}`")));
                 None
             }
         }
@@ -448,7 +448,7 @@ impl Cx {
         match projection::project(&origin, g.lat_deg, g.lon_deg) {
             Ok(p) => Some(p),
             Err(p) => {
-                self.push(geo_problem(v.span, p, what));
+                self.push(geo_problem(v.span, p, &format!("`{what}`")));
                 None
             }
         }
@@ -488,20 +488,21 @@ impl Cx {
     }
 }
 
-/// The diagnostic for a latitude or longitude that cannot be placed.
-pub(crate) fn geo_problem(span: Span, p: GeoProblem, what: &str) -> Diag {
+/// The diagnostic for a latitude or longitude that cannot be placed; `subject` opens the
+/// message as it is (`` `warehouse` ``).
+pub(crate) fn geo_problem(span: Span, p: GeoProblem, subject: &str) -> Diag {
     match p {
         GeoProblem::Latitude(v) => Diag::error(
             "scn::geo::range",
             span,
-            format!("`{what}`: latitude {v} is not in [-90, 90] degrees"),
+            format!("{subject}: latitude {v} is not in [-90, 90] degrees"),
         )
         .label("not a latitude")
         .help("write `latlon(latitude, longitude)`: latitude first, in degrees north (south negative)"),
         GeoProblem::Longitude(v) => Diag::error(
             "scn::geo::range",
             span,
-            format!("`{what}`: longitude {v} is not in [-180, 180] degrees"),
+            format!("{subject}: longitude {v} is not in [-180, 180] degrees"),
         )
         .label("not a longitude")
         .help("write `latlon(latitude, longitude)`: longitude second, in degrees east (west negative)"),
@@ -509,7 +510,7 @@ pub(crate) fn geo_problem(span: Span, p: GeoProblem, what: &str) -> Diag {
             "scn::geo::too_far",
             span,
             format!(
-                "`{what}` lies {:.1} km from the origin, beyond the {} km within which the projection keeps distances to {:.1e} of their length",
+                "{subject} lies {:.1} km from the origin, beyond the {} km within which the projection keeps distances to {:.1e} of their length",
                 d / 1000.0,
                 projection::MAX_RADIUS_M / 1000.0,
                 projection::relative_error_bound(projection::MAX_RADIUS_M)
