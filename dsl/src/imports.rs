@@ -39,6 +39,8 @@ pub(crate) struct Workspace {
     pub diags: Vec<Diag>,
     /// The GeoJSON files read, by the span of the path string that names them.
     pub geo_files: BTreeMap<Span, GeoSource>,
+    /// GeoJSON texts given in memory, by path as written (see [`Workspace::load_with`]).
+    memory: BTreeMap<String, String>,
     /// Order in which files were read (the main file first): the `source_hash` order.
     pub read_order: Vec<FileId>,
     /// Canonical disk path of each unit, when it has one.
@@ -48,7 +50,19 @@ pub(crate) struct Workspace {
 impl Workspace {
     /// Reads the main file from text. `disk` is where it lives (for resolving imports).
     pub(crate) fn load(display: &str, text: String, disk: &Path) -> Workspace {
+        Workspace::load_with(display, text, disk, BTreeMap::new())
+    }
+
+    /// [`Workspace::load`] with GeoJSON files given in memory, by their path as written in
+    /// `file("...")`: those are not read from disk.
+    pub(crate) fn load_with(
+        display: &str,
+        text: String,
+        disk: &Path,
+        memory: BTreeMap<String, String>,
+    ) -> Workspace {
         let mut ws = Workspace {
+            memory,
             map: SourceMap::default(),
             units: Vec::new(),
             diags: Vec::new(),
@@ -203,7 +217,11 @@ impl Workspace {
     /// `display_dir`), named by the string at `span`.
     fn read_geojson(&mut self, dir: &Path, display_dir: &Path, target: &str, span: Span) {
         let shown = normalize(&display_dir.join(target));
-        let problem = match std::fs::read(dir.join(target)) {
+        let read = match self.memory.get(target) {
+            Some(text) => Ok(text.clone().into_bytes()),
+            None => std::fs::read(dir.join(target)),
+        };
+        let problem = match read {
             Ok(bytes) => match String::from_utf8(bytes) {
                 Ok(text) => {
                     let id = self.map.add(shown, text);

@@ -110,7 +110,7 @@ pub use diagnostics::{Diagnostics, Problem, Severity};
 pub use format::{format_named, format_source, parse_tree, print, value_text};
 pub use load::{
     Loaded, load_file, load_file_checked, load_file_in, load_file_in_checked, load_file_sweeping,
-    load_str, load_str_checked,
+    load_str, load_str_checked, load_str_with_files,
 };
 pub use lower::{OutputFormat, OutputSpec};
 pub use require::CHECKS;

@@ -186,6 +186,30 @@ pub fn load_str_checked(
     )
 }
 
+/// [`load_str`] with files in memory: a GeoJSON file that the scenario names by the path
+/// `files[i].0` (as written in `file("...")`) has the text `files[i].1` and is not read from
+/// disk. For tools that hold unsaved text, and the fuzz targets.
+pub fn load_str_with_files(
+    name: &str,
+    source: &str,
+    sets: &[String],
+    files: &[(&str, &str)],
+) -> Result<Loaded, Diagnostics> {
+    let memory = files
+        .iter()
+        .map(|(p, t)| (p.to_string(), t.to_string()))
+        .collect();
+    load_text_in(
+        name,
+        source.to_string(),
+        &PathBuf::from(name),
+        sets,
+        &[],
+        None,
+        memory,
+    )
+}
+
 /// `path=a,b,c` as a list value (`path=[a, b, c]`); lists and ranges pass as they are.
 fn axis_text(spec: &str) -> String {
     match spec.split_once('=') {
@@ -209,7 +233,20 @@ fn load_text(
     axis_specs: &[String],
     policy_check: Option<(PolicyCatalog, bool)>,
 ) -> Result<Loaded, Diagnostics> {
-    let mut ws = Workspace::load(display, text, disk);
+    let memory = Default::default();
+    load_text_in(display, text, disk, sets, axis_specs, policy_check, memory)
+}
+
+fn load_text_in(
+    display: &str,
+    text: String,
+    disk: &Path,
+    sets: &[String],
+    axis_specs: &[String],
+    policy_check: Option<(PolicyCatalog, bool)>,
+    memory: std::collections::BTreeMap<String, String>,
+) -> Result<Loaded, Diagnostics> {
+    let mut ws = Workspace::load_with(display, text, disk, memory);
     let file_errors = has_errors(&ws.diags);
     let mut overrides = Vec::new();
     for (i, s) in sets.iter().enumerate() {

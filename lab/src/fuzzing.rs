@@ -17,8 +17,9 @@ use std::path::Path;
 pub type Target = (&'static str, fn(&[u8]));
 
 /// The targets by name, as in `fuzz/fuzz_targets/` and `fuzz/corpus/`.
-pub const TARGETS: [Target; 4] = [
+pub const TARGETS: [Target; 5] = [
     ("scn_parse", scn_parse),
+    ("geojson_import", geojson_import),
     ("llm_reply", llm_reply),
     ("cassette_read", cassette_read),
     ("tsplib_read", tsplib_read),
@@ -84,6 +85,59 @@ pub fn scn_parse(data: &[u8]) {
             Some(f.as_str()),
             "formatting is not idempotent"
         );
+    }
+}
+
+/// The scenario `geojson_import` puts its GeoJSON into: an origin, a 10 km square, and the
+/// file imported once with each feature's own kind and once with every feature a `KIND`.
+const GEOJSON_SCENARIO: &str = "world {
+    origin = latlon(52.5163, 13.3777)
+    bounds = square(10 km)
+    geojson fuzz = file(\"fuzz.geojson\"KIND)
+}
+fleet {
+    size = 2
+    aircraft = paper_table
+}
+chargers {
+    power = 360 kW
+}
+customers {
+    generate {
+        count = 5
+    }
+}
+horizon = 20 steps of 10 s
+";
+
+/// GeoJSON bytes through the importer (`geojson NAME = file(...)` in `world`): parsing,
+/// kinds and names, projection, polygon checks, then the scenario's own checks; once with
+/// the features' `kind` properties, and once each as no-fly zones and as sectors.
+///
+/// Properties: a loaded scenario passes the engine's validation and builds a world; a
+/// failed load reports an error, and every diagnostic renders.
+pub fn geojson_import(data: &[u8]) {
+    let text = String::from_utf8_lossy(data);
+    for kind in ["", ", kind = no_fly", ", kind = sector"] {
+        let scn = GEOJSON_SCENARIO.replace("KIND", kind);
+        let files = [("fuzz.geojson", text.as_ref())];
+        match safegpt_dsl::load_str_with_files("/nonexistent-fuzz/fuzz.scn", &scn, &[], &files) {
+            Ok(loaded) => {
+                let s = &loaded.scenario;
+                assert!(
+                    s.validate().is_ok(),
+                    "a loaded scenario fails engine validation"
+                );
+                assert!(
+                    Simulation::new(s, SimOptions::default()).is_ok(),
+                    "a loaded scenario cannot be built"
+                );
+            }
+            Err(d) => {
+                assert!(d.has_errors(), "a failed load reports no error");
+                render(&d);
+            }
+        }
     }
 }
 
