@@ -49,12 +49,8 @@ pub(crate) struct Workspace {
 
 impl Workspace {
     /// Reads the main file from text. `disk` is where it lives (for resolving imports).
-    pub(crate) fn load(display: &str, text: String, disk: &Path) -> Workspace {
-        Workspace::load_with(display, text, disk, BTreeMap::new())
-    }
-
-    /// [`Workspace::load`] with GeoJSON files given in memory, by their path as written in
-    /// `file("...")`: those are not read from disk.
+    /// GeoJSON files named in `memory`, by their path as written in `file("...")`, are taken
+    /// from there instead of the disk.
     pub(crate) fn load_with(
         display: &str,
         text: String,

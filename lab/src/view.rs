@@ -32,8 +32,8 @@ mod scene;
 mod track;
 
 pub use data::{
-    CustomerView, DroneView, EpisodeView, FORMAT_VERSION, Marker, MarkerKind, Sample, SectorView,
-    ViewData, WorldView, ZoneView,
+    CustomerView, DroneView, EpisodeView, FORMAT_VERSION, Marker, MarkerKind, OriginView, Sample,
+    SectorView, ViewData, WorldView, ZoneView,
 };
 
 use safegpt_engine::demand;

@@ -23,6 +23,7 @@ mod engine_episodes;
 mod episode_time;
 mod flown_path;
 mod follow_route;
+mod geo_scenario;
 mod golden_episodes;
 mod gpt_stand_in;
 mod invariants;

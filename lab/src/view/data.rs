@@ -81,6 +81,19 @@ pub struct WorldView {
     pub chargers: u32,
     /// Power of each pad, kW.
     pub charger_kw: f64,
+    /// The geographic origin, when the scenario sets one: the map's `(0 m, 0 m)`, with x
+    /// east and y north; the page then labels its axes as metres from it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub origin: Option<OriginView>,
+}
+
+/// The geographic origin of the map, degrees (rounded to 1e-7°, about 1 cm).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct OriginView {
+    /// Latitude, degrees north.
+    pub lat_deg: f64,
+    /// Longitude, degrees east.
+    pub lon_deg: f64,
 }
 
 /// A sector of the map.

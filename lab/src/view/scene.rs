@@ -1,6 +1,6 @@
 //! The static map of an episode: area, warehouse, sectors (as polygons), no-fly zones.
 
-use super::data::{SectorView, WorldView, ZoneView};
+use super::data::{OriginView, SectorView, WorldView, ZoneView};
 use super::round;
 use safegpt_engine::geometry::{Bounds, Compass, Point, SectorShape, Zone, point};
 use safegpt_engine::scenario::Scenario;
@@ -46,6 +46,10 @@ pub(crate) fn world_view(scenario: &Scenario) -> WorldView {
             .collect(),
         chargers: scenario.chargers.count,
         charger_kw: round(scenario.chargers.power_w / 1e3, 3),
+        origin: w.origin.map(|o| OriginView {
+            lat_deg: round(o.lat_deg, 7),
+            lon_deg: round(o.lon_deg, 7),
+        }),
     }
 }
 

@@ -99,6 +99,14 @@
       root.appendChild(led);
     }
 
+    if (w.origin) {
+      const o = w.origin;
+      const deg = (v, pos, neg) => Math.abs(v).toFixed(5) + '° ' + (v >= 0 ? pos : neg);
+      root.appendChild(el('p', { class: 'origin' },
+        'origin (0 m, 0 m): ' + deg(o.lat_deg, 'N', 'S') + ', ' + deg(o.lon_deg, 'E', 'W') +
+        ' (WGS84; x east, y north, azimuthal equidistant)'));
+    }
+
     // Map.
     const mapBox = el('div', { class: 'map' });
     const map = svg('svg', {
@@ -118,6 +126,23 @@
     map.appendChild(svg('rect', {
       x: x0, y: -y1, width: x1 - x0, height: y1 - y0, fill: '#fbfcfd', stroke: '#9aa5b1', 'stroke-width': 0.2 * u,
     }));
+    if (w.origin) {
+      // Geographic scenarios: the axes are metres east and north of the origin.
+      const axis = (attrs, text) => {
+        const t = svg('text', Object.assign({ 'font-size': 2.2 * u, fill: '#52606d' }, attrs));
+        t.textContent = text;
+        map.appendChild(t);
+      };
+      const below = -y0 + 2.8 * u;
+      axis({ x: x0, y: below }, Math.round(x0) + ' m');
+      axis({ x: x1, y: below, 'text-anchor': 'end' }, Math.round(x1) + ' m');
+      axis({ x: (x0 + x1) / 2, y: below, 'text-anchor': 'middle' }, 'east of origin (m)');
+      const left = x0 - 1.2 * u;
+      const up = (y) => ({ x: left, y: Y(y), transform: 'rotate(-90 ' + left + ' ' + Y(y) + ')' });
+      axis(Object.assign(up(y0), {}), Math.round(y0) + ' m');
+      axis(Object.assign(up(y1), { 'text-anchor': 'end' }), Math.round(y1) + ' m');
+      axis(Object.assign(up((y0 + y1) / 2), { 'text-anchor': 'middle' }), 'north of origin (m)');
+    }
     w.sectors.forEach((s, i) => {
       if (s.polygon_m.length < 3) return;
       map.appendChild(svg('polygon', {
