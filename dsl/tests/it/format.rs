@@ -50,6 +50,21 @@ fn ugly_input_gets_the_canonical_layout() {
 }
 
 #[test]
+fn geographic_syntax_round_trips() {
+    let ugly = "world{origin=latlon( 52.5163 ,13.3777 );bounds=box(latlon(52.51,13.37),latlon(52.52,13.39))\n\
+                geojson city=file( \"city.geojson\" ,kind=no_fly,name_key=\"label\" )}\n\
+                customers{customer museum=( latlon(52.5185,13.371) ,2 min)}\n";
+    let canonical = "world {\n    origin = latlon(52.5163, 13.3777)\n    \
+                     bounds = box(latlon(52.51, 13.37), latlon(52.52, 13.39))\n    \
+                     geojson city = file(\"city.geojson\", kind = no_fly, name_key = \"label\")\n}\n\
+                     customers {\n    customer museum = (latlon(52.5185, 13.371), 2 min)\n}\n";
+    let once = format_source(ugly).unwrap();
+    assert_eq!(once, canonical);
+    same_tree(ugly, &once);
+    assert_eq!(format_source(&once).unwrap(), once);
+}
+
+#[test]
 fn comments_inside_lists_stay_with_their_elements() {
     let src = "customers {\n    list = [ # first ones\n        (1 m, 2 m), # a\n        # b next\n        (3 m, 4 m, 5 min)\n    ]\n    generate { count = 3 # inside\n    }\n}\n";
     let out = format_source(src).unwrap();
