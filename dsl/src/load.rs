@@ -25,7 +25,8 @@ pub struct Loaded {
     /// The outputs the scenario asks for.
     pub outputs: OutputSpec,
     /// SHA-256 (hex) over every file read, main file first, then imports in the order they
-    /// were first read (depth first, in statement order); each file's bytes are preceded by
+    /// were first read (depth first, in statement order), each file's GeoJSON files after its
+    /// imports; each file's bytes are preceded by
     /// their length as a little-endian `u64`. `--set` strings are not included.
     pub source_hash: String,
     pub(crate) ctx: Arc<Ctx>,

@@ -7,6 +7,7 @@
 
 mod docs_examples;
 mod format;
+mod geojson;
 mod robustness;
 mod scenarios;
 mod sectors;
