@@ -56,7 +56,8 @@ pub(crate) fn project(origin: &GeoOrigin, lat_deg: f64, lon_deg: f64) -> Result<
     let from = geo::Point::new(origin.lon_deg, origin.lat_deg);
     let to = geo::Point::new(p.lon_deg, p.lat_deg);
     let s = Geodesic.distance(from, to);
-    if !(s <= MAX_RADIUS_M) {
+    // Written so that a NaN distance is refused too.
+    if s.is_nan() || s > MAX_RADIUS_M {
         return Err(GeoProblem::TooFar(s));
     }
     if s == 0.0 {
