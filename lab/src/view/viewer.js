@@ -122,32 +122,20 @@
     hatch.appendChild(svg('rect', { width: 2 * u, height: 2 * u, fill: 'rgba(229,62,62,0.10)' }));
     hatch.appendChild(svg('line', { x1: 0, y1: 0, x2: 0, y2: 2 * u, stroke: 'rgba(197,48,48,0.55)', 'stroke-width': 0.5 * u }));
     defs.appendChild(hatch);
+    // Sectors are drawn inside the area only (imported ones may reach past it).
+    const area = svg('clipPath', { id: 'area' + p });
+    area.appendChild(svg('rect', { x: x0, y: -y1, width: x1 - x0, height: y1 - y0 }));
+    defs.appendChild(area);
     map.appendChild(defs);
     map.appendChild(svg('rect', {
       x: x0, y: -y1, width: x1 - x0, height: y1 - y0, fill: '#fbfcfd', stroke: '#9aa5b1', 'stroke-width': 0.2 * u,
     }));
-    if (w.origin) {
-      // Geographic scenarios: the axes are metres east and north of the origin.
-      const axis = (attrs, text) => {
-        const t = svg('text', Object.assign({ 'font-size': 2.2 * u, fill: '#52606d' }, attrs));
-        t.textContent = text;
-        map.appendChild(t);
-      };
-      const below = -y0 + 2.8 * u;
-      axis({ x: x0, y: below }, Math.round(x0) + ' m');
-      axis({ x: x1, y: below, 'text-anchor': 'end' }, Math.round(x1) + ' m');
-      axis({ x: (x0 + x1) / 2, y: below, 'text-anchor': 'middle' }, 'east of origin (m)');
-      const left = x0 - 1.2 * u;
-      const up = (y) => ({ x: left, y: Y(y), transform: 'rotate(-90 ' + left + ' ' + Y(y) + ')' });
-      axis(Object.assign(up(y0), {}), Math.round(y0) + ' m');
-      axis(Object.assign(up(y1), { 'text-anchor': 'end' }), Math.round(y1) + ' m');
-      axis(Object.assign(up((y0 + y1) / 2), { 'text-anchor': 'middle' }), 'north of origin (m)');
-    }
     w.sectors.forEach((s, i) => {
       if (s.polygon_m.length < 3) return;
       map.appendChild(svg('polygon', {
         points: s.polygon_m.map((q) => q[0] + ',' + Y(q[1])).join(' '),
         fill: SECTOR_FILLS[i % SECTOR_FILLS.length], stroke: '#bcccdc', 'stroke-width': 0.25 * u,
+        'clip-path': 'url(#area' + p + ')',
       }));
       const cx = s.polygon_m.reduce((a, q) => a + q[0], 0) / s.polygon_m.length;
       const cy = s.polygon_m.reduce((a, q) => a + q[1], 0) / s.polygon_m.length;
@@ -175,6 +163,25 @@
       t.textContent = 'no-fly: ' + z.name;
       map.appendChild(t);
     });
+
+    if (w.origin) {
+      // Geographic scenarios: the axes are metres east and north of the origin (drawn over
+      // the sectors, which may reach past the area).
+      const axis = (attrs, text) => {
+        const t = svg('text', Object.assign({ 'font-size': 2.2 * u, fill: '#52606d' }, attrs));
+        t.textContent = text;
+        map.appendChild(t);
+      };
+      const below = -y0 + 2.8 * u;
+      axis({ x: x0, y: below }, Math.round(x0) + ' m');
+      axis({ x: x1, y: below, 'text-anchor': 'end' }, Math.round(x1) + ' m');
+      axis({ x: (x0 + x1) / 2, y: below, 'text-anchor': 'middle' }, 'east of origin (m)');
+      const left = x0 - 1.2 * u;
+      const up = (y) => ({ x: left, y: Y(y), transform: 'rotate(-90 ' + left + ' ' + Y(y) + ')' });
+      axis(Object.assign(up(y0), {}), Math.round(y0) + ' m');
+      axis(Object.assign(up(y1), { 'text-anchor': 'end' }), Math.round(y1) + ' m');
+      axis(Object.assign(up((y0 + y1) / 2), { 'text-anchor': 'middle' }), 'north of origin (m)');
+    }
 
     // Customers.
     const custLayer = svg('g');
