@@ -150,3 +150,20 @@ fn bad_input_is_an_error_never_a_panic() {
         );
     }
 }
+
+#[test]
+fn the_geojson_file_is_part_of_the_source_hash() {
+    let src = scenario(
+        r#"    geojson z = file("a.geojson", kind = no_fly)"#,
+        "    power = 360 kW",
+    );
+    let hash = |text: &str| {
+        load_str_with_files("t.scn", &src, &[], &[("a.geojson", text)])
+            .unwrap_or_else(|d| panic!("{}", d.render_human()))
+            .source_hash
+    };
+    let one = collection(&[feature(r#""name": "park""#, SQUARE)]);
+    let other = collection(&[feature(r#""name": "yard""#, SQUARE)]);
+    assert_eq!(hash(&one), hash(&one));
+    assert_ne!(hash(&one), hash(&other));
+}
