@@ -6,6 +6,7 @@ mod calibrate;
 mod check;
 mod compare;
 mod fmt;
+mod lsp;
 mod merge;
 mod plot;
 mod progress;
@@ -42,6 +43,9 @@ enum Command {
     Check(check::CheckArgs),
     /// Rewrite scenario files in the canonical layout (or `--check` that they are).
     Fmt(fmt::FmtArgs),
+    /// Serve the `.scn` language to an editor over stdio (diagnostics, hover, completion,
+    /// definitions, formatting).
+    Lsp(lsp::LspArgs),
     /// Run every point of a sweep x seeds x policies in parallel into a results folder.
     Sweep(sweep::SweepArgs),
     /// Join the folders of `sweep --shard K/N` slices into one sweep folder.
@@ -70,6 +74,7 @@ pub(crate) fn main() -> ExitCode {
         Command::Check(args) => check::run(args),
         Command::Compare(args) => compare::run(args),
         Command::Fmt(args) => fmt::run(args),
+        Command::Lsp(args) => lsp::run(args),
         Command::Tsp(args) => tsp::run(args),
         Command::Vrp(args) => vrp::run(args),
         Command::Train(args) => train::run(args),

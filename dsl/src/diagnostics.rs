@@ -105,6 +105,20 @@ pub struct Problem {
     pub help: Option<String>,
     source: Option<NamedSource<Arc<String>>>,
     labels: Vec<LabeledSpan>,
+    bytes: Option<(usize, usize)>,
+}
+
+impl Problem {
+    /// The byte range `[start, end)` of the span in its file's text, if it has a position
+    /// (editors convert it to their own columns with [`Problem::source_text`]).
+    pub fn byte_range(&self) -> Option<std::ops::Range<usize>> {
+        self.bytes.map(|(a, b)| a..b)
+    }
+
+    /// The text of the file the problem is in, as it was read, if it has a position.
+    pub fn source_text(&self) -> Option<&str> {
+        self.source.as_ref().map(|s| s.inner().as_str())
+    }
 }
 
 impl fmt::Display for Problem {
@@ -242,6 +256,10 @@ impl Diagnostics {
 }
 
 fn position(map: &SourceMap, d: Diag) -> Problem {
+    let bytes = d
+        .span
+        .filter(|s| (s.file.0 as usize) < map.len())
+        .map(|s| (s.start as usize, s.end as usize));
     let (file, line, column, end, source, labels) = match d.span {
         Some(span) if (span.file.0 as usize) < map.len() => {
             let f = map.get(span.file);
@@ -284,6 +302,7 @@ fn position(map: &SourceMap, d: Diag) -> Problem {
         help: d.help,
         source,
         labels,
+        bytes,
     }
 }
 

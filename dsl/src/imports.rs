@@ -11,6 +11,9 @@ use crate::source::{FileId, SourceMap, Span};
 use std::collections::BTreeSet;
 use std::path::{Component, Path, PathBuf};
 
+/// Texts that replace files on disk, by canonical path (see [`crate::load_text_checked`]).
+pub type Overlay = std::collections::BTreeMap<PathBuf, String>;
+
 /// A file read by a load.
 pub(crate) struct Unit {
     /// Its id in the source map.
@@ -34,7 +37,9 @@ pub(crate) struct Workspace {
 
 impl Workspace {
     /// Reads the main file from text. `disk` is where it lives (for resolving imports).
-    pub(crate) fn load(display: &str, text: String, disk: &Path) -> Workspace {
+    /// An imported file whose canonical path is in `overlay` is read from there instead of
+    /// from disk (an editor's unsaved text).
+    pub(crate) fn load(display: &str, text: String, disk: &Path, overlay: &Overlay) -> Workspace {
         let mut ws = Workspace {
             map: SourceMap::default(),
             units: Vec::new(),
@@ -50,6 +55,7 @@ impl Workspace {
             disk.to_path_buf(),
             canon,
             &mut stack,
+            overlay,
         );
         ws
     }
@@ -66,6 +72,7 @@ impl Workspace {
         disk: PathBuf,
         canon: Option<PathBuf>,
         stack: &mut Vec<(PathBuf, String)>,
+        overlay: &Overlay,
     ) -> FileId {
         let id = self.map.add(display.clone(), text);
         self.read_order.push(id);
@@ -142,7 +149,11 @@ impl Workspace {
                 }
                 continue;
             }
-            let text = match std::fs::read(&target_disk) {
+            let read = match overlay.get(&target_canon) {
+                Some(text) => Ok(text.clone().into_bytes()),
+                None => std::fs::read(&target_disk),
+            };
+            let text = match read {
                 Ok(bytes) => match String::from_utf8(bytes) {
                     Ok(t) => t,
                     Err(_) => {
@@ -171,7 +182,14 @@ impl Workspace {
                     continue;
                 }
             };
-            let child = self.visit(target_display, text, target_disk, Some(target_canon), stack);
+            let child = self.visit(
+                target_display,
+                text,
+                target_disk,
+                Some(target_canon),
+                stack,
+                overlay,
+            );
             imports.push(child);
         }
         if canon.is_some() {

@@ -101,6 +101,7 @@ mod load;
 mod lower;
 mod require;
 mod resolve;
+pub mod schema;
 pub mod source;
 mod suggest;
 mod sweep;
@@ -108,9 +109,10 @@ pub mod units;
 
 pub use diagnostics::{Diagnostics, Problem, Severity};
 pub use format::{format_named, format_source, parse_tree, print, value_text};
+pub use imports::Overlay;
 pub use load::{
     Loaded, load_file, load_file_checked, load_file_in, load_file_in_checked, load_file_sweeping,
-    load_str, load_str_checked,
+    load_str, load_str_checked, load_text_checked,
 };
 pub use lower::{OutputFormat, OutputSpec};
 pub use require::CHECKS;

@@ -5,7 +5,7 @@ use crate::ast::Axis;
 use crate::diagnostics::{Diag, Diagnostics, Severity};
 use crate::grammar;
 use crate::hash::sha256_hex;
-use crate::imports::{Workspace, normalize};
+use crate::imports::{Overlay, Workspace, normalize};
 use crate::lower::{self, OutputSpec, values::Cx};
 use crate::require::Checker;
 use crate::resolve::{Override, Resolved, resolve};
@@ -209,7 +209,33 @@ fn load_text(
     axis_specs: &[String],
     policy_check: Option<(PolicyCatalog, bool)>,
 ) -> Result<Loaded, Diagnostics> {
-    let mut ws = Workspace::load(display, text, disk);
+    load_text_over(display, text, disk, sets, axis_specs, policy_check, &Overlay::new())
+}
+
+/// Loads `text` as the file at `disk` (shown as `display`), reading an import from `overlay`
+/// when its canonical path is there and from disk otherwise, with the policy parameters
+/// checked as [`load_file_checked`] does. This is the load of an editor's unsaved buffers.
+pub fn load_text_checked(
+    display: &str,
+    text: &str,
+    disk: &Path,
+    overlay: &Overlay,
+    policy_check: Option<PolicyCatalog>,
+) -> Result<Loaded, Diagnostics> {
+    let check = policy_check.map(|c| (c, false));
+    load_text_over(display, text.to_string(), disk, &[], &[], check, overlay)
+}
+
+fn load_text_over(
+    display: &str,
+    text: String,
+    disk: &Path,
+    sets: &[String],
+    axis_specs: &[String],
+    policy_check: Option<(PolicyCatalog, bool)>,
+    overlay: &Overlay,
+) -> Result<Loaded, Diagnostics> {
+    let mut ws = Workspace::load(display, text, disk, overlay);
     let file_errors = has_errors(&ws.diags);
     let mut overrides = Vec::new();
     for (i, s) in sets.iter().enumerate() {

@@ -12,6 +12,7 @@ mod world;
 
 use crate::ast::{Ident, Stmt, StmtKind, Value, ValueKind};
 use crate::diagnostics::Diag;
+use crate::schema::{self, BlockDoc, Form};
 use crate::source::Span;
 use crate::suggest;
 use crate::units;
@@ -38,22 +39,15 @@ pub(crate) struct Fields<'t> {
 }
 
 impl<'t> Fields<'t> {
-    /// Reads `body`, reporting every statement that is not one of `keys` (assignments),
-    /// `blocks` or `defs` (definitions) with a suggestion.
-    pub(crate) fn new(
-        cx: &mut Cx,
-        place: &str,
-        body: &'t [Stmt],
-        keys: &[&str],
-        blocks: &[&str],
-        defs: &[&str],
-    ) -> Fields<'t> {
+    /// Reads `body`, reporting every statement that `schema` (the block's documented table)
+    /// does not accept, with a suggestion.
+    pub(crate) fn new(cx: &mut Cx, place: &str, body: &'t [Stmt], schema: &BlockDoc) -> Fields<'t> {
         let mut stmts = Vec::new();
         for s in body {
-            let (name, allowed, what): (&Ident, &[&str], &str) = match &s.kind {
-                StmtKind::Assignment { key, .. } => (key, keys, "setting"),
-                StmtKind::Block { kind, .. } => (kind, blocks, "block"),
-                StmtKind::Definition { kind, .. } => (kind, defs, "definition"),
+            let (name, form, what): (&Ident, Form, &str) = match &s.kind {
+                StmtKind::Assignment { key, .. } => (key, Form::Key, "setting"),
+                StmtKind::Block { kind, .. } => (kind, Form::Block, "block"),
+                StmtKind::Definition { kind, .. } => (kind, Form::Definition, "definition"),
                 StmtKind::Require { .. } if place.is_empty() => {
                     stmts.push(s);
                     continue;
@@ -67,28 +61,19 @@ impl<'t> Fields<'t> {
                     continue;
                 }
             };
-            if allowed.contains(&name.name.as_str()) {
+            if schema.accepts(&name.name, form) {
                 stmts.push(s);
                 continue;
             }
-            let mut all: Vec<&str> = keys.iter().chain(blocks).chain(defs).copied().collect();
+            let mut all: Vec<&str> = schema.entries.iter().map(|e| e.name).collect();
             all.sort_unstable();
-            let wrong_form = keys.contains(&name.name.as_str())
-                || blocks.contains(&name.name.as_str())
-                || defs.contains(&name.name.as_str());
             let place_text = if place.is_empty() {
                 "the top level".to_string()
             } else {
                 format!("`{place}`")
             };
-            let d = if wrong_form {
-                let form = if keys.contains(&name.name.as_str()) {
-                    format!("`{} = value`", name.name)
-                } else if blocks.contains(&name.name.as_str()) {
-                    format!("`{} {{ ... }}`", name.name)
-                } else {
-                    format!("`{} NAME = value`", name.name)
-                };
+            let d = if let Some(entry) = schema.any(&name.name) {
+                let form = format!("`{}`", entry.form.template(&name.name));
                 Diag::error(
                     "scn::form",
                     name.span,
@@ -163,18 +148,6 @@ impl<'t> Fields<'t> {
     }
 }
 
-/// The top-level keys, blocks and the symbols a parameter may not shadow.
-pub(crate) const TOP_KEYS: &[&str] = &["name", "seed", "horizon", "end", "cadence"];
-pub(crate) const TOP_BLOCKS: &[&str] = &[
-    "world",
-    "aircraft",
-    "fleet",
-    "chargers",
-    "customers",
-    "policy",
-    "outputs",
-];
-
 /// Lowers the resolved top-level statements. `default_name` is used without `name = "..."`.
 pub(crate) fn lower(
     cx: &mut Cx,
@@ -183,7 +156,7 @@ pub(crate) fn lower(
     anchor: Span,
 ) -> Option<Lowered> {
     let errors_before = cx.diags.len();
-    let top = Fields::new(cx, "", tree, TOP_KEYS, TOP_BLOCKS, &[]);
+    let top = Fields::new(cx, "", tree, &schema::TOP);
     let mut spans = BTreeMap::new();
     let name = match top.value("name") {
         Some(v) => cx.string(v, "name").unwrap_or_default(),
@@ -325,9 +298,8 @@ fn push_missing(cx: &mut Cx, tree: &[Stmt], anchor: Span, what: &str, example: &
             StmtKind::Assignment { key, .. } => &key.name,
             _ => return false,
         };
-        !TOP_BLOCKS.contains(&name.as_str())
-            && !TOP_KEYS.contains(&name.as_str())
-            && suggest::closest(name, TOP_BLOCKS.iter().chain(TOP_KEYS).copied()) == Some(what)
+        schema::TOP.any(name).is_none()
+            && suggest::closest(name, schema::TOP.entries.iter().map(|e| e.name)) == Some(what)
     });
     if !misspelt {
         cx.push(missing(anchor, what, example));
@@ -345,7 +317,7 @@ fn missing(anchor: Span, what: &str, example: &str) -> Diag {
 }
 
 fn chargers(cx: &mut Cx, body: &[Stmt], spans: &mut BTreeMap<String, Span>) -> Option<ChargerSpec> {
-    let f = Fields::new(cx, "chargers", body, &["count", "power"], &[], &[]);
+    let f = Fields::new(cx, "chargers", body, &schema::CHARGERS);
     let count = match f.value("count") {
         Some(v) => {
             spans.insert("chargers.count".into(), v.span);

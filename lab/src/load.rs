@@ -24,3 +24,21 @@ pub fn load_scenario(
         shared_policies,
     )
 }
+
+/// [`load_scenario`] of a text not (or not yet) saved: `text` is the file at `path`, and an
+/// import whose canonical path is in `overlay` is read from there (an editor's open buffers).
+/// The language server uses it, so that it reports what `safegpt check` would.
+pub fn load_scenario_text(
+    path: &Path,
+    text: &str,
+    overlay: &safegpt_dsl::Overlay,
+) -> Result<Loaded, Diagnostics> {
+    let display = path.to_string_lossy();
+    safegpt_dsl::load_text_checked(
+        &display,
+        text,
+        path,
+        overlay,
+        Some(safegpt_policies::CATALOG),
+    )
+}

@@ -5,6 +5,7 @@ use super::values::Cx;
 use super::{Fields, missing_key};
 use crate::ast::{Ident, Stmt, Value, ValueKind};
 use crate::diagnostics::Diag;
+use crate::schema;
 use crate::source::Span;
 use crate::suggest;
 use crate::units::{self, Dim};
@@ -19,10 +20,6 @@ pub(super) struct Declared {
     name: String,
     spec: Option<AircraftSpec>,
 }
-
-const AIRCRAFT_KEYS: &[&str] = &["preset", "cruise_speed", "capacity"];
-const BATTERY_KEYS: &[&str] = &["capacity", "initial", "reserve", "charge_cap"];
-const PHASE_KEYS: &[&str] = &["takeoff", "landing", "drop"];
 
 /// Rotor parameters: key, dimension (`None`: a plain number), and the setter.
 type RotorSetter = fn(&mut safegpt_engine::energy::RotorParams, f64);
@@ -88,14 +85,7 @@ fn aircraft(
     spans: &mut BTreeMap<String, Span>,
 ) -> Option<AircraftSpec> {
     let place = format!("aircraft {name}");
-    let f = Fields::new(
-        cx,
-        &place,
-        body,
-        AIRCRAFT_KEYS,
-        &["battery", "phases", "rotor"],
-        &[],
-    );
+    let f = Fields::new(cx, &place, body, &schema::AIRCRAFT);
     let Some(preset_v) = f.value("preset") else {
         cx.push(missing_key(body, &place, "preset", "preset = paper_table"));
         return None;
@@ -126,7 +116,7 @@ fn aircraft(
         }
     }
     if let Some(b) = f.block("battery") {
-        let bf = Fields::new(cx, "battery", b, BATTERY_KEYS, &[], &[]);
+        let bf = Fields::new(cx, "battery", b, &schema::BATTERY);
         let bt = &mut a.battery;
         if let Some(v) = bf.value("capacity") {
             spans.insert(field("battery.capacity_j"), v.span);
@@ -156,7 +146,7 @@ fn aircraft(
         }
     }
     if let Some(p) = f.block("phases") {
-        let pf = Fields::new(cx, "phases", p, PHASE_KEYS, &[], &[]);
+        let pf = Fields::new(cx, "phases", p, &schema::PHASES);
         let targets = [
             ("takeoff", &mut a.phases.takeoff_s),
             ("landing", &mut a.phases.landing_s),
@@ -171,9 +161,7 @@ fn aircraft(
         }
     }
     if let Some(r) = f.block("rotor") {
-        let mut keys: Vec<&str> = ROTOR.iter().map(|(k, _, _)| *k).collect();
-        keys.push("mass");
-        let rf = Fields::new(cx, "rotor", r, &keys, &[], &[]);
+        let rf = Fields::new(cx, "rotor", r, &schema::ROTOR);
         for (k, dim, setter) in ROTOR {
             let Some(v) = rf.value(k) else { continue };
             spans.insert(field(&format!("rotor.{k}")), v.span);
@@ -239,7 +227,7 @@ pub(super) fn lower_fleet(
     declared: Vec<Declared>,
     spans: &mut BTreeMap<String, Span>,
 ) -> Option<(Vec<AircraftSpec>, Vec<FleetGroup>)> {
-    let f = Fields::new(cx, "fleet", body, &["size", "aircraft"], &["group"], &[]);
+    let f = Fields::new(cx, "fleet", body, &schema::FLEET);
     let mut names: Vec<String> = declared.iter().map(|d| d.name.clone()).collect();
     let mut specs: Vec<Option<AircraftSpec>> = declared.iter().map(|d| d.spec.clone()).collect();
     let mut groups = Vec::new();
@@ -312,7 +300,7 @@ pub(super) fn lower_fleet(
                 Some(l) => format!("group {}", l.name),
                 None => "group".to_string(),
             };
-            let gf = Fields::new(cx, &place, gbody, &["size", "aircraft"], &[], &[]);
+            let gf = Fields::new(cx, &place, gbody, &schema::GROUP);
             match one(cx, &gf, &place, gbody, i) {
                 Some(g) => groups.push(g),
                 None => ok = false,
@@ -371,5 +359,25 @@ fn set(ok: &mut bool, v: Option<f64>, target: &mut f64) {
     match v {
         Some(x) => *target = x,
         None => *ok = false,
+    }
+}
+
+#[cfg(test)]
+mod schema_tests {
+    use super::*;
+
+    /// The rotor keys the lowering sets are exactly the documented ones (with `mass`).
+    #[test]
+    fn rotor_table_matches_its_documentation() {
+        let mut set: Vec<&str> = ROTOR.iter().map(|(k, _, _)| *k).collect();
+        set.push("mass");
+        set.sort_unstable();
+        let mut documented: Vec<&str> = schema::ROTOR.names(schema::Form::Key).collect();
+        documented.sort_unstable();
+        assert_eq!(set, documented);
+        for (k, dim, _) in ROTOR {
+            let doc = schema::ROTOR.entry(k, schema::Form::Key).map(|e| e.dim);
+            assert_eq!(doc, Some(*dim), "{k}");
+        }
     }
 }

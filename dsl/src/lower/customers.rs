@@ -4,14 +4,13 @@ use super::values::{Cx, split_args};
 use super::{Fields, missing_key};
 use crate::ast::{Stmt, Value, ValueKind};
 use crate::diagnostics::Diag;
+use crate::schema;
 use crate::source::Span;
 use crate::units;
 use safegpt_engine::scenario::{
     Arrivals, CustomerGroup, CustomerPlan, ExplicitCustomer, Placement,
 };
 use std::collections::BTreeMap;
-
-const GENERATE_KEYS: &[&str] = &["count", "per_sector", "placement", "arrivals"];
 
 pub(super) fn lower(
     cx: &mut Cx,
@@ -20,14 +19,7 @@ pub(super) fn lower(
     spans: &mut BTreeMap<String, Span>,
     customer_spans: &mut Vec<Span>,
 ) -> Option<CustomerPlan> {
-    let f = Fields::new(
-        cx,
-        "customers",
-        body,
-        &["list", "deadline"],
-        &["generate"],
-        &["customer"],
-    );
+    let f = Fields::new(cx, "customers", body, &schema::CUSTOMERS);
     let mut plan = CustomerPlan::default();
     let mut ok = true;
     if let Some(v) = f.value("deadline") {
@@ -117,7 +109,7 @@ fn generate(
     body: &[Stmt],
     sectors: &[String],
 ) -> Option<Vec<CustomerGroup>> {
-    let f = Fields::new(cx, place, body, GENERATE_KEYS, &[], &[]);
+    let f = Fields::new(cx, place, body, &schema::GENERATE);
     let arrivals = match f.value("arrivals") {
         Some(v) => arrivals(cx, v),
         None => Some(Arrivals::AtStart),

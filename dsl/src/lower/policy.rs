@@ -236,14 +236,7 @@ fn param(cx: &mut Cx, what: &str, v: &Value) -> Option<Json> {
 pub(super) fn lower_outputs(cx: &mut Cx, body: Option<&[Stmt]>) -> Option<OutputSpec> {
     let mut out = OutputSpec::default();
     let Some(body) = body else { return Some(out) };
-    let f = Fields::new(
-        cx,
-        "outputs",
-        body,
-        &["trace", "formats", "dir", "metrics"],
-        &[],
-        &[],
-    );
+    let f = Fields::new(cx, "outputs", body, &crate::schema::OUTPUTS);
     let mut ok = true;
     if let Some(v) = f.value("trace") {
         match cx.boolean(v, "outputs.trace") {

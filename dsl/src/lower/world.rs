@@ -4,6 +4,7 @@ use super::values::{Cx, split_args};
 use super::{Fields, missing_key};
 use crate::ast::{Stmt, Value, ValueKind};
 use crate::diagnostics::Diag;
+use crate::schema;
 use crate::source::Span;
 use crate::units;
 use safegpt_engine::geometry::{Bounds, Compass, Point, Polygon, SectorShape, Zone, point};
@@ -17,14 +18,7 @@ pub(super) fn lower(
     body: &[Stmt],
     spans: &mut BTreeMap<String, Span>,
 ) -> Option<WorldSpec> {
-    let f = Fields::new(
-        cx,
-        "world",
-        body,
-        &["bounds", "warehouse"],
-        &[],
-        &["sector", "no_fly"],
-    );
+    let f = Fields::new(cx, "world", body, &schema::WORLD);
     let bounds = match f.value("bounds") {
         Some(v) => {
             spans.insert("world.bounds".into(), v.span);
