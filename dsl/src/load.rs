@@ -209,7 +209,15 @@ fn load_text(
     axis_specs: &[String],
     policy_check: Option<(PolicyCatalog, bool)>,
 ) -> Result<Loaded, Diagnostics> {
-    load_text_over(display, text, disk, sets, axis_specs, policy_check, &Overlay::new())
+    load_text_over(
+        display,
+        text,
+        disk,
+        sets,
+        axis_specs,
+        policy_check,
+        &Overlay::new(),
+    )
 }
 
 /// Loads `text` as the file at `disk` (shown as `display`), reading an import from `overlay`

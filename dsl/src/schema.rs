@@ -275,9 +275,21 @@ pub const AIRCRAFT: BlockDoc = BlockDoc {
             "a whole number >= 1",
             "the preset's",
         ),
-        block("battery", "The battery: capacity, initial charge, reserve and charge per visit.", "the preset's"),
-        block("phases", "How long the hover phases of take-off, landing and a drop last.", "the preset's"),
-        block("rotor", "The rotor-craft power model's parameters (Zeng et al.).", "the preset's"),
+        block(
+            "battery",
+            "The battery: capacity, initial charge, reserve and charge per visit.",
+            "the preset's",
+        ),
+        block(
+            "phases",
+            "How long the hover phases of take-off, landing and a drop last.",
+            "the preset's",
+        ),
+        block(
+            "rotor",
+            "The rotor-craft power model's parameters (Zeng et al.).",
+            "the preset's",
+        ),
     ],
     open: false,
 };
@@ -287,7 +299,13 @@ pub const BATTERY: BlockDoc = BlockDoc {
     kind: "battery",
     meaning: "The aircraft's battery.",
     entries: &[
-        key("capacity", "Usable energy of a full battery.", Some(units::ENERGY), "> 0", "the preset's"),
+        key(
+            "capacity",
+            "Usable energy of a full battery.",
+            Some(units::ENERGY),
+            "> 0",
+            "the preset's",
+        ),
         key(
             "initial",
             "Charge at the start of an episode, as a share of the capacity.",
@@ -318,9 +336,27 @@ pub const PHASES: BlockDoc = BlockDoc {
     kind: "phases",
     meaning: "Durations of the hover phases around a trip.",
     entries: &[
-        key("takeoff", "Hover time of a take-off.", Some(units::TIME), ">= 0", "the preset's"),
-        key("landing", "Hover time of a landing.", Some(units::TIME), ">= 0", "the preset's"),
-        key("drop", "Hover time of one package drop.", Some(units::TIME), ">= 0", "the preset's"),
+        key(
+            "takeoff",
+            "Hover time of a take-off.",
+            Some(units::TIME),
+            ">= 0",
+            "the preset's",
+        ),
+        key(
+            "landing",
+            "Hover time of a landing.",
+            Some(units::TIME),
+            ">= 0",
+            "the preset's",
+        ),
+        key(
+            "drop",
+            "Hover time of one package drop.",
+            Some(units::TIME),
+            ">= 0",
+            "the preset's",
+        ),
     ],
     open: false,
 };
@@ -331,7 +367,13 @@ pub const ROTOR: BlockDoc = BlockDoc {
     kind: "rotor",
     meaning: "Parameters of the rotary-wing power model that gives hover and cruise power.",
     entries: &[
-        key("weight", "Weight of the loaded aircraft (a force).", Some(units::FORCE), "> 0", "the preset's"),
+        key(
+            "weight",
+            "Weight of the loaded aircraft (a force).",
+            Some(units::FORCE),
+            "> 0",
+            "the preset's",
+        ),
         key(
             "mass",
             "Mass of the loaded aircraft; read as a weight of mass times 9.80665 m/s².",
@@ -339,9 +381,27 @@ pub const ROTOR: BlockDoc = BlockDoc {
             "> 0",
             "the preset's",
         ),
-        key("air_density", "Density of the air.", Some(units::DENSITY), "> 0", "the preset's"),
-        key("disc_area", "Area swept by the rotor.", Some(units::AREA), "> 0", "the preset's"),
-        key("solidity", "Rotor solidity: blade area over disc area.", None, "a number >= 0", "the preset's"),
+        key(
+            "air_density",
+            "Density of the air.",
+            Some(units::DENSITY),
+            "> 0",
+            "the preset's",
+        ),
+        key(
+            "disc_area",
+            "Area swept by the rotor.",
+            Some(units::AREA),
+            "> 0",
+            "the preset's",
+        ),
+        key(
+            "solidity",
+            "Rotor solidity: blade area over disc area.",
+            None,
+            "a number >= 0",
+            "the preset's",
+        ),
         key(
             "blade_angular_velocity",
             "How fast the blades turn.",
@@ -349,8 +409,20 @@ pub const ROTOR: BlockDoc = BlockDoc {
             "> 0",
             "the preset's",
         ),
-        key("rotor_radius", "Radius of the rotor.", Some(units::LENGTH), "> 0", "the preset's"),
-        key("tip_speed", "Speed of a blade tip.", Some(units::SPEED), "> 0", "the preset's"),
+        key(
+            "rotor_radius",
+            "Radius of the rotor.",
+            Some(units::LENGTH),
+            "> 0",
+            "the preset's",
+        ),
+        key(
+            "tip_speed",
+            "Speed of a blade tip.",
+            Some(units::SPEED),
+            "> 0",
+            "the preset's",
+        ),
         key(
             "induced_velocity_hover",
             "Mean induced velocity of the rotor in hover.",
@@ -388,7 +460,13 @@ pub const FLEET: BlockDoc = BlockDoc {
     kind: "fleet",
     meaning: "The drones, numbered group by group.",
     entries: &[
-        key("size", "How many drones fly (one group).", None, "a whole number >= 1", "required without groups"),
+        key(
+            "size",
+            "How many drones fly (one group).",
+            None,
+            "a whole number >= 1",
+            "required without groups",
+        ),
         key(
             "aircraft",
             "The aircraft type of the group: a declared aircraft's label or a preset.",
@@ -396,7 +474,11 @@ pub const FLEET: BlockDoc = BlockDoc {
             "a name",
             "the one declared aircraft",
         ),
-        block("group", "A named group of drones of one aircraft type; several are allowed.", ""),
+        block(
+            "group",
+            "A named group of drones of one aircraft type; several are allowed.",
+            "",
+        ),
     ],
     open: false,
 };
@@ -406,7 +488,13 @@ pub const GROUP: BlockDoc = BlockDoc {
     kind: "group",
     meaning: "One group of identical drones.",
     entries: &[
-        key("size", "How many drones the group has.", None, "a whole number >= 1", "required"),
+        key(
+            "size",
+            "How many drones the group has.",
+            None,
+            "a whole number >= 1",
+            "required",
+        ),
         key(
             "aircraft",
             "The group's aircraft type: a declared aircraft's label or a preset.",
@@ -423,8 +511,20 @@ pub const CHARGERS: BlockDoc = BlockDoc {
     kind: "chargers",
     meaning: "Charging pads at the warehouse; a landed drone waits in line when all are busy.",
     entries: &[
-        key("count", "How many pads there are.", None, "a whole number >= 1", "1"),
-        key("power", "Charging power of one pad.", Some(units::POWER), "> 0", "required"),
+        key(
+            "count",
+            "How many pads there are.",
+            None,
+            "a whole number >= 1",
+            "1",
+        ),
+        key(
+            "power",
+            "Charging power of one pad.",
+            Some(units::POWER),
+            "> 0",
+            "required",
+        ),
     ],
     open: false,
 };
@@ -616,7 +716,11 @@ mod tests {
     #[test]
     fn every_entry_is_documented_and_unique() {
         for b in BLOCKS {
-            assert!(!b.meaning.trim().is_empty(), "block `{}` has no meaning", b.kind);
+            assert!(
+                !b.meaning.trim().is_empty(),
+                "block `{}` has no meaning",
+                b.kind
+            );
             for (i, e) in b.entries.iter().enumerate() {
                 assert!(
                     !e.meaning.trim().is_empty(),
@@ -641,10 +745,17 @@ mod tests {
     fn every_nested_block_has_its_table() {
         for b in BLOCKS {
             for name in b.names(Form::Block) {
-                assert!(b.child(name).is_some(), "`{name}` in `{}` has no table", b.kind);
+                assert!(
+                    b.child(name).is_some(),
+                    "`{name}` in `{}` has no table",
+                    b.kind
+                );
             }
         }
-        assert_eq!(at_path(["aircraft", "battery"]).map(|b| b.kind), Some("battery"));
+        assert_eq!(
+            at_path(["aircraft", "battery"]).map(|b| b.kind),
+            Some("battery")
+        );
         assert!(at_path(["policy", "global"]).is_none());
     }
 

@@ -14,7 +14,12 @@ use safegpt_dsl::schema::{self, Form};
 use safegpt_dsl::units;
 
 /// The completions at `position` of the document `uri` with text `text`, in a stable order.
-pub(crate) fn complete(docs: &Documents, uri: &Url, text: &str, position: Position) -> Vec<CompletionItem> {
+pub(crate) fn complete(
+    docs: &Documents,
+    uri: &Url,
+    text: &str,
+    position: Position,
+) -> Vec<CompletionItem> {
     let offset = LineIndex::new(text).offset(position);
     let cx = syntax::context(text, offset);
     let mut items = match &cx.role {
@@ -23,7 +28,11 @@ pub(crate) fn complete(docs: &Documents, uri: &Url, text: &str, position: Positi
         Role::Value { key } => value_items(docs, uri, text, &cx.blocks, key),
         Role::Label | Role::Import | Role::Other => Vec::new(),
     };
-    let typed = cx.word;
+    // What was typed of the word before the cursor.
+    let typed = cx
+        .token
+        .and_then(|t| cx.word.get(..offset.saturating_sub(t.start)))
+        .unwrap_or("");
     if !typed.is_empty() {
         items.retain(|i| i.label.starts_with(typed) || i.label.contains(typed));
     }
@@ -131,20 +140,34 @@ fn value_items(
     match key {
         "preset" => out.extend(preset_items()),
         "aircraft" => {
-            out.extend(defined.iter().filter(|d| d.label.kind == "aircraft").map(label_item));
-            out.extend(preset_items());
-        }
-        _ => {
-            out.extend(vocabulary::symbols(key).into_iter().map(|s| CompletionItem {
-                label: s.to_string(),
-                kind: Some(CompletionItemKind::ENUM_MEMBER),
-                detail: Some(format!("a value of `{key}`")),
-                ..Default::default()
-            }));
             out.extend(
                 defined
                     .iter()
-                    .filter(|d| matches!(d.label.kind.as_str(), "sector" | "no_fly" | "customer" | "group" | "generate" | "param"))
+                    .filter(|d| d.label.kind == "aircraft")
+                    .map(label_item),
+            );
+            out.extend(preset_items());
+        }
+        _ => {
+            out.extend(
+                vocabulary::symbols(key)
+                    .into_iter()
+                    .map(|s| CompletionItem {
+                        label: s.to_string(),
+                        kind: Some(CompletionItemKind::ENUM_MEMBER),
+                        detail: Some(format!("a value of `{key}`")),
+                        ..Default::default()
+                    }),
+            );
+            out.extend(
+                defined
+                    .iter()
+                    .filter(|d| {
+                        matches!(
+                            d.label.kind.as_str(),
+                            "sector" | "no_fly" | "customer" | "group" | "generate" | "param"
+                        )
+                    })
                     .map(label_item),
             );
         }

@@ -8,7 +8,12 @@ use crate::vocabulary;
 use lsp_types::{Location, Position, Range, Url};
 
 /// Where the thing at `position` of the document `uri` (text `text`) is defined.
-pub(crate) fn definition(docs: &Documents, uri: &Url, text: &str, position: Position) -> Option<Location> {
+pub(crate) fn definition(
+    docs: &Documents,
+    uri: &Url,
+    text: &str,
+    position: Position,
+) -> Option<Location> {
     let offset = LineIndex::new(text).offset(position);
     let cx = syntax::context(text, offset);
     let token = cx.token?;
@@ -21,7 +26,10 @@ pub(crate) fn definition(docs: &Documents, uri: &Url, text: &str, position: Posi
             return None;
         }
         let target = std::fs::canonicalize(&target).unwrap_or(target);
-        return Some(Location::new(Url::from_file_path(target).ok()?, Range::default()));
+        return Some(Location::new(
+            Url::from_file_path(target).ok()?,
+            Range::default(),
+        ));
     }
     if token.kind != Tok::Ident {
         return None;

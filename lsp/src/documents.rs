@@ -70,11 +70,13 @@ impl Documents {
         }
         let canon = std::fs::canonicalize(path).ok();
         if let Some(c) = &canon {
-            if let Some((_, t)) = self
-                .open
-                .iter()
-                .find(|(u, _)| u.to_file_path().ok().and_then(|p| std::fs::canonicalize(p).ok()).as_ref() == Some(c))
-            {
+            if let Some((_, t)) = self.open.iter().find(|(u, _)| {
+                u.to_file_path()
+                    .ok()
+                    .and_then(|p| std::fs::canonicalize(p).ok())
+                    .as_ref()
+                    == Some(c)
+            }) {
                 return Some(t.clone());
             }
         }
@@ -97,7 +99,11 @@ impl Documents {
             .collect();
         let mut i = 0;
         while i < out.len() && out.len() < MAX_FILES {
-            let Some(dir) = out[i].path.as_ref().and_then(|p| p.parent()).map(Path::to_path_buf)
+            let Some(dir) = out[i]
+                .path
+                .as_ref()
+                .and_then(|p| p.parent())
+                .map(Path::to_path_buf)
             else {
                 i += 1;
                 continue;

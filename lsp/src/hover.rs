@@ -80,7 +80,12 @@ pub(crate) fn entry_doc(block: &BlockDoc, e: &KeyDoc) -> String {
     } else {
         format!("in `{}`", block.kind)
     };
-    let mut s = format!("**`{}`** {place}: `{}`\n\n{}", e.name, e.form.template(e.name), e.meaning);
+    let mut s = format!(
+        "**`{}`** {place}: `{}`\n\n{}",
+        e.name,
+        e.form.template(e.name),
+        e.meaning
+    );
     if let Some(d) = e.dim {
         s.push_str(&format!(
             "\n\n- unit: {} ({})",
@@ -96,8 +101,16 @@ pub(crate) fn entry_doc(block: &BlockDoc, e: &KeyDoc) -> String {
     }
     if e.form == Form::Block {
         if let Some(child) = block.child(e.name) {
-            let names: Vec<String> = child.entries.iter().map(|c| format!("`{}`", c.name)).collect();
-            s.push_str(&format!("\n\n{}\n\nholds {}", child.meaning, names.join(", ")));
+            let names: Vec<String> = child
+                .entries
+                .iter()
+                .map(|c| format!("`{}`", c.name))
+                .collect();
+            s.push_str(&format!(
+                "\n\n{}\n\nholds {}",
+                child.meaning,
+                names.join(", ")
+            ));
         }
     }
     s
@@ -122,7 +135,10 @@ fn value_doc(docs: &Documents, uri: &Url, text: &str, key: &str, word: &str) -> 
             .path
             .as_ref()
             .and_then(|p| p.file_name())
-            .map_or_else(|| d.file.uri.to_string(), |n| n.to_string_lossy().into_owned());
+            .map_or_else(
+                || d.file.uri.to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            );
         return Some(format!(
             "**{} `{word}`**, defined in `{file}` line {line}",
             vocabulary::label_kind_text(&d.label.kind)

@@ -81,7 +81,10 @@ mod tests {
         assert_eq!(ix.offset(Position::new(0, 99)), 5);
         assert_eq!(ix.offset(Position::new(9, 0)), text.len());
         // A byte inside a character maps to the character's start.
-        assert_eq!(ix.position(text.find('é').unwrap() + 1), Position::new(1, 1));
+        assert_eq!(
+            ix.position(text.find('é').unwrap() + 1),
+            Position::new(1, 1)
+        );
     }
 
     #[test]

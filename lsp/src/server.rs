@@ -11,9 +11,7 @@ use lsp_types::notification::{
     DidChangeTextDocument, DidCloseTextDocument, DidOpenTextDocument, DidSaveTextDocument,
     Notification as _, PublishDiagnostics,
 };
-use lsp_types::request::{
-    Completion, Formatting, GotoDefinition, HoverRequest, Request as _,
-};
+use lsp_types::request::{Completion, Formatting, GotoDefinition, HoverRequest, Request as _};
 use lsp_types::{
     CompletionOptions, HoverProviderCapability, OneOf, PublishDiagnosticsParams,
     ServerCapabilities, TextDocumentSyncCapability, TextDocumentSyncKind, Url,
@@ -55,10 +53,14 @@ pub fn capabilities() -> ServerCapabilities {
 /// Serves one client on `connection` until it sends `exit`.
 pub fn serve(connection: &Connection) -> Result<(), ServerError> {
     let caps = serde_json::to_value(capabilities())?;
-    connection.initialize(serde_json::json!({
-        "capabilities": caps,
-        "serverInfo": { "name": "safegpt-lsp", "version": env!("CARGO_PKG_VERSION") },
-    }))?;
+    let (id, _client) = connection.initialize_start()?;
+    connection.initialize_finish(
+        id,
+        serde_json::json!({
+            "capabilities": caps,
+            "serverInfo": { "name": "safegpt-lsp", "version": env!("CARGO_PKG_VERSION") },
+        }),
+    )?;
     let mut state = State::default();
     for msg in &connection.receiver {
         match msg {
@@ -99,13 +101,17 @@ impl State {
     fn notification(&mut self, n: Notification) -> bool {
         match n.method.as_str() {
             DidOpenTextDocument::METHOD => {
-                if let Ok(p) = n.extract::<lsp_types::DidOpenTextDocumentParams>(DidOpenTextDocument::METHOD) {
+                if let Ok(p) =
+                    n.extract::<lsp_types::DidOpenTextDocumentParams>(DidOpenTextDocument::METHOD)
+                {
                     self.docs.set(p.text_document.uri, p.text_document.text);
                     return true;
                 }
             }
             DidChangeTextDocument::METHOD => {
-                if let Ok(p) = n.extract::<lsp_types::DidChangeTextDocumentParams>(DidChangeTextDocument::METHOD) {
+                if let Ok(p) = n.extract::<lsp_types::DidChangeTextDocumentParams>(
+                    DidChangeTextDocument::METHOD,
+                ) {
                     // Full sync: the last change holds the whole text.
                     if let Some(c) = p.content_changes.into_iter().last() {
                         self.docs.set(p.text_document.uri, c.text);
@@ -115,7 +121,9 @@ impl State {
             }
             DidSaveTextDocument::METHOD => return true,
             DidCloseTextDocument::METHOD => {
-                if let Ok(p) = n.extract::<lsp_types::DidCloseTextDocumentParams>(DidCloseTextDocument::METHOD) {
+                if let Ok(p) =
+                    n.extract::<lsp_types::DidCloseTextDocumentParams>(DidCloseTextDocument::METHOD)
+                {
                     self.docs.close(&p.text_document.uri);
                     return true;
                 }
@@ -176,7 +184,9 @@ impl State {
         let answer = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.answer(req)));
         match answer {
             Ok(r) => r,
-            Err(_) => Response::new_err(id, ErrorCode::InternalError as i32, "internal error".into()),
+            Err(_) => {
+                Response::new_err(id, ErrorCode::InternalError as i32, "internal error".into())
+            }
         }
     }
 

@@ -47,7 +47,7 @@ pub(crate) fn tokens(text: &str) -> Vec<Token> {
     let mut chars = text.char_indices().peekable();
     while let Some((i, c)) = chars.next() {
         let take_while = |chars: &mut std::iter::Peekable<std::str::CharIndices<'_>>,
-                              f: &dyn Fn(char) -> bool| {
+                          f: &dyn Fn(char) -> bool| {
             let mut end = i + c.len_utf8();
             while let Some(&(j, d)) = chars.peek() {
                 if !f(d) {
@@ -383,14 +383,27 @@ mod tests {
         assert_eq!(c.blocks, ["aircraft", "battery"]);
         assert_eq!((c.word, c.role), ("reserve", Role::Head));
         let c = context(text, at("25 %"));
-        assert_eq!(c.role, Role::Unit { key: "reserve".into() });
+        assert_eq!(
+            c.role,
+            Role::Unit {
+                key: "reserve".into()
+            }
+        );
         let c = context(text, at("cru"));
         assert_eq!(c.blocks, ["aircraft"]);
         assert_eq!((c.word, c.role), ("cru", Role::Head));
         let c = context(text, at("aircraft q"));
         assert_eq!((c.word, c.role), ("quad", Role::Label));
         let c = context("fleet {\n    aircraft = \n}", 23);
-        assert_eq!((c.word, c.role), ("", Role::Value { key: "aircraft".into() }));
+        assert_eq!(
+            (c.word, c.role),
+            (
+                "",
+                Role::Value {
+                    key: "aircraft".into()
+                }
+            )
+        );
     }
 
     #[test]
@@ -400,8 +413,13 @@ mod tests {
             labels(text).into_iter().map(|l| (l.kind, l.name)).collect();
         assert_eq!(
             names,
-            [("param", "n"), ("sector", "west"), ("no_fly", "tower"), ("aircraft", "quad")]
-                .map(|(a, b)| (a.to_string(), b.to_string()))
+            [
+                ("param", "n"),
+                ("sector", "west"),
+                ("no_fly", "tower"),
+                ("aircraft", "quad")
+            ]
+            .map(|(a, b)| (a.to_string(), b.to_string()))
         );
         let i = imports(text);
         assert_eq!(i.len(), 1);
@@ -411,7 +429,17 @@ mod tests {
 
     #[test]
     fn never_panics_on_odd_text() {
-        for text in ["\"", "1e", "-", "}}}{", "é = 1 é", "x = 1 \u{1d11e}", "import \"", "1..", "#"] {
+        for text in [
+            "\"",
+            "1e",
+            "-",
+            "}}}{",
+            "é = 1 é",
+            "x = 1 \u{1d11e}",
+            "import \"",
+            "1..",
+            "#",
+        ] {
             for i in 0..=text.len() + 1 {
                 let _ = context(text, i);
             }

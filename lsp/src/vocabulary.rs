@@ -92,8 +92,20 @@ pub(crate) fn label_kind_text(kind: &str) -> &'static str {
 
 /// The keywords of the top level, each with a line of help.
 pub(crate) const KEYWORDS: &[(&str, &str)] = &[
-    ("import", "`import \"file.scn\"` reads another file, relative to this one; its settings are defaults this file may override."),
-    ("param", "`param NAME = value` declares a file-scoped parameter; a bare name in a value refers to it, and `--set NAME=value` overrides it."),
-    ("require", "`require condition \"message\"` is a static check on the scenario: a built-in check by name or a comparison of fields."),
-    ("sweep", "`sweep { path = values ... }` declares the axes of a sweep; the runs are their cross product, the first axis varying slowest."),
+    (
+        "import",
+        "`import \"file.scn\"` reads another file, relative to this one; its settings are defaults this file may override.",
+    ),
+    (
+        "param",
+        "`param NAME = value` declares a file-scoped parameter; a bare name in a value refers to it, and `--set NAME=value` overrides it.",
+    ),
+    (
+        "require",
+        "`require condition \"message\"` is a static check on the scenario: a built-in check by name or a comparison of fields.",
+    ),
+    (
+        "sweep",
+        "`sweep { path = values ... }` declares the axes of a sweep; the runs are their cross product, the first axis varying slowest.",
+    ),
 ];

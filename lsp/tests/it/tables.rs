@@ -1,0 +1,96 @@
+//! Hover text for every name the checker accepts, and for every key the shipped scenarios use.
+
+use safegpt_dsl::ast::{Stmt, StmtKind};
+use safegpt_dsl::schema::{self, BlockDoc, Form};
+
+/// Every documented block with the path of block kinds that reaches it.
+fn tables() -> Vec<(Vec<&'static str>, &'static BlockDoc)> {
+    let mut out = vec![(Vec::new(), &schema::TOP)];
+    let mut i = 0;
+    while i < out.len() {
+        let (path, block) = out[i].clone();
+        for name in block.names(Form::Block) {
+            let child = block
+                .child(name)
+                .unwrap_or_else(|| panic!("`{name}` has no table"));
+            let mut p = path.clone();
+            p.push(name);
+            out.push((p, child));
+        }
+        i += 1;
+    }
+    out
+}
+
+#[test]
+fn every_accepted_name_has_hover_text() {
+    let tables = tables();
+    // Every table is reached from the top level, so the checker can read it.
+    assert_eq!(tables.len(), schema::BLOCKS.len());
+    for (path, block) in &tables {
+        for e in block.entries {
+            let hover = safegpt_lsp::head_hover(path, e.name)
+                .unwrap_or_else(|| panic!("no hover for `{}` in {path:?}", e.name));
+            assert!(
+                hover.contains(e.meaning) && !e.meaning.trim().is_empty(),
+                "`{}`: {hover}",
+                e.name
+            );
+        }
+    }
+}
+
+#[test]
+fn every_key_of_the_shipped_scenarios_has_hover_text() {
+    let root = safegpt_test_support::repo_path("scenarios");
+    let mut files = Vec::new();
+    let mut todo = vec![root];
+    while let Some(dir) = todo.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let p = entry.unwrap().path();
+            if p.is_dir() {
+                todo.push(p);
+            } else if p.extension().is_some_and(|e| e == "scn") {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    assert!(files.len() > 10, "{files:?}");
+    let mut checked = 0;
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        let tree =
+            safegpt_dsl::parse_tree(&text).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        walk(&tree.stmts, &mut Vec::new(), f, &mut checked);
+    }
+    assert!(checked > 100, "only {checked} keys");
+}
+
+fn walk(stmts: &[Stmt], path: &mut Vec<String>, file: &std::path::Path, checked: &mut usize) {
+    let owned = path.clone();
+    let blocks: Vec<&str> = owned.iter().map(String::as_str).collect();
+    // Inside the policy's parameters (nested blocks of `policy`) the registry decides.
+    if blocks.len() > 1 && blocks[0] == "policy" {
+        return;
+    }
+    for s in stmts {
+        let name = match &s.kind {
+            StmtKind::Assignment { key, .. } => &key.name,
+            StmtKind::Block { kind, .. } | StmtKind::Definition { kind, .. } => &kind.name,
+            _ => continue,
+        };
+        let hover = safegpt_lsp::head_hover(&blocks, name);
+        assert!(
+            hover.as_ref().is_some_and(|h| !h.trim().is_empty()),
+            "{}: `{name}` in {blocks:?} has no hover text",
+            file.display()
+        );
+        *checked += 1;
+        if let StmtKind::Block { kind, body, .. } = &s.kind {
+            path.push(kind.name.clone());
+            walk(body, path, file, checked);
+            path.pop();
+        }
+    }
+}
