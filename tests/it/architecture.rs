@@ -14,6 +14,7 @@ const CRATES: &[(&str, &str)] = &[
     ("shield", "safegpt-shield"),
     ("policies", "safegpt-policies"),
     ("lab", "safegpt-lab"),
+    ("lsp", "safegpt-lsp"),
     ("python", "safegpt-python"),
     ("", "safegpt"),
 ];
@@ -43,6 +44,8 @@ fn each_library_is_held_by_the_crates_the_table_names() {
         ("pyo3", &["safegpt-python"]),
         ("plotters", &["safegpt-lab"]),
         ("linfa", &["safegpt-lab"]),
+        ("lsp-server", &["safegpt-lsp"]),
+        ("lsp-types", &["safegpt-lsp"]),
     ];
     for (library, expected) in owners {
         let held: Vec<&str> = CRATES

@@ -64,5 +64,6 @@ mod viewer;
 /// Tests that take minutes or need programs from outside the Rust toolchain.
 mod slow {
     mod browser;
+    mod editor;
     mod python;
 }

@@ -4,5 +4,6 @@
 //! One binary for the crate; run one module with `cargo test -p safegpt-lsp --test it MODULE::`.
 
 mod client;
+mod grammar;
 mod protocol;
 mod tables;
