@@ -26,6 +26,15 @@ pub(crate) fn complete(
         Role::Head => heads(&cx.blocks),
         Role::Unit { key } => unit_items(&cx.blocks, key),
         Role::Value { key } => value_items(docs, uri, text, &cx.blocks, key),
+        Role::Require => safegpt_dsl::CHECKS
+            .iter()
+            .map(|c| CompletionItem {
+                label: c.to_string(),
+                kind: Some(CompletionItemKind::FUNCTION),
+                detail: Some("built-in check".into()),
+                ..Default::default()
+            })
+            .collect(),
         Role::Label | Role::Import | Role::Other => Vec::new(),
     };
     // What was typed of the word before the cursor.

@@ -37,7 +37,11 @@ pub(crate) fn hover(docs: &Documents, uri: &Url, text: &str, position: Position)
             let target = crate::documents::import_target(uri, &imp.path)?;
             format!("imports `{}`", target.display())
         }
-        Role::Other => value_doc(docs, uri, text, "", cx.word)?,
+        Role::Require if safegpt_dsl::CHECKS.contains(&cx.word) => format!(
+            "**built-in check `{}`**: checked by `require {}` (`docs/scn.md`, \"Requirements\")",
+            cx.word, cx.word
+        ),
+        Role::Require | Role::Other => value_doc(docs, uri, text, "", cx.word)?,
     };
     Some(Hover {
         contents: HoverContents::Markup(MarkupContent {

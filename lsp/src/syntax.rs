@@ -154,6 +154,8 @@ pub(crate) enum Role {
         /// The statement's first word.
         key: String,
     },
+    /// A word of a `require` condition (a built-in check or a field path).
+    Require,
     /// The string of an `import` statement.
     Import,
     /// Anything else (a `require` condition, a `param` name, punctuation).
@@ -221,7 +223,9 @@ pub(crate) fn context(text: &str, offset: usize) -> Context<'_> {
             let has_eq = stmt.iter().any(|s| s.kind == Tok::Punct('='));
             let is_unit = t.is_some_and(|t| t.kind == Tok::Unit)
                 || (t.is_none() && stmt.last().is_some_and(|l| l.kind == Tok::Number));
-            if matches!(key.as_str(), "import" | "param" | "require" | "sweep") {
+            if key == "require" && blocks.is_empty() {
+                Role::Require
+            } else if matches!(key.as_str(), "import" | "param" | "require" | "sweep") {
                 Role::Other
             } else if has_eq && is_unit {
                 Role::Unit { key }
@@ -394,6 +398,8 @@ mod tests {
         assert_eq!((c.word, c.role), ("cru", Role::Head));
         let c = context(text, at("aircraft q"));
         assert_eq!((c.word, c.role), ("quad", Role::Label));
+        let c = context("require rea", 11);
+        assert_eq!((c.word, c.role), ("rea", Role::Require));
         let c = context("fleet {\n    aircraft = \n}", 23);
         assert_eq!(
             (c.word, c.role),

@@ -236,6 +236,9 @@ fn hover_completion_definition_and_formatting() {
         labels.contains(&"west_half".to_string()) && labels.contains(&"east_half".to_string()),
         "{labels:?}"
     );
+    // A built-in check after `require`.
+    let labels = completion_labels(c.at("textDocument/completion", &f.main, 0, 0));
+    assert!(!labels.contains(&"reachable".to_string()));
     // Top level: blocks, keys and keywords.
     let labels = completion_labels(c.at("textDocument/completion", &f.main, 0, 0));
     for want in ["world", "horizon", "import", "sweep"] {
@@ -270,6 +273,14 @@ fn hover_completion_definition_and_formatting() {
         std::fs::canonicalize(got).unwrap(),
         std::fs::canonicalize(&f.common_path).unwrap()
     );
+
+    // Built-in checks after `require`, in the checker's order.
+    let req = format!("{typing}require rea\n");
+    c.change(&f.main, 3, &req);
+    let _ = c.diagnostics(&f.main);
+    let (l, ch) = pos(&req, "require rea", "require rea".len());
+    let labels = completion_labels(c.at("textDocument/completion", &f.main, l, ch));
+    assert_eq!(labels, ["customers_reachable", "reachable"]);
 
     // Formatting: `safegpt fmt`'s text as one edit; nothing when formatted; null when the
     // text does not parse.
