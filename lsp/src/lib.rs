@@ -66,3 +66,41 @@ pub fn head_hover(blocks: &[&str], word: &str) -> Option<String> {
     let blocks: Vec<String> = blocks.iter().map(|b| b.to_string()).collect();
     hover::head_doc(&blocks, word)
 }
+
+#[cfg(test)]
+mod robustness {
+    use crate::documents::Documents;
+    use lsp_types::{Position, Url};
+    use proptest::prelude::*;
+
+    /// Text made of the language's own pieces and awkward characters.
+    fn scn_text() -> impl Strategy<Value = String> {
+        let piece = prop::sample::select(vec![
+            "world", "{", "}", " ", "\n", "=", "\"", "#", "(", ")", ",", ";", "1", "-2.5e3", "..",
+            "m/s", "%", "import", "require", "policy", "name", "é", "𝄞", "\r\n", "\\", "aircraft",
+            "quad", "sector", "x", "steps of", "\u{feff}",
+        ]);
+        prop::collection::vec(piece, 0..40).prop_map(|v| v.concat())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(safegpt_test_support::proptest_cases(256)))]
+
+        /// Every request at every position of any text answers without panicking, and
+        /// positions round-trip through byte offsets.
+        #[test]
+        fn requests_never_panic(text in scn_text(), line in 0u32..6, character in 0u32..30) {
+            let docs = Documents::default();
+            let uri = Url::parse("file:///nonexistent/p.scn").unwrap();
+            let at = Position::new(line, character);
+            let _ = crate::hover::hover(&docs, &uri, &text, at);
+            let _ = crate::completion::complete(&docs, &uri, &text, at);
+            let _ = crate::definition::definition(&docs, &uri, &text, at);
+            let _ = crate::formatting::format("p.scn", &text);
+            let ix = crate::LineIndex::new(&text);
+            for (i, _) in text.char_indices() {
+                prop_assert_eq!(ix.offset(ix.position(i)), i);
+            }
+        }
+    }
+}
