@@ -60,6 +60,10 @@ fn markdown(text: String) -> Option<Documentation> {
 /// Statement heads: the enclosing block's entries (and the keywords at the top level).
 fn heads(blocks: &[String]) -> Vec<CompletionItem> {
     let mut out = Vec::new();
+    if blocks.first().is_some_and(|b| b == "policy") && blocks.len() > 1 {
+        let path: Vec<&str> = blocks[1..].iter().map(String::as_str).collect();
+        return parameter_items(&path);
+    }
     let Some(block) = schema::at_path(blocks.iter().map(String::as_str)) else {
         return out;
     };
@@ -76,6 +80,9 @@ fn heads(blocks: &[String]) -> Vec<CompletionItem> {
             ..Default::default()
         });
     }
+    if block.kind == "policy" {
+        out.extend(parameter_items(&[]));
+    }
     if blocks.is_empty() {
         for (k, help) in vocabulary::KEYWORDS {
             out.push(CompletionItem {
@@ -87,6 +94,19 @@ fn heads(blocks: &[String]) -> Vec<CompletionItem> {
         }
     }
     out
+}
+
+/// The policy parameters some registered policy takes at `path` inside `policy { }`.
+fn parameter_items(path: &[&str]) -> Vec<CompletionItem> {
+    vocabulary::parameter_names(path)
+        .into_iter()
+        .map(|name| CompletionItem {
+            label: name,
+            kind: Some(CompletionItemKind::PROPERTY),
+            detail: Some("policy parameter".into()),
+            ..Default::default()
+        })
+        .collect()
 }
 
 /// Units after a number: those of the key's dimension when the table gives one, else all.

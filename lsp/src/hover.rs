@@ -66,15 +66,34 @@ pub(crate) fn head_doc(blocks: &[String], word: &str) -> Option<String> {
             return Some(format!("**keyword `{word}`**\n\n{help}"));
         }
     }
-    let block = schema::at_path(blocks.iter().map(String::as_str))?;
-    match block.any(word) {
-        Some(e) => Some(entry_doc(block, e)),
-        None if block.open => Some(format!(
-            "**`{word}`**: a parameter of the chosen policy, checked against it (the policy tables of `docs/scn.md`)"
-        )),
-        None => None,
+    if blocks.first().is_some_and(|b| b == "policy")
+        && !(blocks.len() == 1 && schema::POLICY.any(word).is_some())
+    {
+        return Some(policy_param_doc(&blocks[1..], word));
     }
+    let block = schema::at_path(blocks.iter().map(String::as_str))?;
+    block.any(word).map(|e| entry_doc(block, e))
 }
+
+/// The hover text of a policy parameter: which registered policies take it, asked of the
+/// registry's check.
+fn policy_param_doc(outer: &[String], word: &str) -> String {
+    let mut path: Vec<&str> = outer.iter().map(String::as_str).collect();
+    path.push(word);
+    let takers = vocabulary::policies_taking(&path);
+    let dotted = path.join(".");
+    if takers.is_empty() {
+        return format!("**`{dotted}`**: {NOT_A_PARAMETER}");
+    }
+    let names: Vec<String> = takers.iter().map(|t| format!("`{t}`")).collect();
+    format!(
+        "**policy parameter `{dotted}`**, taken by {}; its type and range are checked against the chosen policy (the policy tables of `docs/scn.md`)",
+        names.join(", ")
+    )
+}
+
+/// What the hover says of a key inside `policy { }` that no registered policy takes.
+pub(crate) const NOT_A_PARAMETER: &str = "not a parameter of any registered policy";
 
 /// The hover text of one documented entry: its form, meaning, unit, valid values and default;
 /// a nested block also shows what it holds.

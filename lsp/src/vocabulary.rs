@@ -4,8 +4,9 @@
 
 use crate::documents::SourceFile;
 use crate::syntax::{self, Label};
-use safegpt_engine::scenario::{AircraftSpec, Cadence, EpisodeEnd};
+use safegpt_engine::scenario::{AircraftSpec, Cadence, EpisodeEnd, PolicySpec};
 use safegpt_policies::registry::{POLICIES, PolicyDescriptor};
+use std::collections::BTreeMap;
 
 /// The registered policy called `name`.
 pub(crate) fn policy(name: &str) -> Option<&'static PolicyDescriptor> {
@@ -109,3 +110,60 @@ pub(crate) const KEYWORDS: &[(&str, &str)] = &[
         "`sweep { path = values ... }` declares the axes of a sweep; the runs are their cross product, the first axis varying slowest.",
     ),
 ];
+
+/// `path` inside `policy { }` as the parameters the registry checks: `["global", "model"]`
+/// becomes `{"global": {"model": null}}`.
+fn nested_params(path: &[&str]) -> BTreeMap<String, serde_json::Value> {
+    let Some((first, rest)) = path.split_first() else {
+        return BTreeMap::new();
+    };
+    let mut value = serde_json::Value::Null;
+    for key in rest.iter().rev() {
+        let mut m = serde_json::Map::new();
+        m.insert(key.to_string(), value);
+        value = serde_json::Value::Object(m);
+    }
+    BTreeMap::from([(first.to_string(), value)])
+}
+
+/// The problems the registry's check reports for `policy`'s block holding only `path`.
+fn probe(policy: &str, path: &[&str]) -> Vec<safegpt_engine::scenario::ParamProblem> {
+    let spec = PolicySpec {
+        name: policy.to_string(),
+        params: nested_params(path),
+    };
+    (safegpt_policies::CATALOG.check)(&spec, false)
+}
+
+/// The registered policies that take the parameter at `path` inside `policy { }`, asked of
+/// the registry's own check: a policy takes it when a block holding only that key has no
+/// unknown key (its value may still be of the wrong type: that is not asked here).
+pub(crate) fn policies_taking(path: &[&str]) -> Vec<&'static str> {
+    POLICIES
+        .iter()
+        .filter(|p| !path.is_empty() && !probe(p.name, path).iter().any(|x| x.unknown_key))
+        .map(|p| p.name)
+        .collect()
+}
+
+/// The parameter names some registered policy takes inside `policy { }` at `path` (empty:
+/// the block itself), from the "expected" list of the registry's check of an unknown key
+/// there; each name once, in the order first met.
+pub(crate) fn parameter_names(path: &[&str]) -> Vec<String> {
+    const PROBE: &str = "\u{1}unknown";
+    let mut at: Vec<&str> = path.to_vec();
+    at.push(PROBE);
+    let mut out: Vec<String> = Vec::new();
+    for p in POLICIES {
+        for problem in probe(p.name, &at) {
+            if problem.unknown_key {
+                for e in problem.expected {
+                    if !out.contains(&e) {
+                        out.push(e);
+                    }
+                }
+            }
+        }
+    }
+    out
+}

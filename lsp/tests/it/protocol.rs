@@ -274,6 +274,37 @@ fn hover_completion_definition_and_formatting() {
         std::fs::canonicalize(&f.common_path).unwrap()
     );
 
+    // Inside `policy { }`: `name` and every registered policy's parameters; inside one of
+    // its blocks, that block's keys.
+    let (l, ch) = pos(&typing, "    name = greedy", 4);
+    let labels = completion_labels(c.at("textDocument/completion", &f.main, l, ch));
+    for want in [
+        "name",
+        "temperature",
+        "hallucination",
+        "checkpoint",
+        "dispatch",
+    ] {
+        assert!(labels.contains(&want.to_string()), "{want} in {labels:?}");
+    }
+    let in_block = typing.replace(
+        "    name = greedy\n",
+        "    name = gpt_only\n    hallucination {\n        \n    }\n",
+    );
+    c.change(&f.main, 3, &in_block);
+    let _ = c.diagnostics(&f.main);
+    let (l, ch) = pos(
+        &in_block,
+        "hallucination {\n        ",
+        "hallucination {\n        ".len(),
+    );
+    let labels = completion_labels(c.at("textDocument/completion", &f.main, l, ch));
+    assert!(
+        labels.contains(&"battery_unsafe".to_string())
+            && !labels.contains(&"temperature".to_string()),
+        "{labels:?}"
+    );
+
     // Built-in checks after `require`, in the checker's order.
     let req = format!("{typing}require rea\n");
     c.change(&f.main, 3, &req);

@@ -70,10 +70,6 @@ fn every_key_of_the_shipped_scenarios_has_hover_text() {
 fn walk(stmts: &[Stmt], path: &mut Vec<String>, file: &std::path::Path, checked: &mut usize) {
     let owned = path.clone();
     let blocks: Vec<&str> = owned.iter().map(String::as_str).collect();
-    // Inside the policy's parameters (nested blocks of `policy`) the registry decides.
-    if blocks.len() > 1 && blocks[0] == "policy" {
-        return;
-    }
     for s in stmts {
         let name = match &s.kind {
             StmtKind::Assignment { key, .. } => &key.name,
@@ -86,6 +82,12 @@ fn walk(stmts: &[Stmt], path: &mut Vec<String>, file: &std::path::Path, checked:
             "{}: `{name}` in {blocks:?} has no hover text",
             file.display()
         );
+        // A policy parameter of a shipped scenario is one some registered policy takes.
+        assert!(
+            !hover.unwrap_or_default().contains("not a parameter of any"),
+            "{}: `{name}` in {blocks:?}",
+            file.display()
+        );
         *checked += 1;
         if let StmtKind::Block { kind, body, .. } = &s.kind {
             path.push(kind.name.clone());
@@ -93,4 +95,26 @@ fn walk(stmts: &[Stmt], path: &mut Vec<String>, file: &std::path::Path, checked:
             path.pop();
         }
     }
+}
+
+#[test]
+fn policy_parameters_name_the_policies_that_take_them() {
+    let t = safegpt_lsp::head_hover(&["policy"], "temperature").unwrap();
+    assert!(t.contains("`gpt_only`") && t.contains("`safegpt`"), "{t}");
+    assert!(!t.contains("`greedy`") && !t.contains("`rl_only`"), "{t}");
+    let t = safegpt_lsp::head_hover(&["policy", "hallucination"], "battery_unsafe").unwrap();
+    assert!(t.contains("`gpt_only`") && !t.contains("`greedy`"), "{t}");
+    let t = safegpt_lsp::head_hover(&["policy"], "override_threshold").unwrap();
+    assert!(t.contains("`rl_only`") && !t.contains("`gpt_only`"), "{t}");
+    let t = safegpt_lsp::head_hover(&["policy"], "temperatur").unwrap();
+    assert!(
+        t.contains("not a parameter of any registered policy"),
+        "{t}"
+    );
+    // `name` is the dsl's own key.
+    let t = safegpt_lsp::head_hover(&["policy"], "name").unwrap();
+    assert!(
+        t.contains(safegpt_dsl::schema::POLICY.any("name").unwrap().meaning),
+        "{t}"
+    );
 }
