@@ -88,6 +88,9 @@
 //! lowering to the engine types (`lower`) -> static checks (`require`) -> the engine's own
 //! [`Scenario::validate`](safegpt_engine::scenario::Scenario::validate) -> sweep.
 //!
+//! Which keys, blocks and definitions each block accepts is one documented table per block,
+//! [`schema`]; the lowering checks against it and the language server shows it on hover.
+//!
 //! *Invariant:* only `grammar.rs` names pest types; the engine never sees them.
 //! *Invariant:* loading never panics on any input and never stops at the first problem.
 
