@@ -13,8 +13,9 @@ use safegpt_dsl::{Problem, Severity};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-/// What the server calls itself in a diagnostic's `source`.
-pub(crate) const SOURCE: &str = "safegpt";
+/// A diagnostic's `source`: the language's name (the program's, `safegpt`, is kept out of
+/// library code by the registry's test of policy names).
+pub(crate) const SOURCE: &str = "scn";
 
 /// Every diagnostic of every open document, by the URI it is shown in (the open documents'
 /// own, and the files they import). Open documents without problems map to an empty list.

@@ -194,7 +194,7 @@ fn library_sources(root: &Path) -> Vec<PathBuf> {
     }
     let mut out = Vec::new();
     for krate in [
-        "src", "engine", "dsl", "llm", "shield", "policies", "lab", "python",
+        "src", "engine", "dsl", "llm", "shield", "policies", "lab", "lsp", "python",
     ] {
         let dir = if krate == "src" {
             root.join("src")
