@@ -142,7 +142,6 @@ fn problems_in_an_import_are_shown_there_and_on_the_import_and_unsaved_imports_c
     );
     assert!(codes(&common).contains(&"scn::missing"), "{common:?}");
     assert_eq!(c.diagnostics(&f.main), Vec::<Value>::new());
-    let _ = &f.common_path;
     c.shutdown();
 }
 
@@ -263,8 +262,6 @@ fn hover_completion_definition_and_formatting() {
     assert_eq!(d["range"]["start"]["line"], 2);
     let (l, ch) = pos(&typing, "common.scn", 2);
     let d = c.at("textDocument/definition", &f.main, l, ch);
-    let target = safegpt_test_support::repo_root(); // not used: compare canonical paths
-    let _ = target;
     let got = lsp_types::Url::parse(d["uri"].as_str().unwrap())
         .unwrap()
         .to_file_path()
@@ -335,7 +332,6 @@ fn hover_completion_definition_and_formatting() {
     c.change(&f.main, 5, "world { bounds = \n");
     let _ = c.diagnostics(&f.main);
     assert_eq!(c.request("textDocument/formatting", params), Value::Null);
-    let _ = &f.main_path;
     c.shutdown();
 }
 
