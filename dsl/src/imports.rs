@@ -12,6 +12,9 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Component, Path, PathBuf};
 use std::sync::Arc;
 
+/// Texts that replace files on disk, by canonical path (see [`crate::load_text_checked`]).
+pub type Overlay = std::collections::BTreeMap<PathBuf, String>;
+
 /// A file read by a load.
 pub(crate) struct Unit {
     /// Its id in the source map.
@@ -39,7 +42,7 @@ pub(crate) struct Workspace {
     pub diags: Vec<Diag>,
     /// The GeoJSON files read, by the span of the path string that names them.
     pub geo_files: BTreeMap<Span, GeoSource>,
-    /// GeoJSON texts given in memory, by path as written (see [`Workspace::load_with`]).
+    /// GeoJSON texts given in memory, by path as written (see [`Workspace::load`]).
     memory: BTreeMap<String, String>,
     /// Order in which files were read (the main file first): the `source_hash` order.
     pub read_order: Vec<FileId>,
@@ -49,12 +52,14 @@ pub(crate) struct Workspace {
 
 impl Workspace {
     /// Reads the main file from text. `disk` is where it lives (for resolving imports).
-    /// GeoJSON files named in `memory`, by their path as written in `file("...")`, are taken
-    /// from there instead of the disk.
-    pub(crate) fn load_with(
+    /// An imported file whose canonical path is in `overlay` is read from there instead of
+    /// from disk (an editor's unsaved text). GeoJSON files named in `memory`, by their path as
+    /// written in `file("...")`, are taken from there instead of the disk.
+    pub(crate) fn load(
         display: &str,
         text: String,
         disk: &Path,
+        overlay: &Overlay,
         memory: BTreeMap<String, String>,
     ) -> Workspace {
         let mut ws = Workspace {
@@ -74,6 +79,7 @@ impl Workspace {
             disk.to_path_buf(),
             canon,
             &mut stack,
+            overlay,
         );
         ws
     }
@@ -90,6 +96,7 @@ impl Workspace {
         disk: PathBuf,
         canon: Option<PathBuf>,
         stack: &mut Vec<(PathBuf, String)>,
+        overlay: &Overlay,
     ) -> FileId {
         let id = self.map.add(display.clone(), text);
         self.read_order.push(id);
@@ -166,7 +173,11 @@ impl Workspace {
                 }
                 continue;
             }
-            let text = match std::fs::read(&target_disk) {
+            let read = match overlay.get(&target_canon) {
+                Some(text) => Ok(text.clone().into_bytes()),
+                None => std::fs::read(&target_disk),
+            };
+            let text = match read {
                 Ok(bytes) => match String::from_utf8(bytes) {
                     Ok(t) => t,
                     Err(_) => {
@@ -195,7 +206,14 @@ impl Workspace {
                     continue;
                 }
             };
-            let child = self.visit(target_display, text, target_disk, Some(target_canon), stack);
+            let child = self.visit(
+                target_display,
+                text,
+                target_disk,
+                Some(target_canon),
+                stack,
+                overlay,
+            );
             imports.push(child);
         }
         if canon.is_some() {

@@ -88,6 +88,9 @@
 //! lowering to the engine types (`lower`) -> static checks (`require`) -> the engine's own
 //! [`Scenario::validate`](safegpt_engine::scenario::Scenario::validate) -> sweep.
 //!
+//! Which keys, blocks and definitions each block accepts is one documented table per block,
+//! [`schema`]; the lowering checks against it and the language server shows it on hover.
+//!
 //! *Invariant:* only `grammar.rs` names pest types; the engine never sees them.
 //! *Invariant:* loading never panics on any input and never stops at the first problem.
 
@@ -101,6 +104,7 @@ mod load;
 mod lower;
 mod require;
 mod resolve;
+pub mod schema;
 pub mod source;
 mod suggest;
 mod sweep;
@@ -108,9 +112,10 @@ pub mod units;
 
 pub use diagnostics::{Diagnostics, Problem, Severity};
 pub use format::{format_named, format_source, parse_tree, print, value_text};
+pub use imports::Overlay;
 pub use load::{
     Loaded, load_file, load_file_checked, load_file_in, load_file_in_checked, load_file_sweeping,
-    load_str, load_str_checked, load_str_with_files,
+    load_str, load_str_checked, load_str_with_files, load_text_checked,
 };
 pub use lower::{OutputFormat, OutputSpec};
 pub use require::CHECKS;

@@ -5,7 +5,7 @@ use crate::ast::Axis;
 use crate::diagnostics::{Diag, Diagnostics, Severity};
 use crate::grammar;
 use crate::hash::sha256_hex;
-use crate::imports::{Workspace, normalize};
+use crate::imports::{Overlay, Workspace, normalize};
 use crate::lower::{self, OutputSpec, values::Cx};
 use crate::require::Checker;
 use crate::resolve::{Override, Resolved, resolve};
@@ -200,13 +200,14 @@ pub fn load_str_with_files(
         .iter()
         .map(|(p, t)| (p.to_string(), t.to_string()))
         .collect();
-    load_text_in(
+    load_text_over(
         name,
         source.to_string(),
         &PathBuf::from(name),
         sets,
         &[],
         None,
+        &Overlay::new(),
         memory,
     )
 }
@@ -234,20 +235,52 @@ fn load_text(
     axis_specs: &[String],
     policy_check: Option<(PolicyCatalog, bool)>,
 ) -> Result<Loaded, Diagnostics> {
-    let memory = Default::default();
-    load_text_in(display, text, disk, sets, axis_specs, policy_check, memory)
+    load_text_over(
+        display,
+        text,
+        disk,
+        sets,
+        axis_specs,
+        policy_check,
+        &Overlay::new(),
+        Default::default(),
+    )
 }
 
-fn load_text_in(
+/// Loads `text` as the file at `disk` (shown as `display`), reading an import from `overlay`
+/// when its canonical path is there and from disk otherwise, with the policy parameters
+/// checked as [`load_file_checked`] does. This is the load of an editor's unsaved buffers.
+pub fn load_text_checked(
+    display: &str,
+    text: &str,
+    disk: &Path,
+    overlay: &Overlay,
+    policy_check: Option<PolicyCatalog>,
+) -> Result<Loaded, Diagnostics> {
+    let check = policy_check.map(|c| (c, false));
+    load_text_over(
+        display,
+        text.to_string(),
+        disk,
+        &[],
+        &[],
+        check,
+        overlay,
+        Default::default(),
+    )
+}
+
+fn load_text_over(
     display: &str,
     text: String,
     disk: &Path,
     sets: &[String],
     axis_specs: &[String],
     policy_check: Option<(PolicyCatalog, bool)>,
+    overlay: &Overlay,
     memory: std::collections::BTreeMap<String, String>,
 ) -> Result<Loaded, Diagnostics> {
-    let mut ws = Workspace::load_with(display, text, disk, memory);
+    let mut ws = Workspace::load(display, text, disk, overlay, memory);
     let file_errors = has_errors(&ws.diags);
     let mut overrides = Vec::new();
     for (i, s) in sets.iter().enumerate() {

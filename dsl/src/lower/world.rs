@@ -4,6 +4,7 @@ use super::values::{Cx, split_args};
 use super::{Fields, missing_key};
 use crate::ast::{Stmt, Value, ValueKind};
 use crate::diagnostics::Diag;
+use crate::schema;
 use crate::source::Span;
 use crate::units;
 use safegpt_engine::geometry::{
@@ -19,14 +20,7 @@ pub(super) fn lower(
     body: &[Stmt],
     spans: &mut BTreeMap<String, Span>,
 ) -> Option<WorldSpec> {
-    let f = Fields::new(
-        cx,
-        "world",
-        body,
-        &["bounds", "warehouse", "origin"],
-        &[],
-        &["sector", "no_fly", "geojson"],
-    );
+    let f = Fields::new(cx, "world", body, &schema::WORLD);
     if let Some(v) = f.value("origin") {
         spans.insert("world.origin".into(), v.span);
         cx.origin_written = true;
