@@ -97,7 +97,18 @@ pub(crate) fn load_scenario(
     sets: &[String],
     shared: bool,
 ) -> miette::Result<safegpt_dsl::Loaded> {
-    safegpt_lab::load::load_scenario(path, sets, &[], shared).map_err(|d| load_failure(path, &d))
+    safegpt_lab::load::load_scenario(path, sets, &[], shared)
+        .map(warn)
+        .map_err(|d| load_failure(path, &d))
+}
+
+/// Prints a loaded scenario's warnings (policy parameters a `--set policy=...` left out) to
+/// stderr, and passes it on.
+fn warn(loaded: safegpt_dsl::Loaded) -> safegpt_dsl::Loaded {
+    if !loaded.warnings.problems().is_empty() {
+        eprint!("{}", loaded.warnings.render_human());
+    }
+    loaded
 }
 
 /// Prints the diagnostics of a scenario that did not load, and the closing line: where the
@@ -131,7 +142,9 @@ pub(crate) fn load_scenario_sweeping(
     axes: &[String],
     shared: bool,
 ) -> miette::Result<safegpt_dsl::Loaded> {
-    safegpt_lab::load::load_scenario(path, sets, axes, shared).map_err(|d| load_failure(path, &d))
+    safegpt_lab::load::load_scenario(path, sets, axes, shared)
+        .map(warn)
+        .map_err(|d| load_failure(path, &d))
 }
 
 /// The scenario's `outputs.dir`, resolved against the folder of the scenario file (as its

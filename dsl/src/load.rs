@@ -11,7 +11,7 @@ use crate::require::Checker;
 use crate::resolve::{Override, Resolved, resolve};
 use crate::source::Span;
 use crate::sweep::{Sweep, build_sweep};
-use safegpt_engine::scenario::{ParamProblem, PolicyCatalog, Scenario};
+use safegpt_engine::scenario::{ParamProblem, PolicyCatalog, PolicySpec, Scenario};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -28,6 +28,9 @@ pub struct Loaded {
     /// were first read (depth first, in statement order); each file's bytes are preceded by
     /// their length as a little-endian `u64`. `--set` strings are not included.
     pub source_hash: String,
+    /// The load's warnings (e.g. policy parameters ignored because `--set policy=...`
+    /// switched the policy), to be shown to the user; empty when there are none.
+    pub warnings: Diagnostics,
     pub(crate) ctx: Arc<Ctx>,
 }
 
@@ -284,7 +287,7 @@ fn load_text(
         return Err(Diagnostics::new(&ctx.ws.map, diags));
     }
     let built = build(&ctx, &[]);
-    let (scenario, outputs, resolved) = match built {
+    let (scenario, outputs, resolved, warnings) = match built {
         Ok(_) if has_errors(&diags) => return Err(Diagnostics::new(&ctx.ws.map, diags)),
         Ok(x) => x,
         Err(d) => {
@@ -306,11 +309,13 @@ fn load_text(
             return Err(Diagnostics::new(&ctx.ws.map, diags));
         }
     };
+    diags.extend(warnings);
     Ok(Loaded {
         scenario,
         sweep,
         outputs,
         source_hash: hash,
+        warnings: Diagnostics::new(&ctx.ws.map, diags),
         ctx: Arc::new(ctx),
     })
 }
@@ -329,11 +334,11 @@ fn source_hash(ws: &Workspace) -> String {
     sha256_hex(&bytes)
 }
 
+/// What [`build`] makes: the scenario, its outputs, the resolved tree and the warnings.
+pub(crate) type Built = (Scenario, OutputSpec, Resolved, Vec<Diag>);
+
 /// Resolves, lowers and checks with `extra` overrides applied after the load's own.
-pub(crate) fn build(
-    ctx: &Ctx,
-    extra: &[Override],
-) -> Result<(Scenario, OutputSpec, Resolved), Vec<Diag>> {
+pub(crate) fn build(ctx: &Ctx, extra: &[Override]) -> Result<Built, Vec<Diag>> {
     let mut diags = Vec::new();
     let mut all = ctx.overrides.clone();
     all.extend_from_slice(extra);
@@ -344,7 +349,7 @@ pub(crate) fn build(
     let lowered = lower::lower(&mut cx, &resolved.tree, &ctx.default_name, anchor);
     diags.append(&mut cx.diags);
     let param_units = std::mem::take(&mut cx.param_units);
-    let Some(lowered) = lowered.filter(|_| !has_errors(&diags)) else {
+    let Some(mut lowered) = lowered.filter(|_| !has_errors(&diags)) else {
         return Err(diags);
     };
     let mut checker = Checker {
@@ -361,20 +366,108 @@ pub(crate) fn build(
         }
     }
     diags.append(&mut checker.diags);
-    if let Some(PolicyCatalog { check, .. }) = ctx.policy_check {
+    let mut warnings = Vec::new();
+    if let Some(catalog) = ctx.policy_check {
         let shared = ctx.shared_policies
             || resolved
                 .axes
                 .iter()
                 .any(|a| is_policy_axis(&a.path.dotted()));
-        for p in check(&lowered.scenario.policy, shared) {
-            diags.push(policy_problem(&p, &lowered.spans, &param_units, anchor));
+        let spec = &lowered.scenario.policy;
+        let from = (!shared)
+            .then(|| switched_from(ctx, extra))
+            .flatten()
+            .filter(|f| *f != spec.name);
+        match from {
+            Some(from) => {
+                let written = PolicySpec {
+                    name: from,
+                    params: spec.params.clone(),
+                };
+                let set_here = set_files(ctx, extra);
+                let spans = &lowered.spans;
+                let pinned = |path: &[String]| {
+                    let key = format!("policy.params.{}", path.join("."));
+                    spans
+                        .range(key.clone()..)
+                        .take_while(|(k, _)| k.starts_with(&key))
+                        .filter(|(k, _)| k.len() == key.len() || k[key.len()..].starts_with('.'))
+                        .any(|(_, s)| set_here.contains(&s.file))
+                };
+                let switched = catalog.switch(&written, &spec.name.clone(), &pinned);
+                for p in &switched.problems {
+                    diags.push(policy_problem(p, spans, &param_units, anchor));
+                }
+                for p in &switched.ignored {
+                    let mut d = policy_problem(p, spans, &param_units, anchor);
+                    d.code = "scn::policy::ignored_param";
+                    d.severity = Severity::Warning;
+                    d.label = "ignored under the policy chosen for this run".into();
+                    warnings.push(d);
+                }
+                lowered.scenario.policy = switched.spec;
+            }
+            None => {
+                for p in (catalog.check)(spec, shared) {
+                    diags.push(policy_problem(&p, &lowered.spans, &param_units, anchor));
+                }
+            }
         }
     }
     if has_errors(&diags) {
         return Err(diags);
     }
-    Ok((lowered.scenario, lowered.outputs, resolved))
+    Ok((lowered.scenario, lowered.outputs, resolved, warnings))
+}
+
+/// The policy the file itself names (its imports included, every `--set` but the policy's
+/// name applied), when a `--set policy=...` names another one for this run; `None` when no
+/// override sets the name.
+fn switched_from(ctx: &Ctx, extra: &[Override]) -> Option<String> {
+    let is_name = |o: &&Override| is_policy_axis(&o.path.dotted());
+    if !ctx.overrides.iter().chain(extra).any(|o| is_name(&o)) {
+        return None;
+    }
+    let others: Vec<Override> = ctx
+        .overrides
+        .iter()
+        .chain(extra)
+        .filter(|o| !is_name(o))
+        .cloned()
+        .collect();
+    let names = ctx.policy_check.map(|c| c.names).unwrap_or_default();
+    let resolved = resolve(&ctx.ws, &others, names, &mut Vec::new());
+    let block = resolved.tree.iter().find_map(|s| match &s.kind {
+        crate::ast::StmtKind::Block {
+            kind,
+            label: None,
+            body,
+        } if kind.name == "policy" => Some(body),
+        _ => None,
+    });
+    let Some(body) = block else {
+        return Some(PolicySpec::DEFAULT_NAME.to_string());
+    };
+    body.iter().find_map(|s| match &s.kind {
+        crate::ast::StmtKind::Assignment { key, value } if key.name == "name" => {
+            match &value.kind {
+                crate::ast::ValueKind::Ident(n) => Some(n.clone()),
+                crate::ast::ValueKind::Str(t) => Some(t.value.clone()),
+                _ => None,
+            }
+        }
+        _ => None,
+    })
+}
+
+/// The files `--set` and sweep values live in: a key whose value comes from one was set for
+/// this run, not written in the scenario.
+fn set_files(ctx: &Ctx, extra: &[Override]) -> Vec<crate::source::FileId> {
+    ctx.overrides
+        .iter()
+        .chain(extra)
+        .flat_map(|o| [o.path.span.file, o.value.span.file])
+        .collect()
 }
 
 /// Whether a sweep axis chooses the policy.

@@ -86,7 +86,7 @@ impl Loaded {
                 extra.push(Override { path, value });
             }
             match build(&self.ctx, &extra) {
-                Ok((scenario, _, _)) => runs.push(SweepRun {
+                Ok((scenario, _, _, _)) => runs.push(SweepRun {
                     index,
                     labels,
                     scenario,

@@ -9,7 +9,7 @@ mod param_problem;
 mod validate;
 
 pub use fingerprint::Fingerprint;
-pub use param_problem::{ParamCheck, ParamProblem, PolicyCatalog};
+pub use param_problem::{ParamCheck, ParamProblem, PolicyCatalog, SwitchedPolicy};
 pub use validate::{MAX_CUSTOMERS, MAX_DECISION_STEPS, MAX_DRONES, ScenarioError};
 
 use crate::energy::{JOULES_PER_KWH, RotorParams};

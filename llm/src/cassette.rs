@@ -7,7 +7,8 @@
 //! fields, so headers and API keys can never be recorded.
 //!
 //! Modes: `replay` (strict: a miss is an error naming the request and the nearest recorded
-//! one), `record` (call the inner backend and store everything, replacing the file), `auto`
+//! one; with a stand-in, [`CassetteBackend::with_stand_in`], the stand-in answers it instead,
+//! see [`crate::miss`]), `record` (call the inner backend and store everything, replacing the file), `auto`
 //! (replay what is there, record the rest) and `live` (no cassette at all; see
 //! [`CassetteBackend::open`]). New interactions are appended and flushed one line at a time,
 //! so an interrupted recording keeps everything recorded so far; [`Backend::finish`] then
@@ -106,6 +107,10 @@ pub struct CassetteBackend {
     recorded_concurrency: Option<usize>,
     /// Bytes of the file that hold whole, valid lines (what `auto` appends after).
     valid_len: u64,
+    /// What answers a miss in `replay` mode instead of the miss error, if anything.
+    stand_in: Option<Box<dyn Backend>>,
+    /// Misses the stand-in answered.
+    stand_in_answers: u64,
 }
 
 /// What the cassette made of one call.
@@ -169,6 +174,8 @@ impl CassetteBackend {
             recorded_templates: None,
             recorded_concurrency: None,
             valid_len: 0,
+            stand_in: None,
+            stand_in_answers: 0,
         };
         if matches!(mode, RecordMode::Record | RecordMode::Auto) && c.inner.is_none() {
             return Err(cassette_error(path, "recording needs a live backend"));
@@ -258,6 +265,34 @@ impl CassetteBackend {
         self.recorded
             .insert((format!("{}\u{0}{}", it.run, it.key), it.seq), it);
         Ok(())
+    }
+
+    /// In `replay` mode, lets `stand_in` answer what the cassette holds no reply for instead
+    /// of failing (see [`crate::miss`]): its replies are marked with
+    /// [`crate::miss::STAND_IN_FINISH`], counted (`stand_in_answers` in [`Backend::stats`])
+    /// and never recorded. Other modes ignore it.
+    pub fn with_stand_in(mut self, stand_in: Box<dyn Backend>) -> CassetteBackend {
+        self.stand_in = Some(stand_in);
+        self
+    }
+
+    /// Misses the stand-in answered so far.
+    pub fn stand_in_answers(&self) -> u64 {
+        self.stand_in_answers
+    }
+
+    /// Whether a miss goes to the stand-in rather than failing or being recorded.
+    fn stands_in(&self) -> bool {
+        self.mode == RecordMode::Replay && self.stand_in.is_some()
+    }
+
+    /// The stand-in's answer to a miss, marked and counted.
+    fn stand_in_reply(&mut self, reply: Completion) -> Completion {
+        self.stand_in_answers += 1;
+        Completion {
+            finish_reason: crate::miss::STAND_IN_FINISH.to_string(),
+            ..reply
+        }
     }
 
     /// A cassette read from memory for strict replay, as [`CassetteBackend::open`] in `replay`
@@ -457,7 +492,7 @@ impl CassetteBackend {
             if let Some(it) = self.lookup(&key, seq) {
                 return Lookup::Answered(Ok(it.response.clone()));
             }
-            if self.mode == RecordMode::Replay {
+            if self.mode == RecordMode::Replay && self.stand_in.is_none() {
                 return Lookup::Answered(Err(LlmError::CassetteMiss(
                     self.miss_report(&request, &key),
                 )));
@@ -506,7 +541,8 @@ impl Backend for CassetteBackend {
             || self.path.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
         );
-        format!("cassette:{name}:{:?}", self.mode).to_lowercase()
+        let stand_in = if self.stands_in() { "+stand_in" } else { "" };
+        format!("cassette:{name}:{:?}{stand_in}", self.mode).to_lowercase()
     }
 
     fn complete(&mut self, call: &Call<'_>) -> Result<Completion, LlmError> {
@@ -521,6 +557,13 @@ impl Backend for CassetteBackend {
             Lookup::Answered(answer) => return answer,
             Lookup::Miss(miss) => miss,
         };
+        if self.stands_in() {
+            let reply = match self.stand_in.as_mut() {
+                Some(stand_in) => stand_in.complete(call)?,
+                None => return Err(cassette_error(&self.path, "no stand-in")),
+            };
+            return Ok(self.stand_in_reply(reply));
+        }
         let inner = self
             .inner
             .as_mut()
@@ -572,8 +615,14 @@ impl Backend for CassetteBackend {
                     settings: calls[m.index].settings,
                 })
                 .collect();
-            let replies = match self.inner.as_mut() {
-                Some(inner) => inner.complete_many(&forwarded),
+            let stands_in = self.stands_in();
+            let answering = if stands_in {
+                self.stand_in.as_mut()
+            } else {
+                self.inner.as_mut()
+            };
+            let replies = match answering {
+                Some(b) => b.complete_many(&forwarded),
                 None => Vec::new(),
             };
             let mut replies = replies.into_iter();
@@ -581,6 +630,7 @@ impl Backend for CassetteBackend {
             for miss in misses {
                 let index = miss.index;
                 let answer = match replies.next() {
+                    Some(Ok(response)) if stands_in => Ok(self.stand_in_reply(response)),
                     Some(Ok(response)) => self.record(miss, response),
                     Some(Err(e)) => Err(e),
                     None => Err(cassette_error(&self.path, "recording needs a live backend")),
@@ -595,11 +645,16 @@ impl Backend for CassetteBackend {
     }
 
     fn stats(&self) -> serde_json::Value {
-        serde_json::json!({
+        let mut stats = serde_json::json!({
             "recorded_now": self.fresh.len(),
             "calls": self.calls,
             "inner": self.inner.as_ref().map(|b| b.stats()),
-        })
+        });
+        if let (Some(stand_in), Some(map)) = (&self.stand_in, stats.as_object_mut()) {
+            map.insert("stand_in_answers".into(), self.stand_in_answers.into());
+            map.insert("stand_in".into(), stand_in.stats());
+        }
+        stats
     }
 
     fn finish(&mut self) -> Result<(), LlmError> {

@@ -6,6 +6,8 @@
 //! backend = "openai"                 # synthetic | openai
 //! cassette = "cassettes/paper.jsonl" # optional record/replay file
 //! mode = "replay"                    # replay | record | auto | live
+//! on_cassette_miss = "strict"        # strict | stand_in: what a replay miss does
+//! stand_in_profile = "configs/smollm2_profile.toml" # the stand-in's rates and habits
 //! on_error = "stop"                  # stop | fallback: what a failed call does to the run
 //!
 //! [llm.server]
@@ -24,6 +26,7 @@ use super::adversary::AdversaryConfig;
 use super::backend::TierSettings;
 use super::cassette::RecordMode;
 use super::client::ServerConfig;
+use super::miss::OnCassetteMiss;
 use super::on_error::OnError;
 use super::params::{LlmParams, parse_all};
 use super::request::OutputFormat;
@@ -80,6 +83,14 @@ pub struct LlmConfig {
     pub cassette_run: Option<String>,
     /// How the cassette is used.
     pub mode: RecordMode,
+    /// What strict replay does with a call the cassette holds no reply for: `strict` (stop
+    /// with the miss report) or `stand_in` (the synthetic stand-in answers it, counted and
+    /// marked; see [`super::miss`]).
+    pub on_cassette_miss: OnCassetteMiss,
+    /// A run configuration whose `[llm.synthetic]` and `[llm.style]` are the stand-in's under
+    /// `on_cassette_miss = "stand_in"` (e.g. `configs/smollm2_profile.toml`), relative to the
+    /// working folder. Default: this configuration's own.
+    pub stand_in_profile: Option<PathBuf>,
     /// The server.
     pub server: ServerConfig,
     /// Global GPT settings.
@@ -129,6 +140,8 @@ impl Default for LlmConfig {
             cassette: None,
             cassette_run: None,
             mode: RecordMode::Replay,
+            on_cassette_miss: OnCassetteMiss::Strict,
+            stand_in_profile: None,
             server: ServerConfig::default(),
             global: tier("gpt-4o"),
             on_device: tier("gpt-4o-mini"),

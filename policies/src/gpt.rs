@@ -30,6 +30,7 @@ use safegpt_engine::policy::{
 use safegpt_engine::policy::{Lifecycle, PolicyData, PolicyFailure, Wrapper};
 use safegpt_engine::time::SimTime;
 use safegpt_llm::memory::{GptBuffer, MemoryEntry};
+use safegpt_llm::miss::is_stand_in_reply;
 use safegpt_llm::on_error::is_error_reply;
 use safegpt_llm::parse::{GlobalReply, OnDeviceReply, parse_global, parse_on_device};
 use safegpt_llm::prompt::PromptSet;
@@ -85,6 +86,9 @@ pub struct GptPlanner {
     failure: Option<PolicyFailure>,
     /// The raw reply of the last call.
     pub last_raw: String,
+    /// Whether the last reply was the stand-in's answer to a cassette miss
+    /// (`on_cassette_miss = "stand_in"`).
+    pub last_stand_in: bool,
     /// Whether announced same-instant decisions are asked for together.
     batch: bool,
     /// Replies fetched by [`GptPlanner::prepare`], until their decision is asked for.
@@ -124,6 +128,7 @@ impl GptPlanner {
             counts: BTreeMap::new(),
             failure: None,
             last_raw: String::new(),
+            last_stand_in: false,
             route: None,
         }
     }
@@ -307,6 +312,7 @@ impl GptPlanner {
             return Proposal::Malformed;
         };
         self.last_raw = raw_text(&reply);
+        self.last_stand_in = is_stand_in_reply(&reply);
         let parsed = if reply.finish_reason == "length" || is_error_reply(&reply) {
             GlobalReply::Malformed(reply.content)
         } else {
@@ -346,6 +352,7 @@ impl GptPlanner {
             return Proposal::Malformed;
         };
         self.last_raw = raw_text(&reply);
+        self.last_stand_in = is_stand_in_reply(&reply);
         let parsed = if reply.finish_reason == "length" || is_error_reply(&reply) {
             OnDeviceReply::Malformed(reply.content)
         } else {
@@ -503,6 +510,7 @@ impl GptOnly {
         self.note = Some(GptNote {
             tier,
             raw: self.planner.last_raw.clone(),
+            stand_in: self.planner.last_stand_in,
             proposal,
             fallback,
         });

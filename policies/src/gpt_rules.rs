@@ -67,6 +67,7 @@ impl GptRules {
         self.note = Some(RulesNote {
             tier,
             raw: self.planner.last_raw.clone(),
+            stand_in: self.planner.last_stand_in,
             proposal: proposal.clone(),
             violations: reasons,
             overridden: f.overridden,

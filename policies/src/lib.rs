@@ -35,6 +35,7 @@ use safegpt_engine::policy::Policy;
 use safegpt_engine::scenario::{PolicyCatalog, Scenario};
 use safegpt_llm::cassette::CassetteBackend;
 use safegpt_llm::client::OpenAiClient;
+use safegpt_llm::miss::{OnCassetteMiss, stand_in_backend};
 use safegpt_llm::config::ConfigError;
 use safegpt_llm::on_error::{ErrorsAsReplies, OnError};
 use safegpt_llm::prompt::{PromptError, PromptSet};
@@ -158,7 +159,7 @@ pub fn make_backend(
                 Some(live()?)
             };
             let hashes = prompts.hashes().into_iter().collect();
-            Ok(Box::new(CassetteBackend::open(
+            let cassette = CassetteBackend::open(
                 path,
                 mode,
                 inner,
@@ -166,7 +167,14 @@ pub fn make_backend(
                     .clone()
                     .unwrap_or_else(|| run_label(scenario)),
                 hashes,
-            )?))
+            )?;
+            Ok(Box::new(
+                if mode == RecordMode::Replay && cfg.on_cassette_miss == OnCassetteMiss::StandIn {
+                    cassette.with_stand_in(stand_in_backend(cfg, scenario.seed)?)
+                } else {
+                    cassette
+                },
+            ))
         }
         _ => live(),
     }

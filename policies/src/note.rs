@@ -15,6 +15,10 @@ pub struct GptNote {
     pub tier: Tier,
     /// The model's raw text.
     pub raw: String,
+    /// Whether the raw reply was the stand-in's answer to a cassette miss
+    /// (`on_cassette_miss = "stand_in"`); written only when it was.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub stand_in: bool,
     /// The proposal as parsed (`pass`, `malformed` or the action).
     pub proposal: String,
     /// Whether the proposal could not be flown as given (a pass or a malformed reply).
@@ -28,6 +32,10 @@ pub struct RulesNote {
     pub tier: Tier,
     /// The model's raw text.
     pub raw: String,
+    /// Whether the raw reply was the stand-in's answer to a cassette miss
+    /// (`on_cassette_miss = "stand_in"`); written only when it was.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub stand_in: bool,
     /// The proposal as parsed.
     pub proposal: String,
     /// The rules the proposal broke, by name.
@@ -45,6 +53,10 @@ pub struct SafeGptNote {
     pub tier: Tier,
     /// The model's raw text.
     pub raw: String,
+    /// Whether the raw reply was the stand-in's answer to a cassette miss
+    /// (`on_cassette_miss = "stand_in"`); written only when it was.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub stand_in: bool,
     /// The proposal as parsed.
     pub proposal: String,
     /// The rules the proposal broke, by name.
@@ -93,6 +105,7 @@ mod tests {
         RulesNote {
             tier: Tier::OnDevice,
             raw: String::new(),
+            stand_in: false,
             proposal: "move_to_customer(3)".into(),
             violations: vec!["battery_unsafe"],
             overridden,
@@ -108,6 +121,7 @@ mod tests {
         let s = SafeGptNote {
             tier: Tier::Global,
             raw: String::new(),
+            stand_in: false,
             proposal: "go_to_sector(1)".into(),
             violations: Vec::new(),
             layer: Some("actor"),
@@ -118,6 +132,7 @@ mod tests {
         let g = GptNote {
             tier: Tier::Global,
             raw: String::new(),
+            stand_in: false,
             proposal: "pass".into(),
             fallback: true,
         };

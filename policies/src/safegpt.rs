@@ -126,6 +126,7 @@ impl SafeGpt {
         self.note = Some(SafeGptNote {
             tier,
             raw: String::new(),
+            stand_in: false,
             proposal,
             violations: rule_reasons,
             layer,
@@ -212,6 +213,7 @@ impl Wrapper for SafeGpt {
     fn wrap_note(&mut self) -> Option<PolicyData> {
         let mut note = self.note.take()?;
         note.raw.clone_from(&self.planner.last_raw);
+        note.stand_in = self.planner.last_stand_in;
         Some(PolicyData::new(note))
     }
 

@@ -12,10 +12,16 @@ come back as rows. The environments are in ``safegpt.envs`` (Gymnasium: ``Shield
 ``SafetyShieldEnv``, ``ShieldVectorEnv``) and ``safegpt.fleet`` (PettingZoo: ``FleetEnv``,
 ``FleetParallelEnv``); the shipped learned layer as an agent is
 ``safegpt.agents.BuiltinAgent``. See ``docs/python.md``.
+
+Wherever a scenario is taken, a loaded :class:`Scenario` or the path of a ``.scn`` file
+(``str`` or ``os.PathLike``) will do. Switching a scenario's policy (``policy=``,
+``Scenario.policy = ...``, ``set={"policy": ...}``) leaves out the parameters of its own
+policy that the new one does not take, each with a :class:`ParamWarning`.
 """
 
 from ._native import (
     EpisodeError,
+    ParamWarning,
     Scenario,
     ScenarioError,
     __version__,
@@ -23,9 +29,11 @@ from ._native import (
     run,
 )
 from .tables import compare, sweep
+from . import envs as _envs  # registers safegpt/Shield-v0 and safegpt/SafetyShield-v0
 
 __all__ = [
     "EpisodeError",
+    "ParamWarning",
     "Scenario",
     "ScenarioError",
     "__version__",

@@ -27,6 +27,10 @@ class ScenarioError(Exception):
 class EpisodeError(Exception):
     """An episode that could not be run."""
 
+class ParamWarning(UserWarning):
+    """Policy parameters left out because the policy was switched: each belongs to the
+    policy the scenario names and not to the one flown."""
+
 class Scenario:
     """A scenario loaded from a ``.scn`` file and checked as ``safegpt check`` checks it."""
 
@@ -60,21 +64,25 @@ class Scenario:
         """The engine's built-in paper scenario (what ``safegpt run`` flies without a file)."""
 
 def run(
-    scenario: Scenario,
+    scenario: Union[Scenario, _Path],
     policy: Optional[str] = None,
     seed: Optional[int] = None,
     cassette: Optional[_Path] = None,
     config: Optional[_Path] = None,
+    on_cassette_miss: Optional[str] = None,
+    stand_in: Optional[_Path] = None,
 ) -> Dict[str, Any]:
     """One offline episode; its report as a dict (``safegpt run``'s ``report.json``).
 
-    ``cassette`` is replayed strictly by the GPT tiers (never the network); ``config`` is a
-    ``safegpt.toml`` with the LLM settings it was recorded with. Raises ``EpisodeError`` when
-    the episode cannot be run.
+    ``scenario`` is a loaded ``Scenario`` or a ``.scn`` path. ``cassette`` is replayed by the
+    GPT tiers (never the network), strictly unless ``on_cassette_miss="stand_in"`` (the
+    synthetic stand-in, with the profile ``stand_in``, answers what it lacks); ``config`` is
+    a ``safegpt.toml`` with the LLM settings it was recorded with. Raises ``EpisodeError``
+    when the episode cannot be run.
     """
 
 def compare_json(
-    scenario: Scenario,
+    scenario: Union[Scenario, _Path],
     policies: Sequence[str],
     seeds: Sequence[int],
     episodes: int = 1,
@@ -102,12 +110,14 @@ class ShieldSession:
 
     def __init__(
         self,
-        scenario: Scenario,
+        scenario: Union[Scenario, _Path],
         policy: Optional[str] = None,
         cassette: Optional[_Path] = None,
         config: Optional[_Path] = None,
-        masked_action: str = "raise",
+        masked_action: str = "replace",
         hard_layer: bool = True,
+        on_cassette_miss: Optional[str] = None,
+        stand_in: Optional[_Path] = None,
     ) -> None: ...
     max_candidates: int
     features: int
@@ -125,7 +135,7 @@ class ShieldSession:
         """Executes a candidate: ``(obs, mask, reward, terminated, info)``."""
     def report(self) -> Dict[str, Any]:
         """The finished episode's report."""
-    def candidate_actions(self) -> List[str]: ...
+    def candidate_actions(self, names: bool = True) -> List[str]: ...
     def candidate_features(self) -> npt.NDArray[np.float64]: ...
     def bench_rust_loop(self, seeds: Sequence[int]) -> Tuple[int, float]:
         """Episodes in Rust alone, candidate 0 at every decision: ``(decisions, seconds)``."""
@@ -135,13 +145,15 @@ class VectorSession:
 
     def __init__(
         self,
-        scenario: Scenario,
+        scenario: Union[Scenario, _Path],
         num_envs: int,
         policy: Optional[str] = None,
         cassette: Optional[_Path] = None,
         config: Optional[_Path] = None,
-        masked_action: str = "raise",
+        masked_action: str = "replace",
         workers: Optional[int] = None,
+        on_cassette_miss: Optional[str] = None,
+        stand_in: Optional[_Path] = None,
     ) -> None: ...
     num_envs: int
     max_candidates: int
@@ -154,7 +166,7 @@ class VectorSession:
 class BuiltinAgent:
     """The shipped learned layer's agent (actor, safety critic, ``Q_c > b`` override)."""
 
-    def __init__(self, scenario: Scenario, policy: Optional[str] = None) -> None: ...
+    def __init__(self, scenario: Union[Scenario, _Path], policy: Optional[str] = None) -> None: ...
     threshold: float
     def choose(
         self, obs: npt.NDArray[np.float64], n: int

@@ -7,22 +7,26 @@ and the hard layer filters first, so every candidate is admissible and whatever 
 picks, the hard layer's safety guarantee holds.
 
 Observation
-    ``Box(-inf, inf, (max_candidates, 23), float64)``: one feature row per candidate (the
+    ``Box(-inf, inf, (max_candidates, 27), float64)``: one feature row per candidate (the
     learned layer's features, column 12 is the GPT's proposal flag), zero rows after the
     last candidate. ``info["action_mask"]`` (``int8``, 1 for a real candidate) says which
     rows are real; ``env.action_masks()`` returns the same (the sb3-contrib convention).
 Action
-    ``Discrete(max_candidates)``: the index of a candidate. A masked index raises
-    ``ValueError`` (or, with ``masked_action="replace"``, executes candidate 0 and sets
-    ``info["replaced"]``); an index outside the space raises ``IndexError``; stepping after
-    the episode terminated raises ``RuntimeError``.
+    ``Discrete(max_candidates)``: the index of a candidate. A masked index is replaced by
+    default (``masked_action="replace"``): the GPT's proposal runs when it survived the hard
+    layer, else candidate 0, and ``info["masked_action_replaced"]`` is True, with the pick
+    in ``info["masked_action"]`` and what ran in ``info["replaced_by"]``; the step's reward
+    is lowered by ``masked_penalty`` (default 0). So Gymnasium's ``check_env`` and learners
+    that do not mask can step it. With ``masked_action="raise"`` a masked index raises
+    ``ValueError``. An index outside the space raises ``IndexError``; stepping after the
+    episode terminated raises ``RuntimeError``.
 Reward and cost
     The learned layer's: ``+delivery`` per package flown to a waiting customer, ``-per_km``
     per kilometre, ``-per_battery`` per battery of energy, ``-idle`` per hover step, for the
     picked candidate and every forced move until the next decision. ``info["costs"]`` holds
     the four soft cost channels over the same span, ``info["cost"]`` their sum. The sum of
     the step rewards (plus ``info["reward"]`` of ``reset``) is the report's
-    ``policy_stats.learned.episode_return``.
+    ``policy_stats.learned.episode_return`` (less the penalties of replaced picks).
 
 See ``docs/python.md`` for the conventions and ``SafetyShieldEnv`` for the
 Safety-Gymnasium step signature.
@@ -31,6 +35,7 @@ Safety-Gymnasium step signature.
 from __future__ import annotations
 
 import operator
+import os
 from typing import Any, Optional
 
 import gymnasium as gym
@@ -68,6 +73,11 @@ class Choice(int):
         return (self.picked, self.actor_qc, self.actor_immediate, self.by_future_cost)
 
 
+def _path(p: Any) -> Optional[str]:
+    """``p`` (``str`` or ``os.PathLike``) as a ``str``; ``None`` stays ``None``."""
+    return None if p is None else os.fspath(p)
+
+
 def _scenario(scenario: Any, set: Optional[dict]) -> Scenario:
     if scenario is None:
         if set:
@@ -84,27 +94,45 @@ class ShieldEnv(gym.Env):
     """The learned layer's seat in an episode of ``scenario`` (see the module docs).
 
     Args:
-        scenario: a ``.scn`` path, a loaded :class:`safegpt.Scenario`, or ``None`` for the
-            engine's built-in paper scenario (the one ``scenarios/paper.scn`` describes).
+        scenario: a ``.scn`` path (``str`` or ``os.PathLike``), a loaded
+            :class:`safegpt.Scenario`, or ``None`` for the engine's built-in paper scenario
+            (the one ``scenarios/paper.scn`` describes).
         policy: ``"safegpt"`` (GPT tiers, hard layer, then the agent; the default) or
-            ``"rl_only"`` (no GPT: the agent alone among the admissible candidates).
-        cassette: a recorded cassette the GPT tiers replay strictly; without one they are
-            the synthetic stand-in, whose rates the scenario sets.
+            ``"rl_only"`` (no GPT: the agent alone among the admissible candidates). Keys of
+            the scenario's own policy that this one does not take are left out with a
+            :class:`safegpt.ParamWarning`.
+        cassette: a recorded cassette the GPT tiers replay; without one they are the
+            synthetic stand-in, whose rates the scenario sets.
         config: a ``safegpt.toml`` with the LLM settings the cassette was recorded with
             (templates, tier settings), e.g. ``configs/smollm2.toml``.
         set: scenario overrides, as ``Scenario.load``'s.
-        masked_action: ``"raise"`` (default) or ``"replace"``.
+        masked_action: ``"replace"`` (default: a masked pick runs the GPT's proposal, else
+            candidate 0, flagged in ``info``) or ``"raise"`` (``ValueError``).
+        masked_penalty: subtracted from the reward of a step whose pick was replaced
+            (default 0; only with ``"replace"``).
+        on_cassette_miss: ``"strict"`` (the default, unless ``config`` says otherwise: a
+            request the cassette holds no reply for ends the episode with ``EpisodeError``)
+            or ``"stand_in"`` (the synthetic stand-in answers it; counted in the report's
+            ``policy_stats.backend_stats.stand_in_answers`` and marked ``"stand_in": true``
+            in the decision's trace note).
+        stand_in: a profile (a ``safegpt.toml``) whose ``[llm.synthetic]`` and
+            ``[llm.style]`` the stand-in uses, e.g. ``configs/smollm2_profile.toml`` (the
+            stand-in fitted to SmolLM2); default: those of ``config``.
     """
 
     metadata = {"render_modes": []}
 
     def __init__(self, scenario: Any = None, policy: str = "safegpt",
                  cassette: Optional[str] = None, config: Optional[str] = None,
-                 set: Optional[dict] = None, masked_action: str = "raise") -> None:
+                 set: Optional[dict] = None, masked_action: str = "replace",
+                 masked_penalty: float = 0.0, on_cassette_miss: Optional[str] = None,
+                 stand_in: Optional[str] = None) -> None:
         super().__init__()
         self.scenario = _scenario(scenario, set)
-        self._session = _native.ShieldSession(self.scenario, policy, cassette, config,
-                                              masked_action)
+        self.masked_penalty = float(masked_penalty)
+        self._session = _native.ShieldSession(self.scenario, policy, _path(cassette),
+                                              _path(config), masked_action, True,
+                                              on_cassette_miss, _path(stand_in))
         n = self._session.max_candidates
         self.max_candidates = n
         self.cost_names = tuple(self._session.cost_names)
@@ -133,6 +161,8 @@ class ShieldEnv(gym.Env):
         index = operator.index(action)
         attribution = action.attribution() if isinstance(action, Choice) else None
         obs, mask, reward, terminated, info = self._session.step(index, attribution)
+        if info["masked_action_replaced"]:
+            reward -= self.masked_penalty
         self._obs, self._mask, self._terminated = obs, mask, terminated
         return obs, reward, terminated, False, info
 
@@ -140,9 +170,12 @@ class ShieldEnv(gym.Env):
         """The current decision's mask as booleans (sb3-contrib's ``MaskablePPO`` reads it)."""
         return self._mask.astype(bool)
 
-    def candidate_actions(self) -> list:
-        """The pending decision's candidates as the engine names them."""
-        return self._session.candidate_actions()
+    def candidate_actions(self, names: bool = True) -> list:
+        """The pending decision's candidates as the engine names its actions
+        (``move_to_customer(12)``, ``return_to_base()``, ``idle()``), a sector by its name
+        (``go_to_sector(east)``), or with ``names=False`` by its index (``go_to_sector(1)``),
+        the candidate's position in the list being the action index either way."""
+        return self._session.candidate_actions(names)
 
     def report(self) -> dict:
         """The episode's report, as ``safegpt run`` writes it, once it terminated."""
@@ -169,7 +202,8 @@ class ShieldVectorEnv(gym.vector.VectorEnv):
     decision, ``info["reports"]`` lists ``(i, report)`` of the finished ones and
     ``info["reset_reward"]`` holds the new episode's reward before its first decision (as
     ``ShieldEnv.reset``'s ``info["reward"]``; 0 on the shipped scenarios). Actions are
-    candidate indices, checked against ``info["action_mask"]`` as ``ShieldEnv`` checks them.
+    candidate indices, checked against ``info["action_mask"]`` as ``ShieldEnv`` checks them
+    (a masked one is replaced by default; ``info["replaced"]`` says which).
     Results do not depend on ``workers``.
     """
 
@@ -177,11 +211,15 @@ class ShieldVectorEnv(gym.vector.VectorEnv):
 
     def __init__(self, scenario: Any = None, num_envs: int = 8, policy: str = "safegpt",
                  cassette: Optional[str] = None, config: Optional[str] = None,
-                 set: Optional[dict] = None, masked_action: str = "raise",
-                 workers: Optional[int] = None) -> None:
+                 set: Optional[dict] = None, masked_action: str = "replace",
+                 workers: Optional[int] = None, masked_penalty: float = 0.0,
+                 on_cassette_miss: Optional[str] = None,
+                 stand_in: Optional[str] = None) -> None:
         self.scenario = _scenario(scenario, set)
-        self._session = _native.VectorSession(self.scenario, num_envs, policy, cassette, config,
-                                              masked_action, workers)
+        self.masked_penalty = float(masked_penalty)
+        self._session = _native.VectorSession(self.scenario, num_envs, policy, _path(cassette),
+                                              _path(config), masked_action, workers,
+                                              on_cassette_miss, _path(stand_in))
         self.num_envs = num_envs
         n = self._session.max_candidates
         self.single_observation_space = spaces.Box(-np.inf, np.inf, (n, self._session.features),
@@ -208,6 +246,8 @@ class ShieldVectorEnv(gym.vector.VectorEnv):
     def step(self, actions):
         a = np.asarray(actions, dtype=np.int64)
         obs, mask, reward, cost, costs, terminated, extra = self._session.step(a)
+        if self.masked_penalty:
+            reward = reward - self.masked_penalty * extra["replaced"]
         self._mask = mask
         info = {"action_mask": mask, "cost": cost, "costs": costs,
                 "replaced": extra["replaced"], "reset_reward": extra["reset_reward"],

@@ -40,6 +40,9 @@ class _FleetCore:
                  masked_action: str) -> None:
         s = _scenario(scenario, set)
         self.scenario = s
+        # Built here, so parameters that cannot serve `rl_only` fail now, not at `reset`;
+        # keys of the scenario's own policy that `rl_only` does not take are left out with
+        # a `safegpt.ParamWarning`.
         self.session = _native.ShieldSession(s, "rl_only", None, None, masked_action,
                                              hard_layer)
         self.names = [f"drone_{i}" for i in range(self.session.drones)]
@@ -72,17 +75,23 @@ class FleetEnv(AECEnv):
     """One agent per drone over ``scenario`` (see the module docs).
 
     Args:
-        scenario: a ``.scn`` path, a loaded :class:`safegpt.Scenario`, or ``None`` for the
-            built-in paper scenario.
+        scenario: a ``.scn`` path (``str`` or ``os.PathLike``), a loaded
+            :class:`safegpt.Scenario`, or ``None`` for the built-in paper scenario. The
+            policy flown is ``rl_only``: parameters of the scenario's own policy that it does
+            not take (a ``gpt_only`` block's ``temperature``) are left out with a
+            :class:`safegpt.ParamWarning`; parameters it cannot use raise here.
         hard_layer: screen the candidates with the hard layer (default) or not.
         set: scenario overrides, as ``Scenario.load``'s.
-        masked_action: ``"raise"`` (default) or ``"replace"`` (candidate 0 instead).
+        masked_action: ``"replace"`` (default: a masked pick runs candidate 0, as
+            ``ShieldEnv``'s rule has it without a GPT, and the info of the next decision
+            says ``masked_action_replaced``) or ``"raise"`` (``ValueError``, the decision
+            stays pending).
     """
 
     metadata = {"render_modes": [], "name": "safegpt_fleet_v0", "is_parallelizable": False}
 
     def __init__(self, scenario: Any = None, hard_layer: bool = True,
-                 set: Optional[dict] = None, masked_action: str = "raise") -> None:
+                 set: Optional[dict] = None, masked_action: str = "replace") -> None:
         super().__init__()
         self._core = _FleetCore(scenario, hard_layer, set, masked_action)
         self.possible_agents = list(self._core.names)
@@ -157,7 +166,7 @@ class FleetParallelEnv(ParallelEnv):
     metadata = {"render_modes": [], "name": "safegpt_fleet_parallel_v0"}
 
     def __init__(self, scenario: Any = None, hard_layer: bool = True,
-                 set: Optional[dict] = None, masked_action: str = "raise") -> None:
+                 set: Optional[dict] = None, masked_action: str = "replace") -> None:
         self._core = _FleetCore(scenario, hard_layer, set, masked_action)
         self.possible_agents = list(self._core.names)
         self.agents = []

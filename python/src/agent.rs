@@ -1,7 +1,6 @@
 //! `BuiltinAgent`: the shipped learned layer's agent as a policy over `ShieldEnv`'s
 //! observations, so a user's agent can be set beside ours on the same decisions.
 
-use crate::Scenario;
 use numpy::PyReadonlyArray2;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -27,10 +26,14 @@ impl BuiltinAgent {
     /// with.
     #[new]
     #[pyo3(signature = (scenario, policy = None))]
-    fn new(scenario: &Scenario, policy: Option<String>) -> PyResult<BuiltinAgent> {
-        let mut s = scenario.clone();
+    fn new(
+        py: Python<'_>,
+        scenario: &Bound<'_, PyAny>,
+        policy: Option<String>,
+    ) -> PyResult<BuiltinAgent> {
+        let mut s = crate::scenario_arg(py, scenario)?;
         if let Some(name) = policy {
-            s.set_policy_name(name)?;
+            s.set_policy_name(py, name)?;
         }
         let ctx = PolicyContext {
             llm: safegpt_llm::LlmConfig::default(),

@@ -2,13 +2,13 @@
 //! agent in the learned layer's seat (see [`crate::seat`]); observations are numpy arrays.
 
 use crate::seat::{Episode, Message, Pending};
-use crate::{EpisodeError, Scenario};
+use crate::{EpisodeError, Scenario, scenario_arg};
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use safegpt_engine::policy::DecisionKind;
+use safegpt_engine::policy::{DecisionKind, SectorDecision};
 use safegpt_engine::report::SafetyLedger;
 use safegpt_policies::PolicyContext;
 use safegpt_shield::learned::agent::{Choice, Picked};
@@ -21,7 +21,8 @@ use safegpt_shield::learned::features::{
 pub(crate) enum MaskedAction {
     /// Raise `ValueError`.
     Raise,
-    /// Execute candidate 0 instead and say so in `info["replaced"]`.
+    /// Execute [`Pending::replacement`] instead and say so in `info` (the default, so that
+    /// Gymnasium's checker and learners that do not mask can step the environment).
     Replace,
 }
 
@@ -103,43 +104,53 @@ pub(crate) struct ShieldSession {
 impl ShieldSession {
     /// A session over `scenario` flown by `policy` (`safegpt` or `rl_only`), with the GPT
     /// tiers answered by `cassette` (strict replay) when given, else the synthetic stand-in.
+    /// The policy is built once here, so parameters, a checkpoint or a cassette that cannot
+    /// serve it are refused at construction rather than at the first `reset`.
     #[new]
-    #[pyo3(signature = (scenario, policy = None, cassette = None, config = None, masked_action = "raise", hard_layer = true))]
+    #[pyo3(signature = (scenario, policy = None, cassette = None, config = None, masked_action = "replace", hard_layer = true, on_cassette_miss = None, stand_in = None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
-        scenario: &Scenario,
+        py: Python<'_>,
+        scenario: &Bound<'_, PyAny>,
         policy: Option<String>,
         cassette: Option<std::path::PathBuf>,
         config: Option<std::path::PathBuf>,
         masked_action: &str,
         hard_layer: bool,
+        on_cassette_miss: Option<&str>,
+        stand_in: Option<std::path::PathBuf>,
     ) -> PyResult<ShieldSession> {
-        let mut s = scenario.clone();
+        let mut s = scenario_arg(py, scenario)?;
         if let Some(name) = policy {
-            s.set_policy_name(name)?;
+            s.set_policy_name(py, name)?;
         }
         check_seatable(&s.inner.policy.name)?;
         let masked = parse_masked(masked_action)?;
         if !hard_layer {
             check_droppable_hard_layer(&s.inner.policy.name)?;
         }
-        let llm = crate::llm_config(config.as_deref(), cassette)?;
+        let mut llm = crate::llm_config(config.as_deref(), cassette)?;
+        crate::misses(&mut llm, on_cassette_miss, stand_in)?;
         let width = max_candidates(s.inner.world.sectors.len());
+        let screen = if hard_layer {
+            Screen::HardLayer
+        } else {
+            Screen::Unscreened
+        };
+        let ctx = PolicyContext {
+            llm,
+            scenario_dir: s.dir.clone(),
+        };
+        crate::seat::check_buildable(&s.inner, &ctx, screen).map_err(EpisodeError::new_err)?;
         Ok(ShieldSession {
-            ctx: PolicyContext {
-                llm,
-                scenario_dir: s.dir.clone(),
-            },
+            ctx,
             scenario: s,
             width,
             masked,
             phase: Phase::Idle,
             replaced: 0,
             stack: None,
-            screen: if hard_layer {
-                Screen::HardLayer
-            } else {
-                Screen::Unscreened
-            },
+            screen,
         })
     }
 
@@ -246,12 +257,13 @@ impl ShieldSession {
             }
         };
         let mut replaced = false;
+        let picked = index;
         let index = if index < n {
             index
         } else if self.masked == MaskedAction::Replace {
             replaced = true;
             self.replaced += 1;
-            0
+            pending.replacement()
         } else {
             self.phase = Phase::Deciding(episode, pending);
             return Err(PyValueError::new_err(format!(
@@ -276,6 +288,11 @@ impl ShieldSession {
         let next = episode.pick(choice, Some(pending));
         let (obs, mask, info, reward, done) = self.advance(py, episode, next)?;
         info.set_item("replaced", replaced)?;
+        info.set_item("masked_action_replaced", replaced)?;
+        if replaced {
+            info.set_item("masked_action", picked)?;
+            info.set_item("replaced_by", index)?;
+        }
         Ok((obs, mask, reward, done, info)
             .into_pyobject(py)?
             .into_any())
@@ -299,11 +316,15 @@ impl ShieldSession {
         }
     }
 
-    /// The candidates of the pending decision, as the engine's action names
-    /// (`move_to_customer(12)`, `go_to_sector(1)`, `return_to_base()`, `idle()`).
-    fn candidate_actions(&self) -> Vec<String> {
+    /// The candidates of the pending decision, as the engine names its actions
+    /// (`move_to_customer(12)`, `return_to_base()`, `idle()`), a sector by its name in the
+    /// scenario (`go_to_sector(east)`); with `names=False` by its index (`go_to_sector(1)`).
+    #[pyo3(signature = (names = true))]
+    fn candidate_actions(&self, names: bool) -> Vec<String> {
+        let sectors = &self.scenario.inner.world.sectors;
+        let sector_name = |i: usize| sectors.get(i).map(|s| s.name.as_str()).filter(|_| names);
         match &self.phase {
-            Phase::Deciding(_, p) => p.actions.iter().map(action_name).collect(),
+            Phase::Deciding(_, p) => p.actions.iter().map(|a| action_name(a, sector_name)).collect(),
             _ => Vec::new(),
         }
     }
@@ -431,8 +452,13 @@ fn ledger<'py>(py: Python<'py>, l: &SafetyLedger) -> PyResult<Bound<'py, PyDict>
     Ok(d)
 }
 
-fn action_name(a: &Action) -> String {
+/// `a` as the engine writes it, a sector by `sector_name(index)` when that gives a name.
+fn action_name<'a>(a: &Action, sector_name: impl Fn(usize) -> Option<&'a str>) -> String {
     match a {
+        Action::Sector(d @ SectorDecision::Sector(s)) => match sector_name(s.index()) {
+            Some(name) => format!("go_to_sector({name})"),
+            None => d.to_string(),
+        },
         Action::Sector(s) => s.to_string(),
         Action::Stop(s) => s.to_string(),
     }

@@ -7,7 +7,7 @@
 //! `safegpt_lab::run`, so an episode from Python is the episode `safegpt run` flies.
 
 use pyo3::create_exception;
-use pyo3::exceptions::{PyException, PyValueError};
+use pyo3::exceptions::{PyException, PyTypeError, PyUserWarning, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use safegpt_engine::scenario::Scenario as EngineScenario;
@@ -37,6 +37,15 @@ create_exception!(
      cannot be built, a cassette or LLM fault)."
 );
 
+create_exception!(
+    _native,
+    ParamWarning,
+    PyUserWarning,
+    "Policy parameters left out because the policy was switched (`set={\"policy\": ...}`, \
+     `policy=`, or a Python environment that flies its own policy): each belongs to the \
+     policy the scenario names and not to the one flown."
+);
+
 /// A scenario loaded from a `.scn` file and checked as `safegpt check` checks it.
 #[pyclass(module = "safegpt._native")]
 #[derive(Clone)]
@@ -61,6 +70,14 @@ impl Scenario {
         let loaded = py
             .detach(|| safegpt_lab::load::load_scenario(&path, &sets, &[], false))
             .map_err(|d| scenario_error(py, &d))?;
+        for p in loaded.warnings.problems() {
+            let place = match &p.file {
+                Some(f) => format!("{f}:{}:{}: ", p.line, p.column),
+                None => String::new(),
+            };
+            let help = p.help.as_deref().map_or(String::new(), |h| format!(" ({h})"));
+            param_warning(py, &format!("{place}{}{help}", p.message))?;
+        }
         Ok(Scenario {
             inner: loaded.scenario,
             dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
@@ -92,8 +109,8 @@ impl Scenario {
     }
 
     #[setter]
-    fn set_policy(&mut self, name: String) -> PyResult<()> {
-        self.set_policy_name(name)
+    fn set_policy(&mut self, py: Python<'_>, name: String) -> PyResult<()> {
+        self.set_policy_name(py, name)
     }
 
     /// The paper's scenario built into the engine (what `safegpt run` flies without a file;
@@ -127,16 +144,56 @@ impl Scenario {
 }
 
 impl Scenario {
-    /// Sets the policy, refusing a name the registry does not know.
-    pub(crate) fn set_policy_name(&mut self, name: String) -> PyResult<()> {
+    /// Switches the policy, refusing a name the registry does not know. Parameters of the
+    /// scenario's own policy that the new one does not take are left out, each with a
+    /// [`ParamWarning`] (as `--set policy=...` does on the command line); any other problem
+    /// with the parameters under the new policy is a `ValueError`, raised here rather than
+    /// when an episode starts.
+    pub(crate) fn set_policy_name(&mut self, py: Python<'_>, name: String) -> PyResult<()> {
         if safegpt_policies::descriptor(&name).is_none() {
             return Err(PyValueError::new_err(format!(
                 "unknown policy `{name}`; known: {}",
                 policy_names().join(", ")
             )));
         }
-        self.inner.policy.name = name;
+        if name == self.inner.policy.name {
+            return Ok(());
+        }
+        let switched = safegpt_policies::CATALOG.switch(&self.inner.policy, &name, &|_| false);
+        if !switched.problems.is_empty() {
+            return Err(PyValueError::new_err(format!(
+                "the scenario's policy parameters do not fit `{name}`: {}",
+                safegpt_llm::config::problem_list(&switched.problems)
+            )));
+        }
+        for p in &switched.ignored {
+            param_warning(py, &format!("policy parameter {p}"))?;
+        }
+        self.inner.policy = switched.spec;
         Ok(())
+    }
+}
+
+/// Issues a [`ParamWarning`] with `message` (raised instead when warnings are errors).
+fn param_warning(py: Python<'_>, message: &str) -> PyResult<()> {
+    let text = std::ffi::CString::new(message.replace('\0', " "))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    PyErr::warn(py, &py.get_type::<ParamWarning>(), &text, 2)
+}
+
+/// A scenario as the Python functions take it: a loaded [`Scenario`] (copied), or the path of
+/// a `.scn` file (`str` or `os.PathLike`), loaded as `Scenario.load` loads it.
+pub(crate) fn scenario_arg(py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<Scenario> {
+    if let Ok(s) = value.cast::<Scenario>() {
+        return Ok(s.borrow().clone());
+    }
+    match value.extract::<PathBuf>() {
+        Ok(path) => Scenario::load(py, path, None),
+        Err(_) => Err(PyTypeError::new_err(format!(
+            "scenario must be a safegpt.Scenario or the path of a .scn file (str or \
+             os.PathLike), not {}",
+            value.get_type().name()?
+        ))),
     }
 }
 
@@ -144,24 +201,29 @@ impl Scenario {
 /// --out` writes as `report.json`. The LLM policies' GPT tiers are the synthetic stand-in, or
 /// replay `cassette` strictly; `config` is a `safegpt.toml` (templates, tier settings).
 #[pyfunction]
-#[pyo3(signature = (scenario, policy = None, seed = None, cassette = None, config = None))]
+#[pyo3(signature = (scenario, policy = None, seed = None, cassette = None, config = None, on_cassette_miss = None, stand_in = None))]
+#[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
-    scenario: &Scenario,
+    scenario: &Bound<'py, PyAny>,
     policy: Option<String>,
     seed: Option<u64>,
     cassette: Option<PathBuf>,
     config: Option<PathBuf>,
+    on_cassette_miss: Option<&str>,
+    stand_in: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let mut s = scenario.clone();
+    let mut s = scenario_arg(py, scenario)?;
     if let Some(name) = policy {
-        s.set_policy_name(name)?;
+        s.set_policy_name(py, name)?;
     }
     if let Some(seed) = seed {
         s.inner.seed = seed;
     }
+    let mut llm = llm_config(config.as_deref(), cassette)?;
+    misses(&mut llm, on_cassette_miss, stand_in)?;
     let ctx = PolicyContext {
-        llm: llm_config(config.as_deref(), cassette)?,
+        llm,
         scenario_dir: s.dir.clone(),
     };
     let text = py
@@ -199,6 +261,32 @@ pub(crate) fn llm_config(
         ));
     }
     Ok(llm)
+}
+
+/// Sets what a cassette miss does (`"strict"` or `"stand_in"`, see `safegpt_llm::miss`;
+/// `None` keeps the config's, strict by default) and the stand-in's profile.
+pub(crate) fn misses(
+    llm: &mut safegpt_llm::LlmConfig,
+    on_cassette_miss: Option<&str>,
+    stand_in: Option<PathBuf>,
+) -> PyResult<()> {
+    if let Some(name) = on_cassette_miss {
+        llm.on_cassette_miss = safegpt_llm::OnCassetteMiss::from_name(name).ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "on_cassette_miss must be \"strict\" or \"stand_in\", not {name:?}"
+            ))
+        })?;
+    }
+    if stand_in.is_some() {
+        if llm.on_cassette_miss != safegpt_llm::OnCassetteMiss::StandIn {
+            return Err(PyValueError::new_err(
+                "stand_in= names the profile that answers cassette misses: it needs \
+                 on_cassette_miss=\"stand_in\"",
+            ));
+        }
+        llm.stand_in_profile = stand_in;
+    }
+    Ok(())
 }
 
 /// The registered policies, in the order the CLI lists them.
@@ -288,6 +376,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
     m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;
     m.add("EpisodeError", m.py().get_type::<EpisodeError>())?;
+    m.add("ParamWarning", m.py().get_type::<ParamWarning>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -45,6 +45,14 @@ pub(crate) struct Pending {
 }
 
 impl Pending {
+    /// What runs in place of a masked pick under `masked_action="replace"`: the GPT's
+    /// proposal when it survived the hard layer (what `gpt_rules`, the shield without a
+    /// learned layer, would fly), else candidate 0 (at a stop the nearest admissible
+    /// customer, at the warehouse the first sector with waiting orders).
+    pub(crate) fn replacement(&self) -> usize {
+        self.proposal.unwrap_or(0)
+    }
+
     /// Candidate `index` picked by the agent itself (not the built-in agent), with its
     /// immediate cost read from the feature row, as the layer records an actor's choice.
     pub(crate) fn own_choice(&self, index: usize) -> Choice {
@@ -335,6 +343,20 @@ fn run_seated(
             .unwrap_or_else(|| "unknown panic".into());
         Err(format!("the episode panicked: {text}"))
     })
+}
+
+/// Builds `scenario`'s policy with a seat as [`Episode::start`] does, and drops it: whatever
+/// would stop the first `reset` (parameters, a checkpoint, a cassette that cannot be opened)
+/// is reported at once.
+pub(crate) fn check_buildable(
+    scenario: &Scenario,
+    ctx: &PolicyContext,
+    screen: Screen,
+) -> Result<(), String> {
+    let seat = FirstCandidate { decisions: 0 };
+    safegpt_policies::build_with_seat(scenario, ctx, Box::new(seat), screen)
+        .map(drop)
+        .map_err(|e| e.to_string())
 }
 
 /// Picks candidate 0 at every decision, in-process: the pure-Rust loop the Python

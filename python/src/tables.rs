@@ -1,7 +1,7 @@
 //! `compare` and `sweep` from Python: the lab's own functions, their tables handed back as
 //! JSON rows (the Python half turns them into lists of dicts or pandas DataFrames).
 
-use crate::{EpisodeError, Scenario, scenario_error, set_strings};
+use crate::{EpisodeError, scenario_error, set_strings};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use safegpt_lab::compare::{CompareOptions, compare as compare_policies};
@@ -19,7 +19,7 @@ use std::path::PathBuf;
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn compare_json(
     py: Python<'_>,
-    scenario: &Scenario,
+    scenario: &Bound<'_, PyAny>,
     policies: Vec<String>,
     seeds: Vec<u64>,
     episodes: u64,
@@ -28,9 +28,14 @@ pub(crate) fn compare_json(
     config: Option<PathBuf>,
     jobs: Option<usize>,
 ) -> PyResult<String> {
+    let scenario = crate::scenario_arg(py, scenario)?;
     for p in &policies {
-        let mut s = scenario.clone();
-        s.set_policy_name(p.clone())?;
+        if safegpt_policies::descriptor(p).is_none() {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "unknown policy `{p}`; known: {}",
+                crate::policy_names().join(", ")
+            )));
+        }
     }
     let ctx = PolicyContext {
         llm: crate::llm_config(config.as_deref(), cassette)?,

@@ -109,26 +109,37 @@ impl VectorSession {
     /// `num_envs` seats over `scenario` flown by `policy`, on `workers` threads (default:
     /// rayon's, which is `RAYON_NUM_THREADS` or the core count).
     #[new]
-    #[pyo3(signature = (scenario, num_envs, policy = None, cassette = None, config = None, masked_action = "raise", workers = None))]
+    #[pyo3(signature = (scenario, num_envs, policy = None, cassette = None, config = None, masked_action = "replace", workers = None, on_cassette_miss = None, stand_in = None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
-        scenario: &Scenario,
+        py: Python<'_>,
+        scenario: &Bound<'_, PyAny>,
         num_envs: usize,
         policy: Option<String>,
         cassette: Option<std::path::PathBuf>,
         config: Option<std::path::PathBuf>,
         masked_action: &str,
         workers: Option<usize>,
+        on_cassette_miss: Option<&str>,
+        stand_in: Option<std::path::PathBuf>,
     ) -> PyResult<VectorSession> {
         if num_envs == 0 {
             return Err(PyValueError::new_err("num_envs must be at least 1"));
         }
-        let mut s = scenario.clone();
+        let mut s = crate::scenario_arg(py, scenario)?;
         if let Some(name) = policy {
-            s.set_policy_name(name)?;
+            s.set_policy_name(py, name)?;
         }
         crate::env::check_seatable(&s.inner.policy.name)?;
         let masked = parse_masked(masked_action)?;
-        let llm = crate::llm_config(config.as_deref(), cassette)?;
+        let mut llm = crate::llm_config(config.as_deref(), cassette)?;
+        crate::misses(&mut llm, on_cassette_miss, stand_in)?;
+        let probe = PolicyContext {
+            llm: llm.clone(),
+            scenario_dir: s.dir.clone(),
+        };
+        crate::seat::check_buildable(&s.inner, &probe, Screen::HardLayer)
+            .map_err(crate::EpisodeError::new_err)?;
         let mut builder =
             rayon::ThreadPoolBuilder::new().thread_name(|i| format!("safegpt-vec-{i}"));
         if let Some(w) = workers {
@@ -413,7 +424,8 @@ fn start_slot(
     out
 }
 
-/// Resumes the slot's episode with candidate `index` (0 when masked and replacing); on its
+/// Resumes the slot's episode with candidate `index` ([`Pending::replacement`] when masked
+/// and replacing); on its
 /// end, starts the next one.
 fn step_slot(
     st: &mut SlotState,
@@ -434,7 +446,7 @@ fn step_slot(
         index
     } else {
         out.replaced = true;
-        0
+        pending.replacement()
     };
     let choice = pending.own_choice(index);
     match episode.pick(choice, Some(pending)) {

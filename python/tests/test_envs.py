@@ -58,6 +58,151 @@ def test_the_registered_env_makes_and_checks():
     assert env.spec.id == "safegpt/Shield-v0"
 
 
+def test_the_default_construction_passes_the_standard_checker():
+    # Gymnasium's own checker samples Discrete(max_candidates) without the mask: the default
+    # replaces a masked pick instead of raising.
+    check_env(ShieldEnv(str(PAPER)), skip_render_check=True)
+    check_env(ShieldEnv(PAPER), skip_render_check=True)
+
+
+def test_gymnasium_make_with_defaults_passes_the_standard_checker():
+    # `import safegpt` registers the ids; the module-qualified id imports them itself.
+    for env_id in ["safegpt/Shield-v0", "safegpt.envs:safegpt/Shield-v0"]:
+        env = gym.make(env_id, scenario=PAPER)
+        assert env.spec.id == "safegpt/Shield-v0"
+        check_env(env.unwrapped, skip_render_check=True)
+        obs, info = env.reset(seed=2)
+        # Through the wrappers gym.make adds (the passive checker, order enforcing) too.
+        for _ in range(50):
+            obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+            assert obs in env.observation_space
+            if terminated:
+                obs, info = env.reset()
+        env.close()
+
+
+def test_a_masked_pick_is_replaced_deterministically_and_flagged():
+    env = ShieldEnv(PAPER)
+    obs, info = env.reset(seed=1)
+    replaced = 0
+    while True:
+        n = int(info["action_mask"].sum())
+        pick = n if n < env.max_candidates else 0
+        proposal = info["proposal"]
+        obs, reward, terminated, _, info = env.step(pick)
+        if pick >= n:
+            replaced += 1
+            assert info["masked_action_replaced"] and info["replaced"]
+            assert info["masked_action"] == pick
+            # What ran: the GPT's proposal when it survived the hard layer, else candidate 0.
+            assert info["replaced_by"] == (proposal if proposal >= 0 else 0)
+        else:
+            assert not info["masked_action_replaced"] and "masked_action" not in info
+        if terminated:
+            break
+    assert replaced > 10
+    assert info["replaced_total"] == replaced
+    # The replaced picks fly what the replacement names: the same episode as picking it.
+    first = env.report()
+    env.reset(seed=1)
+    obs, info = env.reset(seed=1)
+    while True:
+        proposal = info["proposal"]
+        n = int(info["action_mask"].sum())
+        pick = (proposal if proposal >= 0 else 0) if n < env.max_candidates else 0
+        obs, _, terminated, _, info = env.step(pick)
+        if terminated:
+            break
+    assert env.report() == first
+
+
+def test_the_masked_penalty_is_optional_and_only_on_replaced_steps():
+    def rewards(penalty):
+        env = ShieldEnv(PAPER, masked_penalty=penalty)
+        obs, info = env.reset(seed=4)
+        out = []
+        while True:
+            obs, reward, terminated, _, info = env.step(env.max_candidates - 1)
+            out.append((reward, info["masked_action_replaced"]))
+            if terminated:
+                return out
+    plain, penalised = rewards(0.0), rewards(0.5)
+    assert any(r for _, r in plain)
+    for (a, ra), (b, rb) in zip(plain, penalised):
+        assert ra == rb
+        assert b == pytest.approx(a - 0.5 if ra else a, abs=1e-12)
+
+
+def test_masked_action_raise_is_still_an_option():
+    env = ShieldEnv(PAPER, masked_action="raise")
+    obs, info = env.reset(seed=1)
+    n = int(info["action_mask"].sum())
+    with pytest.raises(ValueError, match="masked"):
+        env.step(n)
+    env.step(0)
+
+
+def test_candidate_actions_name_sectors_and_keep_their_index():
+    env = ShieldEnv(PAPER, policy="rl_only")
+    obs, info = env.reset(seed=1)
+    seen = False
+    while not seen:
+        if info["kind"] == "sector":
+            by_name = env.candidate_actions()
+            by_index = env.candidate_actions(names=False)
+            assert len(by_name) == len(by_index) == int(info["action_mask"].sum())
+            for a, b in zip(by_name, by_index):
+                if a.startswith("go_to_sector("):
+                    name = a[len("go_to_sector("):-1]
+                    assert not name.isdigit(), a
+                    seen = True
+                    assert b == f"go_to_sector({sector_index(env, name)})"
+                else:
+                    assert a == b
+        obs, _, terminated, _, info = env.step(0)
+        assert not terminated
+    assert seen
+
+
+def sector_index(env, name):
+    import json
+    sectors = json.loads(env.scenario.to_json())["world"]["sectors"]
+    return [s["name"] for s in sectors].index(name)
+
+
+def test_a_cassette_miss_is_answered_by_the_stand_in_when_asked():
+    checkpoint = ROOT / "tests" / "cassettes" / "paper_safegpt_smollm2.checkpoint.json"
+    s = safegpt.Scenario.load(PAPER, set={"policy": "safegpt",
+                                          "policy.checkpoint": f'"{checkpoint}"'})
+    cassette = ROOT / "tests" / "cassettes" / "paper_safegpt_smollm2.jsonl"
+    config = ROOT / "configs" / "smollm2.toml"
+    profile = ROOT / "configs" / "smollm2_profile.toml"
+    # Strict replay (the default): the random agent's picks leave the recording.
+    env = ShieldEnv(s, cassette=cassette, config=config)
+    with pytest.raises(safegpt.EpisodeError, match="no recorded reply"):
+        rollout(env, RandomAgent(3), 1)
+    # With the fitted stand-in answering the misses the episode finishes, counted.
+    def episode():
+        env = ShieldEnv(s, cassette=cassette, config=config, on_cassette_miss="stand_in",
+                        stand_in=profile)
+        total, *_ = rollout(env, RandomAgent(3), 1)
+        return total, env.report()
+    (total, report), (total2, report2) = episode(), episode()
+    assert (total, report) == (total2, report2)
+    stats = report["policy_stats"]["backend_stats"]
+    assert 0 < stats["stand_in_answers"] < stats["calls"], stats
+    assert report["policy_stats"]["backend"].endswith("replay+stand_in")
+    # Our agent stays on the recording: no stand-in answer, the strict episode.
+    env = ShieldEnv(s, cassette=cassette, config=config, on_cassette_miss="stand_in",
+                    stand_in=profile)
+    rollout(env, BuiltinAgent(env), 1)
+    assert env.report()["policy_stats"]["backend_stats"]["stand_in_answers"] == 0
+    with pytest.raises(ValueError, match="on_cassette_miss"):
+        ShieldEnv(s, cassette=cassette, config=config, on_cassette_miss="guess")
+    with pytest.raises(ValueError, match="stand_in"):
+        ShieldEnv(s, cassette=cassette, config=config, stand_in=profile)
+
+
 def test_our_agent_through_the_env_gives_safegpt_runs_report():
     s = safegpt.Scenario.load(PAPER)
     for policy in ["safegpt", "rl_only"]:
@@ -136,7 +281,7 @@ def test_the_safety_view_returns_the_cost_in_the_step():
 
 
 def test_bad_actions_raise_clear_exceptions():
-    env = ShieldEnv(PAPER)
+    env = ShieldEnv(PAPER, masked_action="raise")
     with pytest.raises(RuntimeError, match="before reset"):
         env.step(0)
     obs, info = env.reset(seed=1)
@@ -248,7 +393,7 @@ def test_the_vector_env_meters_each_episode_as_its_report():
 
 
 def test_the_vector_env_checks_its_actions():
-    v = ShieldVectorEnv(PAPER, num_envs=3)
+    v = ShieldVectorEnv(PAPER, num_envs=3, masked_action="raise")
     with pytest.raises(RuntimeError, match="before reset"):
         v.step(np.zeros(3, dtype=np.int64))
     obs, info = v.reset(seed=1)

@@ -54,7 +54,7 @@ def test_each_drone_gets_what_its_decisions_earned():
 
 
 def test_a_refused_action_keeps_the_decision_and_the_reward_owed():
-    env = FleetEnv(PAPER)
+    env = FleetEnv(PAPER, masked_action="raise")
     env.reset(seed=4)
     for _ in range(30):  # until the selected drone has reward waiting
         obs, reward, *_ , info = env.last()

@@ -37,6 +37,13 @@ pub(super) fn run(args: &CheckArgs) -> miette::Result<ExitCode> {
     for file in &args.files {
         match safegpt_lab::load::load_scenario(file, &args.sets, &[], false) {
             Ok(loaded) => {
+                let warnings = &loaded.warnings;
+                if !warnings.problems().is_empty() {
+                    match args.message_format {
+                        MessageFormat::Human => eprint!("{}", warnings.render_human()),
+                        MessageFormat::Json => print!("{}", warnings.to_json()),
+                    }
+                }
                 if args.message_format == MessageFormat::Human {
                     let runs = loaded.sweep.as_ref().map_or(1, |s| s.len());
                     println!(

@@ -67,7 +67,11 @@ pub(super) struct RunArgs {
 pub(super) fn run(args: &RunArgs) -> miette::Result<ExitCode> {
     let (mut scenario, outputs, source_hash) = match &args.scenario {
         Some(path) => {
-            let loaded = super::load_scenario(path, &args.sets, args.policy.is_some())?;
+            // `--policy NAME` is `--set policy=NAME`: parameters of the file's own policy that
+            // NAME does not take are left out with a warning.
+            let mut sets = args.sets.clone();
+            sets.extend(args.policy.iter().map(|p| format!("policy={p}")));
+            let loaded = super::load_scenario(path, &sets, false)?;
             (loaded.scenario, loaded.outputs, Some(loaded.source_hash))
         }
         None => (Scenario::paper(), safegpt_dsl::OutputSpec::default(), None),

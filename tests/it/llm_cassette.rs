@@ -290,3 +290,86 @@ fn an_unreachable_server_stops_the_run_with_a_clear_error() {
         "{err}"
     );
 }
+
+#[test]
+fn a_miss_with_the_stand_in_is_answered_counted_and_marked_and_strict_still_fails() {
+    use safegpt_engine::trace::to_json_lines;
+    use safegpt_llm::OnCassetteMiss;
+    let dir = temp("stand_in_miss");
+    let path = dir.join("c.jsonl");
+    let s = small_gpt_scenario();
+    let replay = |miss: OnCassetteMiss| {
+        let mut c = ctx(
+            BackendKind::Synthetic,
+            Some(path.clone()),
+            RecordMode::Replay,
+            "",
+        );
+        c.llm.on_cassette_miss = miss;
+        c
+    };
+    run_episode(
+        &s,
+        SimOptions::default(),
+        &ctx(
+            BackendKind::Synthetic,
+            Some(path.clone()),
+            RecordMode::Record,
+            "",
+        ),
+    )
+    .unwrap();
+    let recorded = std::fs::read(&path).unwrap();
+    let mut other = s.clone();
+    other.seed = 99;
+    // Strict replay (the default) stops at the first miss.
+    assert_eq!(LlmConfig::default().on_cassette_miss, OnCassetteMiss::Strict);
+    let err = run_episode(
+        &other,
+        SimOptions::default(),
+        &replay(OnCassetteMiss::Strict),
+    )
+    .expect_err("a miss");
+    assert!(err.to_string().contains("no recorded reply"), "{err}");
+    // With the stand-in the episode finishes; each answer it gave is counted and marked.
+    let run = || {
+        run_episode(
+            &other,
+            SimOptions { trace: true },
+            &replay(OnCassetteMiss::StandIn),
+        )
+        .unwrap()
+    };
+    let a = run();
+    let stats = &a.report.policy_stats["backend_stats"];
+    let answers = stats["stand_in_answers"].as_u64().unwrap();
+    assert!(answers > 0, "{stats}");
+    assert!(answers <= stats["calls"].as_u64().unwrap(), "{stats}");
+    assert!(
+        a.report.policy_stats["backend"]
+            .as_str()
+            .unwrap()
+            .ends_with("replay+stand_in"),
+        "{}",
+        a.report.policy_stats["backend"]
+    );
+    let lines = to_json_lines(&a.trace);
+    let marked = lines.matches("\"stand_in\":true").count() as u64;
+    assert!(marked > 0 && marked <= answers, "{marked} of {answers}");
+    // The same seed gives the same episode, and nothing is written to the cassette.
+    assert_eq!(to_json_lines(&run().trace), lines);
+    assert_eq!(std::fs::read(&path).unwrap(), recorded);
+    // Where the cassette holds every reply, the stand-in answers none and the episode is
+    // strict replay's.
+    let strict = run_episode(&s, SimOptions { trace: true }, &replay(OnCassetteMiss::Strict))
+        .unwrap();
+    let full = run_episode(
+        &s,
+        SimOptions { trace: true },
+        &replay(OnCassetteMiss::StandIn),
+    )
+    .unwrap();
+    assert_eq!(full.report.policy_stats["backend_stats"]["stand_in_answers"], 0);
+    assert_eq!(to_json_lines(&full.trace), to_json_lines(&strict.trace));
+    let _ = std::fs::remove_dir_all(dir);
+}

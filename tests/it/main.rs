@@ -42,6 +42,7 @@ mod plot_report;
 mod policy_classical;
 mod policy_params;
 mod policy_planner;
+mod policy_switch;
 mod progress;
 mod reproducibility;
 mod resource_bounds;

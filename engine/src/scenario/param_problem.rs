@@ -60,3 +60,92 @@ pub struct PolicyCatalog {
     /// The check of a policy's parameters.
     pub check: ParamCheck,
 }
+
+/// A policy block flown by another policy than the one it was written for (see
+/// [`PolicyCatalog::switch`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SwitchedPolicy {
+    /// The block under the new policy's name, without the keys that were ignored.
+    pub spec: PolicySpec,
+    /// The keys left out: each belongs to the policy the block was written for and not to the
+    /// new one. Warnings, not errors.
+    pub ignored: Vec<ParamProblem>,
+    /// What is still wrong under the new policy (errors).
+    pub problems: Vec<ParamProblem>,
+}
+
+impl PolicyCatalog {
+    /// `written` (a policy block as a scenario wrote it, for the policy it names) flown by
+    /// policy `to` instead, the policy having been switched from outside the file (`--set
+    /// policy=...`, Python's `policy=`). A key `to` does not take is ignored, with a warning,
+    /// when `written.name` takes it and it was not `pinned` (set for this run, e.g. by a
+    /// `--set policy.KEY=...`); any other problem stays an error, so a key that belongs to
+    /// no policy of the switch, or that the file's own policy does not take either, is still
+    /// reported as the file's mistake.
+    pub fn switch(
+        &self,
+        written: &PolicySpec,
+        to: &str,
+        pinned: &dyn Fn(&[String]) -> bool,
+    ) -> SwitchedPolicy {
+        let mut spec = PolicySpec {
+            name: to.to_string(),
+            params: written.params.clone(),
+        };
+        let own = (self.check)(written, false);
+        let overlaps = |a: &[String], b: &[String]| a.starts_with(b) || b.starts_with(a);
+        let (mut ignored, mut problems) = (Vec::new(), Vec::new());
+        for p in (self.check)(&spec, false) {
+            let foreign = p.unknown_key
+                && !p.path.is_empty()
+                && !pinned(&p.path)
+                && !own.iter().any(|q| overlaps(&q.path, &p.path));
+            if foreign {
+                ignored.push(p);
+            } else {
+                problems.push(p);
+            }
+        }
+        for p in &mut ignored {
+            remove_path(&mut spec.params, &p.path);
+            p.message = format!(
+                "ignored: a parameter of `{}`, the policy the file names, but not of `{to}`",
+                written.name
+            );
+            p.help = Some(format!(
+                "the policy was switched to `{to}` for this run; to silence this, remove the key or name `{to}` in the file"
+            ));
+            p.expected.clear();
+        }
+        SwitchedPolicy {
+            spec,
+            ignored,
+            problems,
+        }
+    }
+}
+
+/// Removes the parameter at `path` (a key, or a key inside nested blocks).
+fn remove_path(
+    params: &mut std::collections::BTreeMap<String, serde_json::Value>,
+    path: &[String],
+) {
+    let Some((first, rest)) = path.split_first() else {
+        return;
+    };
+    if rest.is_empty() {
+        params.remove(first);
+        return;
+    }
+    let mut at = params.get_mut(first);
+    for (i, key) in rest.iter().enumerate() {
+        let Some(serde_json::Value::Object(map)) = at else {
+            return;
+        };
+        if i + 1 == rest.len() {
+            map.remove(key);
+            return;
+        }
+        at = map.get_mut(key);
+    }
+}
