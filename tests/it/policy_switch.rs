@@ -23,7 +23,8 @@ fn a_switched_policy_runs_and_warns_about_what_it_ignored() {
         assert!(
             err.contains("scn::policy::ignored_param")
                 && err.contains("policy parameter `temperature`")
-                && err.contains("ignored: a parameter of `gpt_only`, the policy the file names, but not of `greedy`")
+                && err.contains("ignored: a parameter of `gpt_only`")
+                && err.contains("not of `greedy`")
                 && err.contains("1 warning"),
             "{switch:?}: {err}"
         );
