@@ -324,7 +324,11 @@ impl ShieldSession {
         let sectors = &self.scenario.inner.world.sectors;
         let sector_name = |i: usize| sectors.get(i).map(|s| s.name.as_str()).filter(|_| names);
         match &self.phase {
-            Phase::Deciding(_, p) => p.actions.iter().map(|a| action_name(a, sector_name)).collect(),
+            Phase::Deciding(_, p) => p
+                .actions
+                .iter()
+                .map(|a| action_name(a, sector_name))
+                .collect(),
             _ => Vec::new(),
         }
     }

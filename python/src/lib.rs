@@ -75,7 +75,10 @@ impl Scenario {
                 Some(f) => format!("{f}:{}:{}: ", p.line, p.column),
                 None => String::new(),
             };
-            let help = p.help.as_deref().map_or(String::new(), |h| format!(" ({h})"));
+            let help = p
+                .help
+                .as_deref()
+                .map_or(String::new(), |h| format!(" ({h})"));
             param_warning(py, &format!("{place}{}{help}", p.message))?;
         }
         Ok(Scenario {

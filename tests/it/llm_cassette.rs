@@ -323,7 +323,10 @@ fn a_miss_with_the_stand_in_is_answered_counted_and_marked_and_strict_still_fail
     let mut other = s.clone();
     other.seed = 99;
     // Strict replay (the default) stops at the first miss.
-    assert_eq!(LlmConfig::default().on_cassette_miss, OnCassetteMiss::Strict);
+    assert_eq!(
+        LlmConfig::default().on_cassette_miss,
+        OnCassetteMiss::Strict
+    );
     let err = run_episode(
         &other,
         SimOptions::default(),
@@ -361,15 +364,22 @@ fn a_miss_with_the_stand_in_is_answered_counted_and_marked_and_strict_still_fail
     assert_eq!(std::fs::read(&path).unwrap(), recorded);
     // Where the cassette holds every reply, the stand-in answers none and the episode is
     // strict replay's.
-    let strict = run_episode(&s, SimOptions { trace: true }, &replay(OnCassetteMiss::Strict))
-        .unwrap();
+    let strict = run_episode(
+        &s,
+        SimOptions { trace: true },
+        &replay(OnCassetteMiss::Strict),
+    )
+    .unwrap();
     let full = run_episode(
         &s,
         SimOptions { trace: true },
         &replay(OnCassetteMiss::StandIn),
     )
     .unwrap();
-    assert_eq!(full.report.policy_stats["backend_stats"]["stand_in_answers"], 0);
+    assert_eq!(
+        full.report.policy_stats["backend_stats"]["stand_in_answers"],
+        0
+    );
     assert_eq!(to_json_lines(&full.trace), to_json_lines(&strict.trace));
     let _ = std::fs::remove_dir_all(dir);
 }

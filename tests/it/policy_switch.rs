@@ -43,7 +43,14 @@ fn a_switched_policy_runs_and_warns_about_what_it_ignored() {
 fn a_switched_run_is_the_run_of_the_new_policy_without_the_key() {
     let run = |file: &str| {
         let out = ok(&safegpt(&[
-            "run", file, "--set", "policy=greedy", "--seed", "3", "--format", "json",
+            "run",
+            file,
+            "--set",
+            "policy=greedy",
+            "--seed",
+            "3",
+            "--format",
+            "json",
         ]));
         let mut r: serde_json::Value = serde_json::from_str(&out).unwrap();
         r.as_object_mut().unwrap().remove("wall_s");
@@ -66,7 +73,11 @@ fn a_switched_run_is_the_run_of_the_new_policy_without_the_key() {
 #[test]
 fn a_file_that_names_the_policy_with_keys_it_does_not_take_is_still_an_error() {
     let file = "tests/scn/policy_params/param_under_greedy.scn";
-    for extra in [&[][..], &["--set", "policy=greedy"][..], &["--policy", "greedy"][..]] {
+    for extra in [
+        &[][..],
+        &["--set", "policy=greedy"][..],
+        &["--policy", "greedy"][..],
+    ] {
         let mut args = vec!["run", file];
         args.extend(extra);
         let out = safegpt(&args);
