@@ -115,3 +115,29 @@ def test_no_warning_without_a_switch():
         s = safegpt.Scenario.load(GPT_ONLY)
         s.policy = "gpt_only"
         ShieldEnv(PAPER, policy="rl_only")
+
+
+def test_run_answers_cassette_misses_with_the_stand_in_when_asked():
+    cassette = ROOT / "tests" / "cassettes" / "paper_gpt_only_smollm2_cached_s1.jsonl"
+    config = ROOT / "configs" / "smollm2_cached.toml"
+    profile = ROOT / "configs" / "smollm2_profile.toml"
+    s = safegpt.Scenario.load(PAPER, set={"policy": "gpt_only"})
+    # Seed 2 was not recorded: strict replay stops, the stand-in answers.
+    with pytest.raises(safegpt.EpisodeError, match="no recorded reply"):
+        safegpt.run(s, seed=2, cassette=cassette, config=config)
+    a = safegpt.run(s, seed=2, cassette=cassette, config=config,
+                    on_cassette_miss="stand_in", stand_in=profile)
+    assert a == safegpt.run(s, seed=2, cassette=cassette, config=config,
+                            on_cassette_miss="stand_in", stand_in=profile)
+    assert a["policy_stats"]["backend_stats"]["stand_in_answers"] > 0
+    # The recorded seed replays whole: nothing for the stand-in, strict replay's report but
+    # for the backend's name and the count.
+    strict = safegpt.run(s, seed=1, cassette=cassette, config=config)
+    lenient = safegpt.run(s, seed=1, cassette=cassette, config=config,
+                          on_cassette_miss="stand_in", stand_in=profile)
+    assert lenient["policy_stats"]["backend_stats"]["stand_in_answers"] == 0
+    for r in (strict, lenient):
+        r["policy_stats"].pop("backend")
+        r["policy_stats"]["backend_stats"].pop("stand_in_answers", None)
+        r["policy_stats"]["backend_stats"].pop("stand_in", None)
+    assert strict == lenient
