@@ -182,6 +182,14 @@ pub(crate) struct LlmArgs {
     /// How the cassette is used.
     #[arg(long, value_parser = named(&safegpt_llm::RecordMode::ALL, safegpt_llm::RecordMode::name))]
     pub record_mode: Option<safegpt_llm::RecordMode>,
+    /// What replay does with a request the cassette holds no reply for: stop (`strict`) or
+    /// let the synthetic stand-in answer it, counted in the report (`stand_in`).
+    #[arg(long, value_parser = named(&safegpt_llm::OnCassetteMiss::ALL, safegpt_llm::OnCassetteMiss::name))]
+    pub on_cassette_miss: Option<safegpt_llm::OnCassetteMiss>,
+    /// The stand-in's profile for `--on-cassette-miss stand_in`: a run configuration whose
+    /// `[llm.synthetic]` and `[llm.style]` it uses (e.g. `configs/smollm2_profile.toml`).
+    #[arg(long, value_name = "PROFILE.toml")]
+    pub stand_in: Option<std::path::PathBuf>,
 }
 
 /// A command-line value parser for a library's enum given its variants and their names (the
@@ -218,6 +226,12 @@ impl LlmArgs {
         }
         if let Some(m) = self.record_mode {
             config.llm.mode = m;
+        }
+        if let Some(m) = self.on_cassette_miss {
+            config.llm.on_cassette_miss = m;
+        }
+        if let Some(p) = &self.stand_in {
+            config.llm.stand_in_profile = Some(p.clone());
         }
         Ok(safegpt_policies::PolicyContext {
             llm: config.llm,

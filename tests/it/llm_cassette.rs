@@ -383,3 +383,41 @@ fn a_miss_with_the_stand_in_is_answered_counted_and_marked_and_strict_still_fail
     assert_eq!(to_json_lines(&full.trace), to_json_lines(&strict.trace));
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn the_cli_answers_a_real_model_cassettes_misses_with_the_fitted_stand_in() {
+    use crate::common::{ok, safegpt};
+    let args = |extra: &[&'static str]| {
+        let mut a = vec![
+            "run",
+            "scenarios/paper.scn",
+            "--set",
+            "policy=gpt_only",
+            "--cassette",
+            "tests/cassettes/paper_gpt_only_smollm2_cached_s1.jsonl",
+            "--config",
+            "configs/smollm2_cached.toml",
+            "--seed",
+            "2",
+            "--format",
+            "json",
+        ];
+        a.extend_from_slice(extra);
+        a
+    };
+    // Seed 2 was not recorded: strict replay (the default) stops at the first miss.
+    let out = safegpt(&args(&[]));
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no recorded reply"));
+    let out = safegpt(&args(&[
+        "--on-cassette-miss",
+        "stand_in",
+        "--stand-in",
+        "configs/smollm2_profile.toml",
+    ]));
+    let report: serde_json::Value = serde_json::from_str(&ok(&out)).unwrap();
+    let answers = report["policy_stats"]["backend_stats"]["stand_in_answers"]
+        .as_u64()
+        .unwrap();
+    assert!(answers > 0, "{}", report["policy_stats"]);
+}
