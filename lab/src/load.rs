@@ -9,7 +9,10 @@ use std::path::Path;
 /// load builds (the sweep's runs included) against the registry
 /// ([`safegpt_policies::CATALOG`]: the policy names and [`safegpt_policies::params::check`]).
 /// `shared_policies`: the parameters will serve several policies (`compare`, or `sweep
-/// --policies`), so a key is accepted when any policy takes it.
+/// --policies`), so a key is accepted when any policy takes it. A `--set policy=NAME` that
+/// switches the file's policy leaves out the keys of the file's policy that `NAME` does not
+/// take; they are listed in [`Loaded::warnings`] (see
+/// [`safegpt_engine::scenario::PolicyCatalog::switch`]).
 pub fn load_scenario(
     path: &Path,
     sets: &[String],
