@@ -102,7 +102,18 @@ pub(crate) fn load_scenario(
     sets: &[String],
     shared: bool,
 ) -> miette::Result<safegpt_dsl::Loaded> {
-    safegpt_lab::load::load_scenario(path, sets, &[], shared).map_err(|d| load_failure(path, &d))
+    safegpt_lab::load::load_scenario(path, sets, &[], shared)
+        .map(warn)
+        .map_err(|d| load_failure(path, &d))
+}
+
+/// Prints a loaded scenario's warnings (policy parameters a `--set policy=...` left out) to
+/// stderr, and passes it on.
+fn warn(loaded: safegpt_dsl::Loaded) -> safegpt_dsl::Loaded {
+    if !loaded.warnings.problems().is_empty() {
+        eprint!("{}", loaded.warnings.render_human());
+    }
+    loaded
 }
 
 /// Prints the diagnostics of a scenario that did not load, and the closing line: where the
@@ -136,7 +147,9 @@ pub(crate) fn load_scenario_sweeping(
     axes: &[String],
     shared: bool,
 ) -> miette::Result<safegpt_dsl::Loaded> {
-    safegpt_lab::load::load_scenario(path, sets, axes, shared).map_err(|d| load_failure(path, &d))
+    safegpt_lab::load::load_scenario(path, sets, axes, shared)
+        .map(warn)
+        .map_err(|d| load_failure(path, &d))
 }
 
 /// The scenario's `outputs.dir`, resolved against the folder of the scenario file (as its
@@ -174,6 +187,14 @@ pub(crate) struct LlmArgs {
     /// How the cassette is used.
     #[arg(long, value_parser = named(&safegpt_llm::RecordMode::ALL, safegpt_llm::RecordMode::name))]
     pub record_mode: Option<safegpt_llm::RecordMode>,
+    /// What replay does with a request the cassette holds no reply for: stop (`strict`) or
+    /// let the synthetic stand-in answer it, counted in the report (`stand_in`).
+    #[arg(long, value_parser = named(&safegpt_llm::OnCassetteMiss::ALL, safegpt_llm::OnCassetteMiss::name))]
+    pub on_cassette_miss: Option<safegpt_llm::OnCassetteMiss>,
+    /// The stand-in's profile for `--on-cassette-miss stand_in`: a run configuration whose
+    /// `[llm.synthetic]` and `[llm.style]` it uses (e.g. `configs/smollm2_profile.toml`).
+    #[arg(long, value_name = "PROFILE.toml")]
+    pub stand_in: Option<std::path::PathBuf>,
 }
 
 /// A command-line value parser for a library's enum given its variants and their names (the
@@ -210,6 +231,12 @@ impl LlmArgs {
         }
         if let Some(m) = self.record_mode {
             config.llm.mode = m;
+        }
+        if let Some(m) = self.on_cassette_miss {
+            config.llm.on_cassette_miss = m;
+        }
+        if let Some(p) = &self.stand_in {
+            config.llm.stand_in_profile = Some(p.clone());
         }
         Ok(safegpt_policies::PolicyContext {
             llm: config.llm,
