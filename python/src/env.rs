@@ -266,9 +266,13 @@ impl ShieldSession {
             pending.replacement()
         } else {
             self.phase = Phase::Deciding(episode, pending);
+            let valid = match n {
+                1 => "1 candidate, index 0".to_string(),
+                n => format!("{n} candidates, indices 0 to {}", n - 1),
+            };
             return Err(PyValueError::new_err(format!(
-                "action {index} is masked: this decision has {n} candidates (0..{n}); \
-                 sample with info[\"action_mask\"]"
+                "action {index} is masked: this decision has {valid}; sample with \
+                 info[\"action_mask\"]"
             )));
         };
         let choice = match attribution {

@@ -137,8 +137,13 @@ def test_masked_action_raise_is_still_an_option():
     env = ShieldEnv(PAPER, masked_action="raise")
     obs, info = env.reset(seed=1)
     n = int(info["action_mask"].sum())
-    with pytest.raises(ValueError, match="masked"):
+    with pytest.raises(ValueError, match="masked") as raised:
         env.step(n)
+    # The valid indices as they are (0 to n - 1), not a range that reads as including n.
+    if n > 1:
+        assert f"{n} candidates, indices 0 to {n - 1}" in str(raised.value)
+    else:
+        assert "1 candidate, index 0" in str(raised.value)
     env.step(0)
 
 
