@@ -527,3 +527,23 @@ fn view_explains_a_scenario_given_as_trace_and_a_wrong_scenario() {
     assert!(err.contains("passthefileofscenario`paper`instead"), "{err}");
     assert!(!err.contains("passitwith--scenario"), "{err}");
 }
+
+/// The README's `view out/gpt out/safe` is preceded by the two runs that make those folders
+/// (before, only docs/viewer.md showed them), and those runs name the same seed so the two
+/// episodes see the same customers.
+#[test]
+fn the_readme_makes_the_folders_it_views() {
+    let readme = std::fs::read_to_string(common::root().join("README.md")).unwrap();
+    let lines: Vec<&str> = readme.lines().collect();
+    let view = lines
+        .iter()
+        .position(|l| l.starts_with("safegpt view out/gpt out/safe"))
+        .expect("the README shows `safegpt view out/gpt out/safe`");
+    for folder in ["out/gpt", "out/safe"] {
+        let run = lines[..view]
+            .iter()
+            .find(|l| l.starts_with("safegpt run ") && l.contains(&format!("--out {folder} ")))
+            .unwrap_or_else(|| panic!("no `safegpt run ... --out {folder}` before the view"));
+        assert!(run.contains("--seed 3"), "{run}");
+    }
+}
