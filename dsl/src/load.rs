@@ -210,8 +210,10 @@ pub fn load_str_with_files(
         sets,
         &[],
         None,
-        &Overlay::new(),
-        memory,
+        Unsaved {
+            scenarios: &Overlay::new(),
+            geojson: memory,
+        },
     )
 }
 
@@ -245,8 +247,10 @@ fn load_text(
         sets,
         axis_specs,
         policy_check,
-        &Overlay::new(),
-        Default::default(),
+        Unsaved {
+            scenarios: &Overlay::new(),
+            geojson: Default::default(),
+        },
     )
 }
 
@@ -268,9 +272,18 @@ pub fn load_text_checked(
         &[],
         &[],
         check,
-        overlay,
-        Default::default(),
+        Unsaved {
+            scenarios: overlay,
+            geojson: Default::default(),
+        },
     )
+}
+
+/// Text that stands in for files on disk: imported scenario files by canonical path (an
+/// editor's unsaved buffers) and GeoJSON files by the path as written.
+struct Unsaved<'a> {
+    scenarios: &'a Overlay,
+    geojson: std::collections::BTreeMap<String, String>,
 }
 
 fn load_text_over(
@@ -280,10 +293,9 @@ fn load_text_over(
     sets: &[String],
     axis_specs: &[String],
     policy_check: Option<(PolicyCatalog, bool)>,
-    overlay: &Overlay,
-    memory: std::collections::BTreeMap<String, String>,
+    unsaved: Unsaved<'_>,
 ) -> Result<Loaded, Diagnostics> {
-    let mut ws = Workspace::load(display, text, disk, overlay, memory);
+    let mut ws = Workspace::load(display, text, disk, unsaved.scenarios, unsaved.geojson);
     let file_errors = has_errors(&ws.diags);
     let mut overrides = Vec::new();
     for (i, s) in sets.iter().enumerate() {
