@@ -75,8 +75,9 @@ pub(crate) fn head_doc(blocks: &[String], word: &str) -> Option<String> {
     block.any(word).map(|e| entry_doc(block, e))
 }
 
-/// The hover text of a policy parameter: which registered policies take it, asked of the
-/// registry's check.
+/// The hover text of a policy parameter: its meaning, values and default
+/// (`policies::param_docs`), and which registered policies take it, asked of the registry's
+/// check.
 fn policy_param_doc(outer: &[String], word: &str) -> String {
     let mut path: Vec<&str> = outer.iter().map(String::as_str).collect();
     path.push(word);
@@ -86,10 +87,19 @@ fn policy_param_doc(outer: &[String], word: &str) -> String {
         return format!("**`{dotted}`**: {NOT_A_PARAMETER}");
     }
     let names: Vec<String> = takers.iter().map(|t| format!("`{t}`")).collect();
-    format!(
-        "**policy parameter `{dotted}`**, taken by {}; its type and range are checked against the chosen policy (the policy tables of `docs/scn.md`)",
-        names.join(", ")
-    )
+    match safegpt_policies::param_docs::param_doc(&dotted) {
+        Some(d) => format!(
+            "**policy parameter `{dotted}`**: {}\n\nvalues: {}\n\ndefault: {}\n\ntaken by {}",
+            d.meaning,
+            d.values,
+            d.default,
+            names.join(", ")
+        ),
+        None => format!(
+            "**policy parameter `{dotted}`**, taken by {}; its type and range are checked against the chosen policy (the policy tables of `docs/scn.md`)",
+            names.join(", ")
+        ),
+    }
 }
 
 /// What the hover says of a key inside `policy { }` that no registered policy takes.

@@ -67,6 +67,14 @@ pub fn head_hover(blocks: &[&str], word: &str) -> Option<String> {
     hover::head_doc(&blocks, word)
 }
 
+/// The parameter names some registered policy takes at `path` inside `policy { }` (empty:
+/// the block itself), as the registry's own check lists them when it meets an unknown key
+/// there. For the test that every accepted parameter has hover text.
+#[doc(hidden)]
+pub fn policy_parameter_names(path: &[&str]) -> Vec<String> {
+    vocabulary::parameter_names(path)
+}
+
 #[cfg(test)]
 mod robustness {
     use crate::documents::Documents;

@@ -156,7 +156,15 @@ pub(crate) fn parameter_names(path: &[&str]) -> Vec<String> {
     let mut out: Vec<String> = Vec::new();
     for p in POLICIES {
         for problem in probe(p.name, &at) {
-            if problem.unknown_key {
+            // Only the probe itself: a policy that does not take the block around it reports
+            // that block as unknown, with the names of the level above.
+            if problem.unknown_key
+                && problem
+                    .path
+                    .iter()
+                    .map(String::as_str)
+                    .eq(at.iter().copied())
+            {
                 for e in problem.expected {
                     if !out.contains(&e) {
                         out.push(e);

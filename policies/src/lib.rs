@@ -12,6 +12,7 @@ mod gpt;
 mod gpt_rules;
 mod greedy;
 pub mod note;
+pub mod param_docs;
 pub mod params;
 mod parts;
 mod planner;

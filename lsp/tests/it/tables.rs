@@ -118,3 +118,56 @@ fn policy_parameters_name_the_policies_that_take_them() {
         "{t}"
     );
 }
+
+/// Every parameter the registry's check accepts inside `policy { }`, nested blocks included,
+/// has its meaning, values and default on hover (`policies::param_docs`): a parameter added to
+/// a policy's types without an entry there fails here.
+#[test]
+fn every_policy_parameter_has_its_meaning_on_hover() {
+    fn walk(path: &[String], seen: &mut Vec<String>) {
+        let at: Vec<&str> = path.iter().map(String::as_str).collect();
+        for name in safegpt_lsp::policy_parameter_names(&at) {
+            let mut full = at.clone();
+            full.push(&name);
+            let dotted = full.join(".");
+            let doc = safegpt_policies::param_docs::param_doc(&dotted).unwrap_or_else(|| {
+                panic!("policy parameter `{dotted}` has no entry in policies::param_docs")
+            });
+            assert!(
+                !doc.meaning.is_empty() && !doc.values.is_empty(),
+                "{dotted}"
+            );
+            let mut blocks = vec!["policy"];
+            blocks.extend(at.iter().copied());
+            let hover = safegpt_lsp::head_hover(&blocks, &name).unwrap();
+            assert!(hover.contains(doc.meaning), "{dotted}: {hover}");
+            assert!(hover.contains(doc.default), "{dotted}: {hover}");
+            seen.push(dotted);
+            let mut child = path.to_vec();
+            child.push(name);
+            walk(&child, seen);
+        }
+    }
+    let mut seen = Vec::new();
+    walk(&[], &mut seen);
+    // The walk reached the nested blocks, not only the top level.
+    for nested in [
+        "global.model",
+        "hallucination.no_fly",
+        "stand_in.urgency",
+        "dispatch.hold",
+    ] {
+        assert!(
+            seen.iter().any(|s| s == nested),
+            "{nested} not reached: {seen:?}"
+        );
+    }
+    // Every entry is a parameter some policy takes (no stale documentation).
+    for d in safegpt_policies::param_docs::PARAM_DOCS {
+        assert!(
+            seen.iter().any(|s| s == d.path),
+            "`{}` is documented but taken by no policy",
+            d.path
+        );
+    }
+}
