@@ -42,6 +42,8 @@ pub(crate) struct Workspace {
     pub diags: Vec<Diag>,
     /// The GeoJSON files read, by the span of the path string that names them.
     pub geo_files: BTreeMap<Span, GeoSource>,
+    /// The path strings of GeoJSON files that could not be read (already reported).
+    pub geo_read_failed: BTreeSet<Span>,
     /// GeoJSON texts given in memory, by path as written (see [`Workspace::load`]).
     memory: BTreeMap<String, String>,
     /// Order in which files were read (the main file first): the `source_hash` order.
@@ -68,6 +70,7 @@ impl Workspace {
             units: Vec::new(),
             diags: Vec::new(),
             geo_files: BTreeMap::new(),
+            geo_read_failed: BTreeSet::new(),
             read_order: Vec::new(),
             canon: Vec::new(),
         };
@@ -267,6 +270,7 @@ impl Workspace {
             .label("unreadable")
             .help("check the path and the file's permissions"),
         };
+        self.geo_read_failed.insert(span);
         self.diags.push(problem);
     }
 

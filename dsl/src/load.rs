@@ -373,6 +373,17 @@ fn load_text_over(
         if file_errors {
             diags.retain(|d| !caused_by_a_missing_file(d));
         }
+        if !has_errors(&diags) {
+            // A stage that gives up must have said why; if one ever does not, the load still
+            // fails with a message rather than with no problem at all.
+            diags.push(
+                Diag::unplaced(
+                    "scn::internal",
+                    "the scenario could not be built and no problem was reported",
+                )
+                .help("this is a bug in safegpt's scenario loader: please report it with the file"),
+            );
+        }
         Err(Diagnostics::new(&ctx.ws.map, diags))
     };
     let built = build(&ctx, &[]);
@@ -383,7 +394,8 @@ fn load_text_over(
         Err(d) => {
             add_new(&mut diags, d);
             let mut scratch = Vec::new();
-            let resolved = resolve(&ctx.ws, &ctx.overrides, Default::default(), &mut scratch);
+            let names = ctx.policy_check.map(|c| c.names).unwrap_or_default();
+            let resolved = resolve(&ctx.ws, &ctx.overrides, names, &mut scratch);
             (None, resolved)
         }
     };
@@ -429,13 +441,13 @@ fn add_new(diags: &mut Vec<Diag>, more: Vec<Diag>) {
 /// Whether `d` reports something absent (a block, a key, a name), which a file that failed
 /// to read or parse may have defined.
 fn caused_by_a_missing_file(d: &Diag) -> bool {
+    // Absent blocks and keys, and references to labels another file may define; a misspelt
+    // symbol or check name (`scn::name::unknown`, `scn::require::unknown`) is reported still.
     matches!(
         d.code,
         "scn::missing"
-            | "scn::name::unknown"
             | "scn::name::sector"
             | "scn::name::aircraft"
-            | "scn::require::unknown"
             | "scn::require::field"
             | "scn::engine::reference"
     )
@@ -468,24 +480,33 @@ pub(crate) fn build(ctx: &Ctx, extra: &[Override]) -> Result<Built, Vec<Diag>> {
     let anchor = anchor(ctx);
     let mut cx = Cx::new(names);
     cx.geo_files = ctx.ws.geo_files.clone();
+    cx.geo_read_failed = ctx.ws.geo_read_failed.clone();
     let lowered = lower::lower(&mut cx, &resolved.tree, &ctx.default_name, anchor);
     diags.append(&mut cx.diags);
     let param_units = std::mem::take(&mut cx.param_units);
-    let Some(mut lowered) = lowered.filter(|_| !has_errors(&diags)) else {
-        // Another block failed; the policy's parameters depend on none of them.
-        if let Some((mut policy, spans)) = cx.policy_alone.take() {
-            let mut ignored = Vec::new();
-            let policy_cx = PolicyCheck {
-                ctx,
-                extra,
-                resolved: &resolved,
-                spans: &spans,
-                param_units: &param_units,
-                anchor,
-            };
-            policy_cx.run(&mut policy, &mut diags, &mut ignored);
+    let mut lowered = match lowered {
+        Some(l) if !has_errors(&diags) => l,
+        whole => {
+            // Something else failed (a block, a name, an override); the policy's parameters
+            // depend on none of it, so they are checked anyway.
+            let alone = cx
+                .policy_alone
+                .take()
+                .or_else(|| whole.map(|l| (l.scenario.policy, l.spans)));
+            if let Some((mut policy, spans)) = alone {
+                let mut ignored = Vec::new();
+                let policy_cx = PolicyCheck {
+                    ctx,
+                    extra,
+                    resolved: &resolved,
+                    spans: &spans,
+                    param_units: &param_units,
+                    anchor,
+                };
+                policy_cx.run(&mut policy, &mut diags, &mut ignored);
+            }
+            return Err(diags);
         }
-        return Err(diags);
     };
     let mut checker = Checker {
         scenario: &lowered.scenario,

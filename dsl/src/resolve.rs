@@ -449,8 +449,8 @@ impl Merger<'_> {
     }
 }
 
-/// Sets `o.path` to `o.value` in the tree, creating blocks and keys as needed.
-/// Applies `o` to `tree`, or explains why not: a path that names a labelled block by a label
+/// Sets `o.path` to `o.value` in the tree, creating blocks and keys as needed, or explains
+/// why not: a path that names a labelled block by a label
 /// no such block has (`customers.generate.rsh.count` where the groups are `waiting` and
 /// `rush`) is a misspelt label, and the labels are what the user needs to see.
 pub(crate) fn apply_override(tree: &mut Vec<Stmt>, o: &Override) -> Option<Diag> {

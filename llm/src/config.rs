@@ -88,8 +88,9 @@ pub struct LlmConfig {
     /// marked; see [`super::miss`]).
     pub on_cassette_miss: OnCassetteMiss,
     /// A run configuration whose `[llm.synthetic]` and `[llm.style]` are the stand-in's under
-    /// `on_cassette_miss = "stand_in"` (e.g. `configs/smollm2_profile.toml`), relative to the
-    /// working folder. Default: this configuration's own.
+    /// `on_cassette_miss = "stand_in"` (e.g. `configs/smollm2_profile.toml`): in a
+    /// configuration file relative to that file's folder, given with `--stand-in` relative to
+    /// the working folder. Default: this configuration's own.
     pub stand_in_profile: Option<PathBuf>,
     /// The server.
     pub server: ServerConfig,
@@ -235,14 +236,15 @@ impl RunConfig {
 }
 
 impl LlmConfig {
-    /// Makes the relative file paths a configuration file gave (the two templates and the
-    /// cassette) relative to `dir`, the file's folder, as the scenario's own paths are
+    /// Makes the relative file paths a configuration file gave (the two templates, the
+    /// cassette and the stand-in's profile) relative to `dir`, the file's folder, as the scenario's own paths are
     /// relative to the scenario: the same file then works from any current folder.
     pub fn resolve_paths_from(&mut self, dir: &Path) {
         for path in [
             &mut self.global_template,
             &mut self.on_device_template,
             &mut self.cassette,
+            &mut self.stand_in_profile,
         ]
         .into_iter()
         .flatten()

@@ -157,3 +157,57 @@ fn a_misspelt_group_label_lists_the_labels() {
     assert!(!f.contains("`per_sector`"), "{text}");
     snapshot("misspelt_group_label", &text);
 }
+
+/// A GeoJSON path that does not stand in the file (a parameter here) cannot be read with the
+/// scenario: the load says so at the path, instead of failing with no problem at all.
+#[test]
+fn a_geojson_path_from_a_parameter_is_a_located_error() {
+    let dir = common::temp_dir("geojson_param");
+    let text = std::fs::read_to_string("scenarios/geo/riverside.scn")
+        .unwrap()
+        .replace(
+            "geojson riverside = file(\"riverside.geojson\")",
+            "geojson riverside = file(map)",
+        );
+    let text = format!("param map = \"riverside.geojson\"\n{text}");
+    let scn = dir.join("by_param.scn");
+    std::fs::write(&scn, text).unwrap();
+    std::fs::copy(
+        "scenarios/geo/riverside.geojson",
+        dir.join("riverside.geojson"),
+    )
+    .unwrap();
+    let out = bin()
+        .args(["check", scn.to_str().unwrap()])
+        .env("NO_COLOR", "1")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("scn::geojson::path"), "{err}");
+    assert!(!err.contains("0 errors"), "{err}");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// A misspelt label in `--set` (a resolve error, the scenario itself lowers) does not hide a
+/// parameter the policy does not take.
+#[test]
+fn a_resolve_error_does_not_hide_a_policy_problem() {
+    let text = stderr_of(
+        &[
+            "check",
+            "scenarios/rush_hour.scn",
+            "--set",
+            "customers.generate.rsh.count=5",
+            "--set",
+            "policy.temperatur=0.2",
+        ],
+        false,
+    );
+    let codes = codes(&text);
+    assert!(codes.iter().any(|c| c == "scn::name::label"), "{text}");
+    assert!(
+        codes.iter().any(|c| c == "scn::policy::unknown_param"),
+        "{text}"
+    );
+}

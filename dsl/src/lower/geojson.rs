@@ -153,8 +153,22 @@ pub(super) fn import(cx: &mut Cx, label: &Ident, v: &Value) -> Option<Imported> 
         cx.mismatch(path, "geojson file", "a path in double quotes");
         return None;
     };
-    // Not there: the read failed and was reported where the files were read.
-    let source = cx.geo_files.get(&path_str.span)?.clone();
+    // Files are read with the scenario, before parameters and `--set` apply, so the path
+    // must be the string written here; a failed read was reported where it was read.
+    let Some(source) = cx.geo_files.get(&path_str.span).cloned() else {
+        if !cx.geo_read_failed.contains(&path_str.span) {
+            cx.push(
+                Diag::error(
+                    "scn::geojson::path",
+                    path.span,
+                    "a GeoJSON file's path must be written here, as a string in the file",
+                )
+                .label("not read: the path comes from a parameter or `--set`")
+                .help("write the path itself, e.g. `file(\"zones.geojson\")`; to switch maps, switch scenario files"),
+            );
+        }
+        return None;
+    };
     let Some(origin) = cx.origin else {
         if cx.origin_written {
             return None;
@@ -206,7 +220,7 @@ fn read(
             cx.push(
                 Diag::error(
                     code,
-                    Span::new(source.id, at, (at + 1).min(text.len().max(at))),
+                    Span::new(source.id, at, next_boundary(text, at)),
                     format!("`{file}` is not valid JSON: {e}"),
                 )
                 .label(label)
@@ -218,6 +232,18 @@ fn read(
     let features: Vec<&str> = match (top.kind.as_deref(), top.features) {
         (Some("FeatureCollection"), Some(f)) => f.iter().map(|r| r.get()).collect(),
         (Some("Feature"), _) => vec![text.trim()],
+        (Some("FeatureCollection"), None) => {
+            cx.push(
+                Diag::error(
+                    "scn::geojson::structure",
+                    feature_start(source.id, text, text.trim_start()),
+                    format!("`{file}` is a FeatureCollection without a `features` array"),
+                )
+                .label("no `features`")
+                .help("add `\"features\": [...]`, one Feature per zone, sector or point"),
+            );
+            return None;
+        }
         (other, _) => {
             let what = other.map_or("an object without `type`".to_string(), |t| {
                 format!("a `{t}`")
@@ -578,6 +604,13 @@ fn to_name(s: &str) -> String {
     n
 }
 
+/// The end of the character at byte `at` of `text` (at most the text's end).
+fn next_boundary(text: &str, at: usize) -> usize {
+    text.get(at..)
+        .and_then(|rest| rest.chars().next())
+        .map_or(text.len(), |c| at + c.len_utf8())
+}
+
 /// The byte offset of 1-based `line` and `column` in `text` (serde_json's error position).
 fn offset_of(text: &str, line: usize, column: usize) -> usize {
     let start: usize = text
@@ -586,12 +619,12 @@ fn offset_of(text: &str, line: usize, column: usize) -> usize {
         .map(str::len)
         .sum();
     let line_text = text.get(start..).unwrap_or("");
-    let in_line: usize = line_text
-        .chars()
-        .take(column.saturating_sub(1))
-        .map(char::len_utf8)
-        .sum();
-    (start + in_line).min(text.len())
+    // serde_json counts the column in bytes; step back to a character boundary.
+    let mut at = (start + column.saturating_sub(1)).min(start + line_text.len());
+    while !text.is_char_boundary(at) {
+        at -= 1;
+    }
+    at
 }
 
 /// The span of the first character of `part`, a slice of `text` (a feature's opening brace:

@@ -33,6 +33,8 @@ pub(crate) struct Cx {
     /// The GeoJSON files the scenario's `geojson` definitions name, by the span of their
     /// path string (read with the scenario files, see `imports`).
     pub geo_files: std::collections::BTreeMap<crate::source::Span, crate::imports::GeoSource>,
+    /// The path strings of GeoJSON files that could not be read (reported when read).
+    pub geo_read_failed: std::collections::BTreeSet<crate::source::Span>,
     /// Charging pads and customers imported from GeoJSON in `world`, with the definition
     /// that imported them; the `chargers` and `customers` blocks take them in.
     pub imported: super::geojson::Carried,
@@ -72,6 +74,7 @@ impl Cx {
             origin: None,
             origin_written: false,
             geo_files: Default::default(),
+            geo_read_failed: Default::default(),
             imported: Default::default(),
         }
     }
