@@ -634,3 +634,25 @@ fn feature_start(file: FileId, text: &str, part: &str) -> Span {
     let start = start.min(text.len());
     Span::new(file, start, (start + 1).min(text.len()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{next_boundary, offset_of};
+
+    /// serde_json gives columns in bytes: on a line with `ß` (two bytes) the offset is the
+    /// byte it names, not that many characters in, and never inside a character.
+    #[test]
+    fn json_error_columns_are_bytes() {
+        let text = "{\n  \"name\": \"Straße\" x\n}";
+        let line2 = "  \"name\": \"Straße\" x";
+        let x = line2.find('x').unwrap();
+        let at = offset_of(text, 2, x + 1);
+        assert_eq!(&text[at..at + 1], "x");
+        // A column inside `ß` steps back to its first byte.
+        let sz = line2.find('ß').unwrap();
+        let inside = offset_of(text, 2, sz + 2);
+        assert!(text.is_char_boundary(inside));
+        assert_eq!(next_boundary(text, inside) - inside, 'ß'.len_utf8());
+        assert_eq!(next_boundary(text, text.len()), text.len());
+    }
+}
